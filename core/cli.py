@@ -1,0 +1,86 @@
+"""The headless ``clipxplore`` sub-commands (``clipxplore`` alone opens the app).
+
+Sub-commands arrive with their issues: ``dataset`` now; ``build``, ``explore`` and
+``bench`` later. Errors the user can fix print one clear line and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from core.errors import ClipXploreError
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="clipxplore",
+        description="Explore 3D shapes through a sketch, a sentence or a part. "
+        "With no sub-command, opens the desktop app.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    ds = sub.add_parser(
+        "dataset",
+        help="write a dataset of the procedural shape world (meshes, SDF grids, attributes, captions)",
+        description="Write shapes of the procedural world for outside tools: OBJ meshes, "
+        "SDF grids (npz) and a JSON-lines file of attributes and captions.",
+    )
+    ds.add_argument("--category", required=True, help="chair, table, airplane or car")
+    ds.add_argument("--n", type=int, required=True, help="number of shapes (split 80/10/10)")
+    ds.add_argument("--out", required=True, type=Path, help="output folder")
+    ds.add_argument("--seed", type=int, default=0)
+    ds.add_argument("--resolution", type=int, default=64, help="SDF grid resolution (default 64)")
+    ds.add_argument("--mesh-resolution", type=int, default=128, help="marching-cubes resolution of the OBJ meshes")
+    ds.add_argument("--no-meshes", action="store_true", help="skip the OBJ meshes")
+    ds.add_argument("--captions", type=int, default=6, help="captions per shape")
+    ds.set_defaults(func=_cmd_dataset)
+    return parser
+
+
+def _cmd_dataset(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from core.shapes import captions, sdf_grid
+    from core.shapes.dataset import build_dataset, iter_shapes
+    from core.shapes.mesh import export_mesh, shape_mesh
+
+    ds = build_dataset(args.category, args.n, seed=args.seed, use_cache=False)
+    out: Path = args.out
+    (out / "grids").mkdir(parents=True, exist_ok=True)
+    if not args.no_meshes:
+        (out / "meshes").mkdir(parents=True, exist_ok=True)
+    with open(out / "shapes.jsonl", "w") as f:
+        for split, shape in tqdm(list(iter_shapes(ds)), desc=f"{args.category} shapes", unit="shape"):
+            name = f"{split}_{shape.seed}"
+            grid = sdf_grid(shape, args.resolution)
+            np.savez_compressed(out / "grids" / f"{name}.npz", sdf=grid, resolution=args.resolution)
+            record = {"name": name, "split": split, **shape.to_json(), "captions": captions(shape, args.captions)}
+            if not args.no_meshes:
+                export_mesh(shape_mesh(shape, args.mesh_resolution), out / "meshes" / f"{name}.obj")
+                record["mesh"] = f"meshes/{name}.obj"
+            record["grid"] = f"grids/{name}.npz"
+            f.write(json.dumps(record) + "\n")
+    (out / "manifest.json").write_text(json.dumps({**ds.manifest, "grid_resolution": args.resolution}, indent=2))
+    print(f"wrote {args.n} {args.category} shapes to {out}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args))
+    except ClipXploreError as exc:
+        print(f"clipxplore {args.command}: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

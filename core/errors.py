@@ -1,0 +1,17 @@
+"""The project's own exception types: each says what was wrong and what to do."""
+
+
+class ClipXploreError(Exception):
+    """Base class of every error the engine reports to a user."""
+
+
+class ShapeError(ClipXploreError, ValueError):
+    """A shape request the world cannot satisfy (unknown category or attribute, bad params)."""
+
+
+class MeshLoadError(ClipXploreError, ValueError):
+    """A mesh file that cannot be loaded: missing, unknown format, empty, broken or too big."""
+
+
+class DatasetError(ClipXploreError, ValueError):
+    """A dataset request that cannot be met (too few shapes for the attribute balance...)."""
