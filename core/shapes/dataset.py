@@ -150,8 +150,8 @@ def _progress(total: int, desc: str, enabled: bool):
 
 
 def split_sizes(n: int, fractions: Sequence[float] = SPLIT_FRACTIONS) -> dict[str, int]:
-    n_val = int(round(n * fractions[1]))
-    n_test = int(round(n * fractions[2]))
+    n_val = max(1, int(round(n * fractions[1])))
+    n_test = max(1, int(round(n * fractions[2])))
     return {"train": n - n_val - n_test, "val": n_val, "test": n_test}
 
 

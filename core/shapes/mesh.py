@@ -25,6 +25,7 @@ MESH_FORMATS = ("obj", "ply", "stl", "off", "glb")
 MAX_FACES = 2_000_000
 MAX_FILE_BYTES = 512 * 1024 * 1024
 UP_AXES = ("y", "z", "x", "-y", "-z", "-x")
+MAX_WINDING_FIX_FACES = 400_000  # beyond this, trust the file's windings per part
 
 
 @dataclass(frozen=True)
@@ -150,7 +151,7 @@ def _surface_voxels(res: int, samples: np.ndarray) -> np.ndarray:
     return occ
 
 
-def _sample_surface(mesh: trimesh.Trimesh, spacing: float, density: float) -> tuple[np.ndarray, np.ndarray]:
+def _sample_surface(mesh: trimesh.Trimesh, spacing: float, density: float, face_normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Deterministic dense surface points with their face normals.
 
     Area-proportional samples carry their face's normal; points along the edges (so thin
@@ -167,7 +168,7 @@ def _sample_surface(mesh: trimesh.Trimesh, spacing: float, density: float) -> tu
         r1[flip], r2[flip] = 1 - r1[flip], 1 - r2[flip]
         t = mesh.triangles[face_idx]
         pts = t[:, 0] + r1[:, None] * (t[:, 1] - t[:, 0]) + r2[:, None] * (t[:, 2] - t[:, 0])
-        normals = mesh.face_normals[face_idx]
+        normals = face_normals[face_idx]
     else:
         pts = normals = np.zeros((0, 3))
     edges = mesh.vertices[mesh.edges_unique]
@@ -179,6 +180,24 @@ def _sample_surface(mesh: trimesh.Trimesh, spacing: float, density: float) -> tu
     all_pts = np.concatenate([pts, edge_pts]).astype(np.float64)
     all_normals = np.concatenate([normals, np.zeros_like(edge_pts)])
     return all_pts, all_normals
+
+
+def _outward_normals(mesh: trimesh.Trimesh) -> np.ndarray:
+    """Face normals made consistent per connected part and pointing outwards.
+
+    Real files mix parts with flipped windings; each part's winding is made consistent,
+    then the part is flipped if its signed volume is negative.
+    """
+    fixed = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+    if len(fixed.faces) <= MAX_WINDING_FIX_FACES:
+        trimesh.repair.fix_winding(fixed)
+    normals = fixed.face_normals.copy()
+    labels = trimesh.graph.connected_component_labels(fixed.face_adjacency, node_count=len(fixed.faces))
+    tri = fixed.triangles
+    signed = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2]))
+    volume = np.bincount(labels, weights=signed)
+    normals[volume[labels] < 0] *= -1
+    return normals
 
 
 def _flood_fill_inside(surface: np.ndarray, close_gaps: int) -> np.ndarray:
@@ -206,7 +225,7 @@ def mesh_to_sdf_grid(mesh: trimesh.Trimesh, config: MeshSDFConfig | None = None)
     cfg = config or MeshSDFConfig()
     res, step = int(cfg.resolution), int(cfg.sign_oversample)
     fine = (res - 1) * step + 1  # every coarse grid point is a fine one
-    samples, normals = _sample_surface(mesh, 1.0 / (fine - 1), cfg.surface_samples_per_voxel)
+    samples, normals = _sample_surface(mesh, 1.0 / (fine - 1), cfg.surface_samples_per_voxel, _outward_normals(mesh))
     surface = _surface_voxels(fine, samples)
     inside = _flood_fill_inside(surface, cfg.close_gaps_voxels)[::step, ::step, ::step]
     shell = ndimage.binary_dilation(surface)[::step, ::step, ::step]

@@ -1,0 +1,143 @@
+"""Meshes: marching cubes, export/import round trips, mesh -> SDF, and bad files."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from core.errors import MeshLoadError
+from core.shapes import generate, sdf_grid
+from core.shapes.mesh import (
+    MeshSDFConfig,
+    export_mesh,
+    grid_to_mesh,
+    load_mesh,
+    mesh_to_sdf_grid,
+    normalise_mesh,
+    shape_mesh,
+)
+
+
+def _iou(a: np.ndarray, b: np.ndarray) -> float:
+    return float(((a < 0) & (b < 0)).sum() / max(((a < 0) | (b < 0)).sum(), 1))
+
+
+@pytest.fixture(scope="module")
+def chair_mesh() -> trimesh.Trimesh:
+    return shape_mesh(generate("chair", 4), 96)
+
+
+def test_marching_cubes_mesh_is_closed_and_outward(chair_mesh):
+    assert chair_mesh.is_watertight
+    assert chair_mesh.volume > 0
+    assert np.all(chair_mesh.bounds[0] >= -0.5) and np.all(chair_mesh.bounds[1] <= 0.5)
+
+
+def test_grid_without_surface_gives_an_empty_mesh():
+    assert len(grid_to_mesh(np.ones((8, 8, 8), np.float32)).faces) == 0
+    with pytest.raises(ValueError, match="3D array"):
+        grid_to_mesh(np.ones((8, 8), np.float32))
+
+
+@pytest.mark.parametrize("fmt", ["obj", "ply", "stl", "glb", "off"])
+def test_export_and_import_round_trip(chair_mesh, tmp_path, fmt):
+    path = export_mesh(chair_mesh, tmp_path / f"chair.{fmt}")
+    loaded = load_mesh(path)
+    assert len(loaded.faces) == len(chair_mesh.faces)
+    # load_mesh re-normalises: the longest side becomes FIT_EXTENT, centred
+    extent = chair_mesh.bounds[1] - chair_mesh.bounds[0]
+    scale = 0.9 / extent.max()
+    np.testing.assert_allclose(loaded.bounds[1] - loaded.bounds[0], extent * scale, atol=1e-5)
+    np.testing.assert_allclose(loaded.bounds.mean(axis=0), 0, atol=1e-6)
+
+
+@pytest.mark.parametrize("category", ["chair", "table", "airplane", "car"])
+def test_mesh_to_sdf_matches_the_analytic_sdf(category):
+    shape = generate(category, 1)
+    exact = sdf_grid(shape, 64)
+    from_mesh = mesh_to_sdf_grid(shape_mesh(shape, 128))
+    assert _iou(exact, from_mesh) > 0.93
+    near = np.abs(exact) < 0.05
+    assert np.median(np.abs(exact - from_mesh)[near]) < 0.25 / 63
+
+
+def test_sign_is_right_for_open_multi_part_meshes():
+    """Two interpenetrating boxes, one with a small hole in its top and the other with
+    inward normals, are still one solid; a wide-open tray stays open."""
+    a = trimesh.creation.box(extents=(0.6, 0.2, 0.3))
+    for _ in range(5):
+        a = a.subdivide()
+    top = np.nonzero(a.face_normals[:, 1] > 0.9)[0]
+    keep = np.ones(len(a.faces), bool)
+    keep[top[len(top) // 2]] = False  # one small triangle missing
+    a = trimesh.Trimesh(a.vertices, a.faces[keep], process=False)
+    assert not a.is_watertight
+    b = trimesh.creation.box(extents=(0.2, 0.6, 0.3))
+    b.invert()
+    res = 32
+    grid = mesh_to_sdf_grid(normalise_mesh(trimesh.util.concatenate([a, b])), MeshSDFConfig(resolution=res))
+    ax = np.linspace(-0.5, 0.5, res)
+    pts = np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), -1).reshape(-1, 3)
+    scale = 0.9 / 0.6
+    inside = np.all(np.abs(pts) <= np.array([0.3, 0.1, 0.15]) * scale, axis=1) | np.all(
+        np.abs(pts) <= np.array([0.1, 0.3, 0.15]) * scale, axis=1
+    )
+    assert np.mean((grid.reshape(-1) < 0) == inside) > 0.98
+    # without its whole top, box a is a tray: its inside is reachable from outside
+    tray = trimesh.creation.box(extents=(0.6, 0.2, 0.3))
+    tray = trimesh.Trimesh(tray.vertices, tray.faces[tray.face_normals[:, 1] < 0.9], process=False)
+    open_grid = mesh_to_sdf_grid(normalise_mesh(tray), MeshSDFConfig(resolution=res))
+    tray_volume = 0.9 * 0.3 * 0.45
+    assert (open_grid < 0).mean() < 0.6 * tray_volume  # thin walls, not a solid block
+    centre = res // 2
+    assert np.all(open_grid[centre - 2 : centre + 2, centre - 1 : centre + 2, centre - 2 : centre + 2] > 0)
+
+
+def test_up_axis_option_turns_z_up_files_upright(chair_mesh, tmp_path):
+    z_up = chair_mesh.copy()
+    z_up.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))  # y -> z
+    path = export_mesh(z_up, tmp_path / "zup.obj")
+    upright = load_mesh(path, up="z")
+    np.testing.assert_allclose(upright.bounds, load_mesh(export_mesh(chair_mesh, tmp_path / "yup.obj")).bounds, atol=1e-5)
+    with pytest.raises(MeshLoadError, match="unknown up axis"):
+        load_mesh(path, up="w")
+
+
+def _write(tmp_path, name, text):
+    p = tmp_path / name
+    p.write_text(text) if isinstance(text, str) else p.write_bytes(text)
+    return p
+
+
+def test_bad_files_give_clear_errors(tmp_path):
+    with pytest.raises(MeshLoadError, match="not found"):
+        load_mesh(tmp_path / "nope.obj")
+    with pytest.raises(MeshLoadError, match="unknown mesh format"):
+        load_mesh(_write(tmp_path, "shape.xyz", "1 2 3\n"))
+    with pytest.raises(MeshLoadError, match="no faces|no triangle mesh"):
+        load_mesh(_write(tmp_path, "points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n"))
+    with pytest.raises(MeshLoadError, match="NaN or infinite"):
+        load_mesh(_write(tmp_path, "nan.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n"))
+    with pytest.raises(MeshLoadError, match="degenerate"):
+        load_mesh(_write(tmp_path, "line.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n"))
+    with pytest.raises(MeshLoadError, match="degenerate"):
+        load_mesh(_write(tmp_path, "point.obj", "v 1 1 1\nv 1 1 1\nv 1 1 1\nf 1 2 3\n"))
+    with pytest.raises(MeshLoadError, match="more than the 10 allowed"):
+        load_mesh(export_mesh(trimesh.creation.icosphere(2), tmp_path / "ball.stl"), max_faces=10)
+    with pytest.raises(MeshLoadError):
+        load_mesh(_write(tmp_path, "garbage.stl", b"solid x\n\x00\xff\x13 garbage" * 50))
+    with pytest.raises(MeshLoadError):
+        load_mesh(_write(tmp_path, "garbage.glb", b"glTF\x02\x00\x00\x00" + b"\x00" * 40))
+    with pytest.raises(MeshLoadError):
+        load_mesh(_write(tmp_path, "empty.ply", ""))
+
+
+def test_a_real_mesh_loads_and_has_a_sane_sdf(realshapes):
+    mesh = load_mesh(realshapes / "chair" / "kaolin__armchair.obj")
+    assert np.isclose((mesh.bounds[1] - mesh.bounds[0]).max(), 0.9)
+    grid = mesh_to_sdf_grid(mesh, MeshSDFConfig(resolution=48))
+    inside = (grid < 0).mean()
+    assert 0.02 < inside < 0.5
+    # the outside is connected to the border and the grid's border is outside
+    assert np.all(grid[0] > 0) and np.all(grid[-1] > 0)

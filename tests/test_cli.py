@@ -1,0 +1,44 @@
+"""The clipxplore command: the launcher and the headless sub-commands."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import trimesh
+
+from app.launcher import main
+from conftest import REPO
+
+
+def test_dataset_command_writes_meshes_grids_and_records(tmp_path):
+    out = tmp_path / "ds"
+    assert main(["dataset", "--category", "table", "--n", "5", "--out", str(out), "--resolution", "32", "--mesh-resolution", "48"]) == 0
+    records = [json.loads(line) for line in (out / "shapes.jsonl").read_text().splitlines()]
+    assert len(records) == 5
+    assert {r["split"] for r in records} == {"train", "val", "test"}
+    first = records[0]
+    assert set(first["attributes"]) >= {"drawer", "shelf", "pedestal"}
+    assert len(first["captions"]) == 6
+    grid = np.load(out / first["grid"])["sdf"]
+    assert grid.shape == (32, 32, 32) and (grid < 0).any()
+    mesh = trimesh.load(out / first["mesh"], force="mesh")
+    assert len(mesh.faces) > 100
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["n"] == 5 and manifest["grid_resolution"] == 32
+
+
+def test_user_errors_print_one_line_and_exit_2(tmp_path, capsys):
+    assert main(["dataset", "--category", "sofa", "--n", "5", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "unknown category 'sofa'" in err and "Traceback" not in err
+
+
+def test_console_script_without_arguments_says_what_is_missing():
+    exe = REPO / ".venv" / "bin" / "clipxplore"
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "app.launcher"]
+    out = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert out.returncode != 0
+    assert "desktop window" in out.stderr and "clipxplore dataset" in out.stderr
