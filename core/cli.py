@@ -38,7 +38,29 @@ def _parser() -> argparse.ArgumentParser:
     ds.add_argument("--no-meshes", action="store_true", help="skip the OBJ meshes")
     ds.add_argument("--captions", type=int, default=6, help="captions per shape")
     ds.set_defaults(func=_cmd_dataset)
+
+    build = sub.add_parser("build", help="train a model the app ships (resumable)")
+    what = build.add_subparsers(dest="model", metavar="MODEL", required=True)
+    ss = what.add_parser("shape-space", help="train, evaluate and export E_S/D_S of a category")
+    ss.add_argument("--category", required=True, help="chair, table, airplane or car")
+    ss.add_argument("--steps", type=int, default=None, help="training steps (default: the shipped schedule)")
+    ss.add_argument("--out", type=Path, default=None, help="bundle folder (default resources/shape_space/CATEGORY)")
+    ss.add_argument("--workdir", type=Path, default=None, help="checkpoints and cached samples (resumes from here)")
+    ss.add_argument("--eval-shapes", type=int, default=None, help="held-out shapes to evaluate on (default 200)")
+    ss.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    ss.set_defaults(func=_cmd_build_shape_space)
     return parser
+
+
+def _cmd_build_shape_space(args: argparse.Namespace) -> int:
+    from core.shape_space.build import build_shape_space
+
+    manifest = build_shape_space(
+        args.category, steps=args.steps, out=args.out, workdir=args.workdir,
+        eval_shapes=args.eval_shapes, threads=args.threads,
+    )
+    print(json.dumps(manifest["metrics"], indent=2))
+    return 0
 
 
 def _cmd_dataset(args: argparse.Namespace) -> int:

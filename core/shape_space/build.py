@@ -1,0 +1,62 @@
+"""``clipxplore build shape-space``: train, evaluate on held-out shapes, export the bundle."""
+
+from __future__ import annotations
+
+import json
+import platform
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import torch
+
+from core.shape_space.evaluate import evaluate
+from core.shape_space.space import SHAPE_SPACE_DIR, ShapeSpaceModel, export_bundle, load_shape_space
+from core.shape_space.train import TrainConfig, train
+from core.shapes import GENERATOR_VERSION
+from core.shapes.dataset import build_dataset, cache_root
+
+
+def build_shape_space(
+    category: str,
+    steps: int | None = None,
+    out: Path | None = None,
+    workdir: Path | None = None,
+    eval_shapes: int | None = None,
+    progress: bool = True,
+    threads: int | None = None,
+) -> dict:
+    """Train (resuming if a checkpoint exists), evaluate, export; returns the manifest."""
+    if threads:
+        torch.set_num_threads(threads)
+    cfg = TrainConfig(category=category)
+    if steps is not None:
+        cfg = replace(cfg, steps=int(steps))
+    if eval_shapes is not None:
+        cfg = replace(cfg, eval_shapes=int(eval_shapes))
+    workdir = workdir or cache_root() / "train" / f"shape_space-{category}-s{cfg.seed}"
+    workdir.mkdir(parents=True, exist_ok=True)
+    (workdir / "config.json").write_text(json.dumps(cfg.to_json(), indent=2))
+    ds = build_dataset(category, cfg.n_shapes, seed=cfg.seed)
+    t0 = time.perf_counter()
+    net, curve, seconds = train(cfg, workdir, progress=progress)
+    out = out or SHAPE_SPACE_DIR / category
+    manifest = {
+        "category": category,
+        "train": cfg.to_json(),
+        "dataset": {k: ds.manifest[k] for k in ("n", "seed", "splits", "records_sha256", "generator_version")},
+        "generator_version": GENERATOR_VERSION,
+        "training_curve": curve,
+        "training_seconds": round(seconds, 1),
+        "device": str(next(net.parameters()).device) if torch.cuda.is_available() else f"cpu ({torch.get_num_threads()} threads)",
+        "torch": torch.__version__,
+        "python": platform.python_version(),
+    }
+    export_bundle(net, out, manifest)
+    # evaluate what ships: the fp16 weights as loaded back
+    space: ShapeSpaceModel = load_shape_space(out)
+    metrics = evaluate(space, ds.shapes("test")[: cfg.eval_shapes], progress=progress)
+    manifest["metrics"] = metrics
+    manifest["build_seconds"] = round(time.perf_counter() - t0, 1)
+    export_bundle(net, out, manifest)
+    return load_shape_space(out).manifest

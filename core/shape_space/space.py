@@ -1,0 +1,93 @@
+"""A trained shape space as the engine uses it: load a bundle, encode shapes, decode meshes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+import trimesh
+
+from core.bundle import BundleError, load_bundle, save_bundle
+from core.shape_space.meshing import MeshingConfig, decode_grid, extract_mesh
+from core.shape_space.model import ShapeSpace, ShapeSpaceConfig
+from core.shape_space.train import KIND, VERSION
+from core.shapes import Shape, sdf_grid
+
+RESOURCES = Path(__file__).resolve().parents[2] / "resources"
+SHAPE_SPACE_DIR = RESOURCES / "shape_space"
+
+
+class ShapeSpaceModel:
+    """E_S and D_S of one category, float32 on the CPU, ready for the slider."""
+
+    def __init__(self, net: ShapeSpace, manifest: dict, meshing: MeshingConfig = MeshingConfig()):
+        self.net = net.eval()
+        self.manifest = manifest
+        self.meshing = meshing
+        self.category = manifest.get("category", "")
+
+    @property
+    def config(self) -> ShapeSpaceConfig:
+        return self.net.cfg
+
+    @torch.inference_mode()
+    def encode_grids(self, tsdf: np.ndarray) -> np.ndarray:
+        """E_S on (N, R, R, R) TSDF grids at the encoder's resolution -> (N, 256)."""
+        grids = torch.as_tensor(np.asarray(tsdf, dtype=np.float32))
+        r = self.config.input_resolution
+        if grids.dim() != 4 or tuple(grids.shape[1:]) != (r, r, r):
+            raise ValueError(f"E_S takes (N, {r}, {r}, {r}) TSDF grids, got {tuple(grids.shape)}")
+        return self.net.encode(grids).numpy()
+
+    def encode_shape(self, shape: Shape) -> np.ndarray:
+        """z̄ = E_S(S) of a procedural shape."""
+        return self.encode_grids(sdf_grid(shape, self.config.input_resolution)[None])[0]
+
+    @torch.inference_mode()
+    def sdf(self, z: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """D_S(z) at (N, 3) points."""
+        zt = torch.as_tensor(np.asarray(z, np.float32)).reshape(1, -1)
+        pts = torch.as_tensor(np.asarray(points, np.float32)).reshape(1, -1, 3)
+        return self.net.decoder(zt, pts)[0].numpy()
+
+    def resolution(self, which: str | int) -> int:
+        if isinstance(which, str):
+            if which not in ("preview", "final"):
+                raise ValueError(f"resolution must be 'preview', 'final' or a grid size, got {which!r}")
+            return getattr(self.meshing, which)
+        return int(which)
+
+    def decode_grid(self, z: np.ndarray, resolution: str | int = "preview") -> np.ndarray:
+        grid, _ = decode_grid(self.net.decoder, z, self.resolution(resolution), self.meshing)
+        return grid
+
+    def extract_mesh(self, z: np.ndarray, resolution: str | int = "preview") -> trimesh.Trimesh:
+        """Mesh of D_S(z): ``preview`` (65³ near the surface) for the slider, ``final`` (129³) for export."""
+        return extract_mesh(self.net.decoder, z, self.resolution(resolution), self.meshing)
+
+
+def export_bundle(model: ShapeSpace, folder: Path, manifest: dict, dtype: torch.dtype = torch.float16) -> Path:
+    """Write a trained shape space as a bundle (fp16 weights by default)."""
+    enc = {k: v.to(dtype) if v.is_floating_point() else v for k, v in model.encoder.state_dict().items()}
+    dec = {k: v.to(dtype) if v.is_floating_point() else v for k, v in model.decoder.state_dict().items()}
+    full = {"kind": KIND, "version": VERSION, "config": model.cfg.to_json(), "weights_dtype": str(dtype).replace("torch.", ""), **manifest}
+    return save_bundle(folder, {"encoder": enc, "decoder": dec}, full)
+
+
+def load_shape_space(category_or_folder: str | Path, root: Path | None = None) -> ShapeSpaceModel:
+    """The shipped shape space of a category (or the bundle in a folder), verified."""
+    folder = Path(category_or_folder)
+    if not folder.is_dir():
+        folder = (root or SHAPE_SPACE_DIR) / str(category_or_folder)
+    manifest, tensors = load_bundle(folder, kind=KIND)
+    if manifest.get("version") != VERSION:
+        raise BundleError(f"{folder} holds shape space version {manifest.get('version')}, this app reads {VERSION}; rebuild it")
+    try:
+        cfg = ShapeSpaceConfig.from_json(manifest["config"])
+        net = ShapeSpace(cfg)
+        net.encoder.load_state_dict({k: v.float() for k, v in tensors["encoder"].items()})
+        net.decoder.load_state_dict({k: v.float() for k, v in tensors["decoder"].items()})
+    except (KeyError, TypeError, RuntimeError) as exc:
+        raise BundleError(f"the weights in {folder} do not fit the architecture its manifest describes: {str(exc)[:200]}") from None
+    return ShapeSpaceModel(net, manifest)

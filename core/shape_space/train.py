@@ -1,0 +1,182 @@
+"""Training of the shape space (E_S, D_S) for one category: resumable, seeded, with progress.
+
+The autoencoder is trained end to end: E_S reads the TSDF grid, D_S must reproduce the
+exact SDF (clamped at the truncation) at sampled points; a small noise on z and an L2
+pull on its norm keep the space smooth between training codes. Batches are a pure
+function of (seed, step), so a run resumed from a checkpoint continues exactly where it
+stopped. CPU by default, CUDA when present.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from safetensors.torch import load_file, save_file
+
+from core.shape_space.data import PointSampling, ShapeSamples, make_samples
+from core.shape_space.model import ShapeSpace, ShapeSpaceConfig
+
+KIND = "shape_space"
+VERSION = "1.0.0"
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """A training run: data, schedule and loss weights."""
+
+    category: str = "chair"
+    n_shapes: int = 5000  # split 80/10/10; E_S/D_S see the training split only
+    steps: int = 6000
+    batch: int = 16
+    points: int = 4096  # per shape per step, drawn from the cached samples
+    lr: float = 1e-3
+    final_lr: float = 1e-5
+    warmup: int = 200
+    sign_weight: float = 0.1  # BCE on the sign, sharpens thin parts' inside/outside
+    sign_temperature: float = 0.004
+    code_noise: float = 0.05
+    code_l2: float = 1e-4
+    seed: int = 0
+    checkpoint_every: int = 250
+    log_every: int = 50
+    eval_shapes: int = 200
+    sampling: PointSampling = field(default_factory=PointSampling)
+    model: ShapeSpaceConfig = field(default_factory=ShapeSpaceConfig)
+
+    def to_json(self) -> dict:
+        d = asdict(self)
+        d["model"] = self.model.to_json()
+        return d
+
+
+def device() -> torch.device:
+    return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+
+
+def lr_at(cfg: TrainConfig, step: int) -> float:
+    if step < cfg.warmup:
+        return cfg.lr * (step + 1) / cfg.warmup
+    t = (step - cfg.warmup) / max(cfg.steps - cfg.warmup, 1)
+    return cfg.final_lr + 0.5 * (cfg.lr - cfg.final_lr) * (1 + math.cos(math.pi * min(t, 1.0)))
+
+
+def batch_at(cfg: TrainConfig, samples: ShapeSamples, step: int):
+    """The batch of ``step``: a pure function of (seed, step)."""
+    rng = np.random.default_rng([cfg.seed, step])
+    shapes = rng.choice(len(samples), size=cfg.batch, replace=len(samples) < cfg.batch)
+    cols = rng.integers(0, samples.points.shape[1], size=(cfg.batch, cfg.points))
+    grids = torch.from_numpy(samples.grids[shapes].astype(np.float32))
+    pts = torch.from_numpy(np.take_along_axis(samples.points[shapes], cols[..., None], 1).astype(np.float32))
+    sdf = torch.from_numpy(np.take_along_axis(samples.sdf[shapes], cols, 1).astype(np.float32))
+    return grids, pts, sdf
+
+
+def loss_fn(cfg: TrainConfig, model: ShapeSpace, grids, pts, sdf, step: int):
+    t = cfg.model.truncation
+    z = model.encode(grids)
+    gen = torch.Generator(device="cpu").manual_seed(cfg.seed * 1_000_003 + step)
+    noisy = z + cfg.code_noise * torch.randn(z.shape, generator=gen).to(z.device)
+    pred = model.decoder(noisy, pts)
+    target = sdf.clamp(-t, t)
+    recon = (pred.clamp(-t, t) - target).abs().mean() / t
+    sign = F.binary_cross_entropy_with_logits(-pred / cfg.sign_temperature, (sdf < 0).float())
+    reg = z.pow(2).mean()
+    total = recon + cfg.sign_weight * sign + cfg.code_l2 * reg
+    return total, {"recon": float(recon.detach()), "sign": float(sign.detach())}
+
+
+# --- checkpoints: safetensors for tensors, JSON for the rest; no pickles ---------------
+
+
+def save_checkpoint(path: Path, model: ShapeSpace, opt: torch.optim.Adam, step: int, curve: list, elapsed: float) -> None:
+    path.mkdir(parents=True, exist_ok=True)
+    tensors = {f"model.{k}": v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
+    state = opt.state_dict()
+    for pid, st in state["state"].items():
+        for k, v in st.items():
+            if torch.is_tensor(v):
+                tensors[f"opt.{pid}.{k}"] = v.detach().cpu().contiguous().reshape(v.shape) if v.dim() else v.detach().cpu().reshape(1)
+    tmp = path / "checkpoint.tmp.safetensors"
+    save_file(tensors, str(tmp))
+    tmp.replace(path / "checkpoint.safetensors")
+    (path / "checkpoint.json").write_text(json.dumps({"step": step, "curve": curve, "elapsed": elapsed}))
+
+
+def load_checkpoint(path: Path, model: ShapeSpace, opt: torch.optim.Adam) -> tuple[int, list, float]:
+    if not (path / "checkpoint.safetensors").exists() or not (path / "checkpoint.json").exists():
+        return 0, [], 0.0
+    meta = json.loads((path / "checkpoint.json").read_text())
+    tensors = load_file(str(path / "checkpoint.safetensors"))
+    model.load_state_dict({k[6:]: v for k, v in tensors.items() if k.startswith("model.")})
+    state = opt.state_dict()
+    for name, v in tensors.items():
+        if name.startswith("opt."):
+            _, pid, key = name.split(".", 2)
+            st = state["state"].setdefault(int(pid), {})
+            st[key] = v.reshape(()) if key == "step" else v
+    opt.load_state_dict(state)
+    return int(meta["step"]), list(meta["curve"]), float(meta["elapsed"])
+
+
+def train(
+    cfg: TrainConfig,
+    workdir: Path,
+    samples: ShapeSamples | None = None,
+    progress: bool = True,
+    on_log: Callable[[dict], None] | None = None,
+    until: int | None = None,
+) -> tuple[ShapeSpace, list, float]:
+    """Train (or resume) in ``workdir``; returns the model, the loss curve and seconds spent.
+
+    ``until`` stops early at that step (with a checkpoint), as an interruption would; a
+    later call resumes the same schedule from there.
+    """
+    from tqdm import tqdm
+
+    torch.manual_seed(cfg.seed)
+    dev = device()
+    if samples is None:
+        from core.shapes.dataset import build_dataset
+
+        ds = build_dataset(cfg.category, cfg.n_shapes, seed=cfg.seed)
+        samples = make_samples(
+            ds.shapes("train"), cfg.model.input_resolution, cfg.sampling, seed=cfg.seed,
+            cache=workdir / "samples.npz", progress=progress,
+        )
+    model = ShapeSpace(cfg.model).to(dev)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    step, curve, elapsed = load_checkpoint(workdir, model, opt)
+    bar = tqdm(total=cfg.steps, initial=step, desc=f"shape space {cfg.category}", unit="step", disable=not progress)
+    start = time.perf_counter() - elapsed
+    running = []
+    stop = cfg.steps if until is None else min(until, cfg.steps)
+    while step < stop:
+        for g in opt.param_groups:
+            g["lr"] = lr_at(cfg, step)
+        grids, pts, sdf = (x.to(dev) for x in batch_at(cfg, samples, step))
+        loss, parts = loss_fn(cfg, model, grids, pts, sdf, step)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        running.append(float(loss.detach()))
+        step += 1
+        bar.update(1)
+        if step % cfg.log_every == 0 or step == cfg.steps:
+            entry = {"step": step, "loss": float(np.mean(running)), **parts, "lr": lr_at(cfg, step - 1), "seconds": round(time.perf_counter() - start, 1)}
+            curve.append(entry)
+            running = []
+            bar.set_postfix(loss=f"{entry['loss']:.4f}")
+            if on_log:
+                on_log(entry)
+        if step % cfg.checkpoint_every == 0 or step == stop:
+            save_checkpoint(workdir, model, opt, step, curve, time.perf_counter() - start)
+    bar.close()
+    return model.cpu().eval(), curve, time.perf_counter() - start
