@@ -10,15 +10,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import matplotlib
+from figures import picture, save  # first: selects the Agg backend
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from core.shapes import CATEGORIES, generate, primitive_mesh  # noqa: E402
-from core.sketch import canonical_view, render_shaded  # noqa: E402
-
-ABBREVIATIONS = {"_": " "}
+from core.shapes import CATEGORIES, generate, primitive_mesh
+from core.sketch import canonical_view, render_shaded
 
 
 def label(shape) -> str:
@@ -46,18 +43,11 @@ def main() -> None:
             shape = generate(category, c)
             img = render_shaded(primitive_mesh(shape), canonical_view(category), args.size)
             ax = axes[r, c]
-            ax.imshow(img)
-            ax.set_xticks([])
-            ax.set_yticks([])
-            for spine in ax.spines.values():
-                spine.set_visible(False)
+            picture(ax, img)
             ax.set_title(label(shape), fontsize=6.5, loc="left")
             if c == 0:
                 ax.set_ylabel(category, fontsize=11)
-    fig.tight_layout(pad=0.4)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(args.out, dpi=110)
-    print(f"wrote {args.out}")
+    save(fig, args.out, dpi=110, pad=0.4)
 
 
 if __name__ == "__main__":

@@ -175,13 +175,30 @@ class Slab(Primitive):
 
 
 @dataclass(frozen=True, eq=False)
-class Cylinder(Primitive):
-    """A capped cylinder between two points."""
+class _Segment(Primitive):
+    """A primitive around the segment a-b with one radius (cylinders, capsules)."""
 
     a: Array
     b: Array
     radius: float
     part: str
+
+    def aabb(self):
+        ends = np.stack([self.a, self.b])
+        return ends.min(axis=0) - self.radius, ends.max(axis=0) + self.radius
+
+    def transformed(self, scale, offset):
+        return replace(
+            self,
+            a=scale * np.asarray(self.a) + offset,
+            b=scale * np.asarray(self.b) + offset,
+            radius=scale * self.radius,
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Cylinder(_Segment):
+    """A capped cylinder between two points."""
 
     def sdf(self, p: Array) -> Array:
         a, b = _f32(self.a), _f32(self.b)
@@ -200,18 +217,6 @@ class Cylinder(Primitive):
         )
         return (np.sign(d) * np.sqrt(np.abs(d)) / baba).astype(np.float32)
 
-    def aabb(self):
-        ends = np.stack([self.a, self.b])
-        return ends.min(axis=0) - self.radius, ends.max(axis=0) + self.radius
-
-    def transformed(self, scale, offset):
-        return replace(
-            self,
-            a=scale * np.asarray(self.a) + offset,
-            b=scale * np.asarray(self.b) + offset,
-            radius=scale * self.radius,
-        )
-
     def key(self):
         return _key("cyl", self.part, self.a, self.b, self.radius)
 
@@ -224,13 +229,8 @@ class Cylinder(Primitive):
 
 
 @dataclass(frozen=True, eq=False)
-class Capsule(Primitive):
+class Capsule(_Segment):
     """A segment swept by a sphere; a == b gives a sphere."""
-
-    a: Array
-    b: Array
-    radius: float
-    part: str
 
     def sdf(self, p: Array) -> Array:
         a, b = _f32(self.a), _f32(self.b)
@@ -239,18 +239,6 @@ class Capsule(Primitive):
         denom = np.float32(max(float(ba @ ba), 1e-12))
         h = np.clip((pa @ ba) / denom, 0.0, 1.0)
         return (_length(pa - h[:, None] * ba) - np.float32(self.radius)).astype(np.float32)
-
-    def aabb(self):
-        ends = np.stack([self.a, self.b])
-        return ends.min(axis=0) - self.radius, ends.max(axis=0) + self.radius
-
-    def transformed(self, scale, offset):
-        return replace(
-            self,
-            a=scale * np.asarray(self.a) + offset,
-            b=scale * np.asarray(self.b) + offset,
-            radius=scale * self.radius,
-        )
 
     def key(self):
         return _key("cap", self.part, self.a, self.b, self.radius)
