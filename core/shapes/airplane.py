@@ -10,13 +10,14 @@ from typing import Mapping
 
 import numpy as np
 
-from core.shapes.captions import Description, compose
+from core.shapes.caption_templates import Description, compose
 from core.shapes.parts import uniform
 from core.shapes.primitives import Box, Capsule, Cylinder, RoundCone, rotation
 from core.shapes.world import Generator, register
 
 ATTRIBUTES = ("engines", "propeller", "t_tail", "swept_wings", "winglets", "twin_tail", "high_wing")
 PROP_BLADES = 3
+TIP_THICKNESS = 0.7  # outer wing panel thickness / root panel thickness
 
 
 def sample_params(rng: np.random.Generator) -> dict:
@@ -66,9 +67,12 @@ def _wings(p, a) -> list:
     # two boxes per side give a tapered planform: a root panel and a narrower outer panel
     for side in (1, -1):
         root, rot = _wing_frame(p, a, side)
-        for (a0, a1), chord in (((0.0, 0.55), p["chord"]), ((0.5, 1.0), p["chord"] * p["taper"])):
+        # the outer panel is thinner too, as real wings are, so the two never share a face
+        panels = (((0.0, 0.55), p["chord"], 1.0), ((0.5, 1.0), p["chord"] * p["taper"], TIP_THICKNESS))
+        for (a0, a1), chord, thick in panels:
             center = root + rot @ np.array([side * (a0 + a1) / 2 * half, 0.0, 0.0])
-            prims.append(Box(center, np.array([(a1 - a0) / 2 * half, p["wing_t"] / 2, chord / 2]), "wing", rot, 0.3 * p["wing_t"]))
+            t = thick * p["wing_t"]
+            prims.append(Box(center, np.array([(a1 - a0) / 2 * half, t / 2, chord / 2]), "wing", rot, 0.3 * t))
     return prims
 
 

@@ -11,13 +11,16 @@ from typing import Mapping
 
 import numpy as np
 
-from core.shapes.captions import Description, compose
+from core.shapes.caption_templates import Description, compose
 from core.shapes.parts import uniform
 from core.shapes.primitives import Box, Cylinder, rotation
 from core.shapes.world import Generator, register
 
 ATTRIBUTES = ("spoiler", "roof_rack", "pickup_bed", "open_top", "tall_body", "spare_wheel", "long_hood")
 RACK_BARS = 3
+HOOD_DROP = 0.03  # hood top below the body's (m)
+SPARE_SCALE = 0.8  # spare wheel radius / road wheel radius
+SPARE_OFFSET = 0.42  # spare wheel centre ahead of the hood's start (m); clears the windscreen
 
 
 def sample_params(rng: np.random.Generator) -> dict:
@@ -60,7 +63,8 @@ def build(p: Mapping, a: Mapping[str, bool]) -> list:
     hood_start = z_hood - 0.3
     prims = [
         Box(np.array([0, yc, (z_rear + z_hood) / 2]), np.array([W / 2, bh / 2, (z_hood - z_rear) / 2]), "body", rounding=rnd),
-        Box(np.array([0, yc, (hood_start + z_front) / 2]), np.array([W / 2, bh / 2, (z_front - hood_start) / 2]), "hood", rounding=rnd),
+        # the hood sits a little lower and narrower than the body: a designer draws that line
+        Box(np.array([0, yc - HOOD_DROP / 2, (hood_start + z_front) / 2]), np.array([W / 2 - HOOD_DROP, (bh - HOOD_DROP) / 2, (z_front - hood_start) / 2]), "hood", rounding=rnd),
     ]
     # cabin: a roof block whose front is raked like a windscreen
     y_top = y0 + bh
@@ -106,8 +110,11 @@ def build(p: Mapping, a: Mapping[str, bool]) -> list:
             x = sx * (W / 2 - wheel_w / 2 + 0.06)
             prims.append(Cylinder(np.array([x - wheel_w / 2, wheel_r, z]), np.array([x + wheel_w / 2, wheel_r, z]), wheel_r, part))
     if a["spare_wheel"]:
-        c = np.array([0, yc + 0.05, z_rear - wheel_w / 2 + 0.05])
-        prims.append(Cylinder(c - [0, 0, wheel_w / 2], c + [0, 0, wheel_w / 2], 0.9 * wheel_r, "spare_wheel"))
+        # carried flat on the hood, Land Rover style: a wheel on the back would be hidden
+        # from the canonical front three-quarter view, and sketches must show every part
+        r = SPARE_SCALE * wheel_r
+        c = np.array([0, y_top + wheel_w / 4, z_hood + SPARE_OFFSET])
+        prims.append(Cylinder(c - [0, wheel_w / 4, 0], c + [0, wheel_w / 4, 0], r, "spare_wheel"))
     return prims
 
 
@@ -133,7 +140,7 @@ _HAS = {
     "pickup_bed": ["a pickup bed", "an open cargo bed", "a truck bed"],
     "open_top": ["an open top", "no roof", "a convertible top down"],
     "tall_body": ["a tall body", "high ground clearance", "a raised body"],
-    "spare_wheel": ["a spare wheel on the back", "a rear-mounted spare tire", "a spare tire"],
+    "spare_wheel": ["a spare wheel on the hood", "a spare tire on the bonnet", "a spare tire"],
     "long_hood": ["a long hood", "a long bonnet", "an extended front"],
 }
 _LACKS = {

@@ -9,7 +9,7 @@ from typing import Mapping
 
 import numpy as np
 
-from core.shapes.captions import Description, compose
+from core.shapes.caption_templates import Description, compose
 from core.shapes.parts import LEG_STYLES, arc_chain, bar, choice, leg, stretchers, uniform
 from core.shapes.primitives import Box, Capsule, Cylinder, Slab, rotation
 from core.shapes.world import Generator, register

@@ -23,7 +23,11 @@ Array = np.ndarray
 CYLINDER_SECTIONS = 24
 CAPSULE_COUNT = (10, 16)
 MESH_VOXELS_MAX = 40  # marching-cubes resolution cap for primitives meshed from their SDF
-MESH_VOXELS_MIN = 6
+MESH_VOXELS_MIN = 3
+MESH_POINTS_MAX = 40000
+# Roundings below this (unit-cube units, under half a pixel in a 256 px sketch) are not meshed: the
+# render mesh is a plain box, the SDF keeps the rounding
+RENDER_ROUNDING_MIN = 0.002
 
 
 def _f32(x) -> Array:
@@ -115,7 +119,7 @@ class Box(Primitive):
         return _key("box", self.part, self.center, self.half, self.rot, self.rounding)
 
     def mesh(self):
-        if self.rounding > 0.2 * float(np.min(self.half)):
+        if self.rounding > RENDER_ROUNDING_MIN:
             return _sdf_mesh(self)
         m = trimesh.creation.box(extents=2 * np.asarray(self.half))
         tf = np.eye(4)
@@ -346,7 +350,10 @@ def _sdf_mesh(prim: Primitive) -> trimesh.Trimesh:
 
     lo, hi = prim.aabb()
     extent = np.asarray(hi) - np.asarray(lo)
-    voxel = max(float(extent.min()) / MESH_VOXELS_MIN, float(extent.max()) / MESH_VOXELS_MAX)
+    # at least MESH_VOXELS_MIN across the thinnest side (thin plates stay smooth), at
+    # least MESH_VOXELS_MAX along the longest, within a budget of grid points
+    voxel = min(float(extent.min()) / MESH_VOXELS_MIN, float(extent.max()) / MESH_VOXELS_MAX)
+    voxel = max(voxel, float(np.prod(extent) / MESH_POINTS_MAX) ** (1 / 3))
     pad = 1.5 * voxel
     lo, hi = np.asarray(lo) - pad, np.asarray(hi) + pad
     counts = np.maximum(np.ceil((hi - lo) / voxel).astype(int) + 1, 3)

@@ -11,7 +11,7 @@ from typing import Mapping
 
 import numpy as np
 
-from core.shapes.captions import Description, compose
+from core.shapes.caption_templates import Description, compose
 from core.shapes.parts import LEG_STYLES, choice, leg, stretchers, uniform
 from core.shapes.primitives import Box, Capsule, Cylinder, Slab
 from core.shapes.world import Generator, register
@@ -19,6 +19,8 @@ from core.shapes.world import Generator, register
 ATTRIBUTES = ("drawer", "shelf", "stretchers", "round_top", "pedestal", "middle_legs", "tall")
 PEDESTAL_FEET = 4
 LEG_CLEARANCE = 0.015  # gap between a leg and the edge of a round top
+DRAWER_PROUD = 0.01  # how far a drawer front stands out of the apron
+DRAWER_SETBACK = 0.015  # drawer front behind the top's edge
 
 
 def sample_params(rng: np.random.Generator) -> dict:
@@ -58,6 +60,16 @@ def _leg_xz(p: Mapping) -> tuple[float, float]:
     # a corner leg at (w/2 - e, d/2 - e) must lie inside the stadium's corner circle
     e = max(e, r - (r - t - LEG_CLEARANCE) / np.sqrt(2))
     return w / 2 - e, d / 2 - e
+
+
+def _stadium_edge(p: Mapping, x: float) -> float:
+    """z of the front edge of the round (stadium) top at |x|; the rectangle's is d/2."""
+    w, d = p["top_w"], p["top_d"]
+    r = min(w, d) / 2
+    cx, cz = w / 2 - r, d / 2 - r  # centre of the corner circle
+    if abs(x) <= cx:
+        return d / 2
+    return cz + float(np.sqrt(max(r * r - (abs(x) - cx) ** 2, 0.0)))
 
 
 def _legs(p: Mapping, h: float) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -121,7 +133,9 @@ def build(p: Mapping, a: Mapping[str, bool]) -> list:
         dh = p["drawer_h"]
         x0, x1 = 0.1 * x, 0.1 * x + p["drawer_w"] * 0.9 * x
         y = h - tt - dh / 2
-        front = z + 0.4 * p["leg_t"]
+        # as far forward as both tops allow (so the top's overhang does not hide it), and
+        # proud of the apron, whose front face is at z + 0.6 leg_t
+        front = max(z + 0.6 * p["leg_t"] + DRAWER_PROUD, _stadium_edge(p, x1) - DRAWER_SETBACK)
         depth = 0.8 * z
         prims.append(Box(np.array([(x0 + x1) / 2, y, front - depth]), np.array([(x1 - x0) / 2, dh / 2, depth]), "drawer"))
         hy = y

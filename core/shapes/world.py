@@ -20,7 +20,7 @@ import trimesh
 from core.errors import ShapeError
 from core.shapes.primitives import Primitive
 
-GENERATOR_VERSION = "1.0.0"
+GENERATOR_VERSION = "1.1.0"  # 1.1: visible drawers, spare wheel on the hood
 CATEGORIES = ("chair", "table", "airplane", "car")
 FIT_EXTENT = 0.9  # the envelope's longest side in the unit cube, leaving a margin
 DEFAULT_TRUNCATION = 0.1  # grid SDFs are exact for |d| < this, clipped beyond it

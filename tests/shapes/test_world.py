@@ -210,3 +210,13 @@ def test_captions_are_varied_true_and_deterministic(category):
             text = " ".join(captions(s, 6))
             if "armrest" in text.replace("no armrests", ""):
                 assert s.has("armrests")
+
+
+def test_captions_stays_the_function_after_every_module_is_imported():
+    import importlib
+
+    import core.shapes
+
+    for name in ("chair", "table", "airplane", "car", "caption_templates", "dataset", "mesh"):
+        importlib.import_module(f"core.shapes.{name}")
+    assert callable(core.shapes.captions) and core.shapes.captions(generate("car", 0), 2)

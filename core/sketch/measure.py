@@ -1,0 +1,48 @@
+"""Measurements on sketches (ink fraction, stroke width) for tests, checks and the app's pen.
+
+The app checks a user's canvas against the renderer's look with the same functions the
+tests use, so "strokes are 2 px wide" means one thing everywhere.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from core.sketch.style import DEFAULT_STYLE, SketchStyle
+
+
+def ink_mask(sketch: np.ndarray, style: SketchStyle = DEFAULT_STYLE) -> np.ndarray:
+    """Boolean mask of the strokes: pixels nearer the ink value than the paper value."""
+    img = np.asarray(sketch)
+    if img.ndim == 3:
+        img = img.mean(axis=2)
+    mid = (float(style.ink) + float(style.paper)) / 2.0
+    return img < mid if style.ink < style.paper else img > mid
+
+
+def ink_fraction(sketch: np.ndarray, style: SketchStyle = DEFAULT_STYLE) -> float:
+    """Share of the image covered by strokes."""
+    return float(ink_mask(sketch, style).mean())
+
+
+def centre_line_length(skeleton: np.ndarray) -> float:
+    """Length in pixels of one-pixel-wide curves: unit steps, plus sqrt(2) for bare diagonals."""
+    s = skeleton.astype(bool)
+    right = s[:, :-1] & s[:, 1:]
+    down = s[:-1, :] & s[1:, :]
+    a, b, c, d = s[:-1, :-1], s[:-1, 1:], s[1:, :-1], s[1:, 1:]
+    diag = (a & d & ~b & ~c).sum() + (b & c & ~a & ~d).sum()
+    return float(right.sum() + down.sum() + math.sqrt(2.0) * diag)
+
+
+def stroke_width(sketch: np.ndarray, style: SketchStyle = DEFAULT_STYLE) -> float:
+    """Mean stroke width in pixels: ink area over centre-line length (0 for a blank sketch)."""
+    ink = ink_mask(sketch, style)
+    if not ink.any():
+        return 0.0
+    skeleton = cv2.ximgproc.thinning(ink.astype(np.uint8) * 255) > 0
+    length = centre_line_length(skeleton)
+    return float(ink.sum()) / max(length, 1.0)
