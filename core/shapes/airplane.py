@@ -145,10 +145,13 @@ _HAS = {
     "high_wing": ["high wings", "wings on top of the fuselage", "a high-mounted wing"],
 }
 _LACKS = {
-    "engines": ["no engines under the wings"],
-    "swept_wings": ["straight wings", "unswept wings"],
-    "high_wing": ["low wings", "wings under the fuselage"],
-    "propeller": ["no propeller"],
+    "engines": ["no engines under the wings", "without engines", "no engine pods"],
+    "propeller": ["no propeller", "without a propeller"],
+    "t_tail": ["a conventional tail", "without a T-tail", "the stabiliser low on the tail"],
+    "swept_wings": ["straight wings", "unswept wings", "without swept wings"],
+    "winglets": ["no winglets", "without winglets", "flat wing tips"],
+    "twin_tail": ["a single tail fin", "without a twin tail", "one vertical stabiliser"],
+    "high_wing": ["low wings", "wings under the fuselage", "without high wings"],
 }
 
 
@@ -165,7 +168,7 @@ def captions(shape, rng: np.random.Generator, n: int) -> list[str]:
     if p["fus_r"] > 0.058:
         adjectives.append(["wide-bodied", "stout"])
     has = [_HAS[k] for k in ATTRIBUTES if a[k]]
-    lacks = [_LACKS[k] for k in _LACKS if not a[k]]
+    lacks = [_LACKS[k] for k in ATTRIBUTES if not a[k]]
     return compose(Description(nouns, adjectives, has, lacks), rng, n)
 
 

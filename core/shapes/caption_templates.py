@@ -28,6 +28,7 @@ TEMPLATES = (
     "an image of a {noun} with {parts}",
 )
 _ARTICLE = re.compile(r"\b([aA]) ([aeiou])")
+_WITHOUT = re.compile(r"^without (an? )?")
 MAX_PARTS_PER_CAPTION = 3
 NEGATIVE_RATE = 0.3  # how often a caption also says which part the shape lacks
 
@@ -70,6 +71,9 @@ def compose(desc: Description, rng: np.random.Generator, n: int) -> list[str]:
             syn = desc.lacks[int(rng.integers(len(desc.lacks)))]
             parts.append(syn[int(rng.integers(len(syn)))])
         template = TEMPLATES[int(rng.integers(len(TEMPLATES)))]
+        if not template.startswith(("a {adj} {noun} with", "{adj} {noun} with", "a {noun} with", "{noun} with", "this is")):
+            # "the chair has ... without arms" does not parse: say "no arms" there
+            parts = [_WITHOUT.sub("no ", part) for part in parts]
         if "{adj}" in template and not adj:
             template = template.replace("{adj} ", "").replace(", {adj},", "")
         if "{parts}" in template and not parts:

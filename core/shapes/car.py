@@ -144,10 +144,13 @@ _HAS = {
     "long_hood": ["a long hood", "a long bonnet", "an extended front"],
 }
 _LACKS = {
-    "spoiler": ["no spoiler"],
-    "roof_rack": ["no roof rack"],
-    "long_hood": ["a short hood", "a short front"],
-    "tall_body": ["a low body"],
+    "spoiler": ["no spoiler", "without a spoiler"],
+    "roof_rack": ["no roof rack", "without a roof rack", "a bare roof"],
+    "pickup_bed": ["no pickup bed", "without a truck bed", "a closed rear"],
+    "open_top": ["a closed roof", "a hard top", "without an open top"],
+    "tall_body": ["a low body", "low ground clearance", "without a raised body"],
+    "spare_wheel": ["no spare wheel", "without a spare tire"],
+    "long_hood": ["a short hood", "a short front", "without a long hood"],
 }
 
 
@@ -170,7 +173,7 @@ def captions(shape, rng: np.random.Generator, n: int) -> list[str]:
     if p["length"] < 4.0:
         adjectives.append(["compact", "small"])
     has = [_HAS[k] for k in ATTRIBUTES if a[k]]
-    lacks = [_LACKS[k] for k in _LACKS if not a[k]]
+    lacks = [_LACKS[k] for k in ATTRIBUTES if not a[k]]
     return compose(Description(nouns, adjectives, has, lacks), rng, n)
 
 

@@ -217,10 +217,14 @@ _HAS = {
     "rockers": ["rockers", "curved runners", "rocking legs"],
 }
 _LACKS = {
-    "armrests": ["no armrests", "without arms"],
-    "cushion": ["no cushion", "a hard seat"],
-    "swivel_base": ["four legs"],
-    "tall_back": ["a low back", "a short backrest"],
+    "armrests": ["no armrests", "without armrests", "without arms"],
+    "stretchers": ["no stretchers", "without stretchers", "no rungs between the legs"],
+    "back_spindles": ["a solid back", "without spindles", "no slats in the back"],
+    "back_hole": ["a back without a hole", "no opening in the backrest", "without a hole in the back"],
+    "swivel_base": ["four legs", "without a swivel base", "no wheels"],
+    "cushion": ["no cushion", "without a cushion", "a hard seat"],
+    "tall_back": ["a low back", "a short backrest", "without a tall back"],
+    "rockers": ["no rockers", "without rockers", "legs standing on the floor"],
 }
 
 
@@ -245,7 +249,7 @@ def captions(shape, rng: np.random.Generator, n: int) -> list[str]:
     has = [_HAS[k] for k in ATTRIBUTES if a[k]]
     if not a["swivel_base"]:
         has.append({"square": ["square legs", "four square legs"], "round": ["round legs", "four thin legs"], "tapered": ["tapered legs", "slender tapered legs"]}[p["leg_style"]])
-    lacks = [_LACKS[k] for k in _LACKS if not a[k]]
+    lacks = [_LACKS[k] for k in ATTRIBUTES if not a[k]]
     return compose(Description(nouns, adjectives, has, lacks), rng, n)
 
 

@@ -168,10 +168,13 @@ _HAS = {
     "middle_legs": ["six legs", "extra legs in the middle", "middle legs"],
 }
 _LACKS = {
-    "drawer": ["no drawer", "without drawers"],
-    "shelf": ["no shelf"],
-    "round_top": ["a rectangular top", "a square-cornered top"],
-    "pedestal": ["four legs"],
+    "drawer": ["no drawer", "without a drawer", "without drawers"],
+    "shelf": ["no shelf", "without a shelf", "nothing under the top"],
+    "stretchers": ["no stretchers", "without stretchers", "no cross bars"],
+    "round_top": ["a rectangular top", "a square-cornered top", "without a round top"],
+    "pedestal": ["four legs", "without a pedestal", "no central column"],
+    "middle_legs": ["only four legs", "without middle legs", "no extra legs"],
+    "tall": ["a low height", "normal height", "without tall legs"],
 }
 
 
@@ -198,7 +201,7 @@ def captions(shape, rng: np.random.Generator, n: int) -> list[str]:
     has = [_HAS[k] for k in ATTRIBUTES if k in _HAS and a[k]]
     if not a["pedestal"]:
         has.append({"square": ["square legs"], "round": ["round legs", "thin round legs"], "tapered": ["tapered legs"]}[p["leg_style"]])
-    lacks = [_LACKS[k] for k in _LACKS if not a[k]]
+    lacks = [_LACKS[k] for k in ATTRIBUTES if not a[k]]
     return compose(Description(nouns, adjectives, has, lacks), rng, n)
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 import pytest
 import trimesh
@@ -208,15 +210,30 @@ def test_captions_are_varied_true_and_deterministic(category):
         for seed in range(20):
             s = generate("chair", seed)
             text = " ".join(captions(s, 6))
-            if "armrest" in text.replace("no armrests", ""):
-                assert s.has("armrests")
+            for negation in ("no armrests", "without armrests", "without arms"):
+                text = text.replace(negation, "")
+            if "armrest" in text or " arms" in text:
+                assert s.has("armrests"), text
 
 
 def test_captions_stays_the_function_after_every_module_is_imported():
-    import importlib
-
     import core.shapes
 
     for name in ("chair", "table", "airplane", "car", "caption_templates", "dataset", "mesh"):
         importlib.import_module(f"core.shapes.{name}")
     assert callable(core.shapes.captions) and core.shapes.captions(generate("car", 0), 2)
+
+
+@pytest.mark.parametrize("category", CATEGORIES)
+def test_captions_say_what_a_shape_lacks_for_every_attribute(category):
+    """Zero-shot part presence compares 'with X' and 'without X': both must be taught."""
+    gen = generator(category)
+    said = {a: 0 for a in gen.attributes}
+    module = importlib.import_module(f"core.shapes.{category}")
+    for seed in range(150):
+        shape = generate(category, seed)
+        text = " | ".join(captions(shape, 6))
+        for a in gen.attributes:
+            if not shape.attributes[a] and any(neg in text for neg in module._LACKS[a]):
+                said[a] += 1
+    assert all(v > 0 for v in said.values()), said
