@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Mapping
 
 import numpy as np
 import trimesh
@@ -308,22 +308,18 @@ def primitive_mesh(shape: Shape) -> trimesh.Trimesh:
     renders and sketches are exact and cheap. Use :func:`core.shapes.mesh.shape_mesh` for a
     watertight mesh to export.
     """
-    return _primitive_mesh_cached(shape.key())
-
-
-_MESH_CACHE: dict[str, trimesh.Trimesh] = {}
-_MESH_CACHE_SIZE = 256
-
-
-def _primitive_mesh_cached(key: str) -> trimesh.Trimesh:
+    key = shape.key()
     mesh = _MESH_CACHE.get(key)
     if mesh is None:
-        shape = Shape.from_json(json.loads(key))
         mesh = trimesh.util.concatenate([p.mesh() for p in shape.primitives])
         if len(_MESH_CACHE) >= _MESH_CACHE_SIZE:
             _MESH_CACHE.pop(next(iter(_MESH_CACHE)))
         _MESH_CACHE[key] = mesh
     return mesh.copy()
+
+
+_MESH_CACHE: dict[str, trimesh.Trimesh] = {}
+_MESH_CACHE_SIZE = 256
 
 
 def changed_primitives(a: Shape, b: Shape) -> list[Primitive]:
@@ -353,16 +349,3 @@ def captions(shape: Shape, n: int = 6) -> list[str]:
     """Several natural-language descriptions of the shape, deterministic by its seed."""
     rng = np.random.default_rng([CATEGORIES.index(shape.category), int(shape.seed), 7])
     return generator(shape.category).captions(shape, rng, n)
-
-
-def parts_of(shape: Shape) -> set[str]:
-    return {p.part for p in shape.primitives}
-
-
-def all_part_labels(category: str) -> frozenset[str]:
-    gen = generator(category)
-    return frozenset().union(*gen.parts.values())
-
-
-def attribute_names(categories: Sequence[str] = CATEGORIES) -> dict[str, tuple[str, ...]]:
-    return {c: attributes(c) for c in categories}

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import json
-from dataclasses import replace
 
 import numpy as np
 import pytest
 import torch
 
 from core.bundle import BundleError, load_bundle
-from core.shape_space import SHAPE_SPACE_DIR, MeshingConfig, ShapeSpace, ShapeSpaceConfig, decode_grid, export_bundle, load_shape_space
+from core.shape_space import SHAPE_SPACE_DIR, ShapeSpace, ShapeSpaceConfig, decode_grid, export_bundle, load_shape_space
 from core.shape_space.data import PointSampling, make_samples
 from core.shape_space.metrics import iou
 from core.shape_space.train import TrainConfig, train
