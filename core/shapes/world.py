@@ -319,7 +319,7 @@ def primitive_mesh(shape: Shape) -> trimesh.Trimesh:
 
 
 _MESH_CACHE: dict[str, trimesh.Trimesh] = {}
-_MESH_CACHE_SIZE = 256
+_MESH_CACHE_SIZE = 32  # render meshes are up to a few MB each
 
 
 def changed_primitives(a: Shape, b: Shape) -> list[Primitive]:
