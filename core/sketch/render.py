@@ -28,7 +28,7 @@ import numpy as np
 from core.sketch.errors import EmptySketchWarning, SketchWarning
 from core.sketch.lines import sketch_from_raster
 from core.sketch.memory import keep_freed_memory
-from core.sketch.raster import ShadingNormals, prepare_mesh, rasterize, signed_volume, vertex_normals
+from core.sketch.raster import Raster, ShadingNormals, prepare_mesh, rasterize, signed_volume, vertex_normals
 from core.sketch.style import DEFAULT_STYLE, ShadedStyle, SketchStyle
 from core.sketch.views import View, canonical_view
 
@@ -196,6 +196,17 @@ def _check_size(size: int) -> int:
     return int(size)
 
 
+def _rasterize_input(obj, view, size, supersample, category, normalize, style, what: str) -> Raster | None:
+    """Mesh the input, pick its view and rasterise it; None (with a warning) when there is
+    nothing to draw. Shared by :func:`render_sketch` and :func:`render_shaded`."""
+    mesh = as_mesh(obj, style, normalize)
+    view = _resolve(view, category, mesh)
+    if mesh.problem:
+        warnings.warn(f"{mesh.problem}; returning a blank {what}", EmptySketchWarning, stacklevel=3)
+        return None
+    return rasterize(mesh.vertices, mesh.faces, view, size * supersample, mesh.normals, mesh.closed)
+
+
 def render_sketch(
     obj: Any,
     view: View | None = None,
@@ -228,12 +239,9 @@ def render_sketch(
         raise TypeError(f"style must be a SketchStyle, got {type(style).__name__}")
     size = _check_size(size)
     keep_freed_memory()
-    mesh = as_mesh(obj, style, normalize)
-    view = _resolve(view, category, mesh)
-    if mesh.problem:
-        warnings.warn(f"{mesh.problem}; returning a blank sketch", EmptySketchWarning, stacklevel=2)
+    raster = _rasterize_input(obj, view, size, style.supersample, category, normalize, style, "sketch")
+    if raster is None:
         return _blank(size, style)
-    raster = rasterize(mesh.vertices, mesh.faces, view, size * style.supersample, mesh.normals, mesh.closed)
     if not raster.mask.any():
         warnings.warn("the shape is entirely out of view; returning a blank sketch", EmptySketchWarning, stacklevel=2)
         return _blank(size, style)
@@ -256,13 +264,10 @@ def render_shaded(
     """
     shading = shading or ShadedStyle()
     size = _check_size(size)
-    mesh = as_mesh(obj, DEFAULT_STYLE, normalize)
-    view = _resolve(view, category, mesh)
     background = np.array(shading.background, np.float32)
-    if mesh.problem:
-        warnings.warn(f"{mesh.problem}; returning a blank picture", EmptySketchWarning, stacklevel=2)
+    raster = _rasterize_input(obj, view, size, shading.supersample, category, normalize, DEFAULT_STYLE, "picture")
+    if raster is None:
         return np.broadcast_to(background.astype(np.uint8), (size, size, 3)).copy()
-    raster = rasterize(mesh.vertices, mesh.faces, view, size * shading.supersample, mesh.normals, mesh.closed)
     light = np.asarray(shading.light, np.float64)
     light = light / np.linalg.norm(light)
     lambert = np.clip(raster.normal @ light.astype(np.float32), 0.0, 1.0)
