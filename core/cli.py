@@ -49,7 +49,22 @@ def _parser() -> argparse.ArgumentParser:
     ss.add_argument("--eval-shapes", type=int, default=None, help="held-out shapes to evaluate on (default 200)")
     ss.add_argument("--threads", type=int, default=None, help="torch CPU threads")
     ss.set_defaults(func=_cmd_build_shape_space)
+    vl = what.add_parser("vl", help="train, evaluate and export the embedded vision-language model (all categories)")
+    vl.add_argument("--steps", type=int, default=None, help="training steps (default: the shipped schedule)")
+    vl.add_argument("--out", type=Path, default=None, help="bundle folder (default resources/vl/embedded)")
+    vl.add_argument("--workdir", type=Path, default=None, help="checkpoints (resumes from here)")
+    vl.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    vl.set_defaults(func=_cmd_build_vl)
     return parser
+
+
+def _cmd_build_vl(args: argparse.Namespace) -> int:
+    from core.vl.build import build_vl
+
+    manifest = build_vl(steps=args.steps, out=args.out, workdir=args.workdir, threads=args.threads)
+    metrics = {k: v for k, v in manifest["metrics"].items() if k != "per_attribute"}
+    print(json.dumps(metrics, indent=2))
+    return 0
 
 
 def _cmd_build_shape_space(args: argparse.Namespace) -> int:

@@ -15,3 +15,7 @@ class MeshLoadError(ClipXploreError, ValueError):
 
 class DatasetError(ClipXploreError, ValueError):
     """A dataset request that cannot be met (too few shapes for the attribute balance...)."""
+
+
+class VLError(ClipXploreError, ValueError):
+    """A vision-language request that cannot be met (bad sketch or text, missing weights)."""

@@ -9,18 +9,16 @@ stopped. CPU by default, CUDA when present.
 
 from __future__ import annotations
 
-import json
-import math
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import torch
 import torch.nn.functional as F
-from safetensors.torch import load_file, save_file
 
+from core.checkpoint import cosine_lr, load_checkpoint, save_checkpoint
 from core.shape_space.data import PointSampling, ShapeSamples, make_samples
 from core.shape_space.model import ShapeSpace, ShapeSpaceConfig
 
@@ -62,10 +60,7 @@ def device() -> torch.device:
 
 
 def lr_at(cfg: TrainConfig, step: int) -> float:
-    if step < cfg.warmup:
-        return cfg.lr * (step + 1) / cfg.warmup
-    t = (step - cfg.warmup) / max(cfg.steps - cfg.warmup, 1)
-    return cfg.final_lr + 0.5 * (cfg.lr - cfg.final_lr) * (1 + math.cos(math.pi * min(t, 1.0)))
+    return cosine_lr(step, cfg.steps, cfg.lr, cfg.final_lr, cfg.warmup)
 
 
 def batch_at(cfg: TrainConfig, samples: ShapeSamples, step: int):
@@ -91,39 +86,6 @@ def loss_fn(cfg: TrainConfig, model: ShapeSpace, grids, pts, sdf, step: int):
     reg = z.pow(2).mean()
     total = recon + cfg.sign_weight * sign + cfg.code_l2 * reg
     return total, {"recon": float(recon.detach()), "sign": float(sign.detach())}
-
-
-# --- checkpoints: safetensors for tensors, JSON for the rest; no pickles ---------------
-
-
-def save_checkpoint(path: Path, model: ShapeSpace, opt: torch.optim.Adam, step: int, curve: list, elapsed: float) -> None:
-    path.mkdir(parents=True, exist_ok=True)
-    tensors = {f"model.{k}": v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
-    state = opt.state_dict()
-    for pid, st in state["state"].items():
-        for k, v in st.items():
-            if torch.is_tensor(v):
-                tensors[f"opt.{pid}.{k}"] = v.detach().cpu().contiguous().reshape(v.shape) if v.dim() else v.detach().cpu().reshape(1)
-    tmp = path / "checkpoint.tmp.safetensors"
-    save_file(tensors, str(tmp))
-    tmp.replace(path / "checkpoint.safetensors")
-    (path / "checkpoint.json").write_text(json.dumps({"step": step, "curve": curve, "elapsed": elapsed}))
-
-
-def load_checkpoint(path: Path, model: ShapeSpace, opt: torch.optim.Adam) -> tuple[int, list, float]:
-    if not (path / "checkpoint.safetensors").exists() or not (path / "checkpoint.json").exists():
-        return 0, [], 0.0
-    meta = json.loads((path / "checkpoint.json").read_text())
-    tensors = load_file(str(path / "checkpoint.safetensors"))
-    model.load_state_dict({k[6:]: v for k, v in tensors.items() if k.startswith("model.")})
-    state = opt.state_dict()
-    for name, v in tensors.items():
-        if name.startswith("opt."):
-            _, pid, key = name.split(".", 2)
-            st = state["state"].setdefault(int(pid), {})
-            st[key] = v.reshape(()) if key == "step" else v
-    opt.load_state_dict(state)
-    return int(meta["step"]), list(meta["curve"]), float(meta["elapsed"])
 
 
 def train(
