@@ -39,8 +39,18 @@ def _parser() -> argparse.ArgumentParser:
     ds.add_argument("--captions", type=int, default=6, help="captions per shape")
     ds.set_defaults(func=_cmd_dataset)
 
-    build = sub.add_parser("build", help="train a model the app ships (resumable)")
-    what = build.add_subparsers(dest="model", metavar="MODEL", required=True)
+    build = sub.add_parser(
+        "build", help="build a category's engine bundle, or train one model the app ships (resumable)",
+        description="`clipxplore build --category chair` runs the whole pipeline (dataset, sketches, "
+        "VL codes, shape space if missing, mapper, SVM directions, bundle) and prints its metrics. "
+        "`build shape-space` and `build vl` train one model.",
+    )
+    build.add_argument("--category", dest="bundle_category", metavar="CATEGORY", default=None, help="chair, table, airplane or car")
+    build.add_argument("--vl", default="embedded", help='vision-language model: "embedded" or "openai-clip:PATH"')
+    build.add_argument("--out", dest="bundle_out", metavar="DIR", type=Path, default=None, help="bundle folder (default: resources/bundles/CATEGORY)")
+    build.add_argument("--mapper-steps", metavar="N", type=int, default=None, help="mapper training steps (default: the shipped schedule)")
+    build.set_defaults(func=_cmd_build_bundle)
+    what = build.add_subparsers(dest="model", metavar="MODEL")
     ss = what.add_parser("shape-space", help="train, evaluate and export E_S/D_S of a category")
     ss.add_argument("--category", required=True, help="chair, table, airplane or car")
     ss.add_argument("--steps", type=int, default=None, help="training steps (default: the shipped schedule)")
@@ -55,7 +65,55 @@ def _parser() -> argparse.ArgumentParser:
     vl.add_argument("--workdir", type=Path, default=None, help="checkpoints (resumes from here)")
     vl.add_argument("--threads", type=int, default=None, help="torch CPU threads")
     vl.set_defaults(func=_cmd_build_vl)
+    ex = sub.add_parser(
+        "explore", help="explore from one shape along one direction, headless",
+        description="Start from a shape (seed:N or a mesh file), pick one direction (attribute, text or sketch edit) "
+        "and write the input, result and candidate meshes, sketches and summary.json to --out.",
+    )
+    ex.add_argument("--category", required=True, help="chair, table, airplane or car")
+    ex.add_argument("--shape", required=True, help="seed:123 for a procedural shape, or a mesh file (OBJ/PLY/STL/OFF/GLB)")
+    ex.add_argument("--up", default="y", help="up axis of a mesh file: x, y, z, -x, -y or -z (default y)")
+    group = ex.add_mutually_exclusive_group(required=True)
+    group.add_argument("--attribute", nargs="+", metavar="A", help="attributes to toggle (+A adds, -A removes)")
+    group.add_argument("--text", nargs="+", metavar="T", help="target description, or input and target descriptions")
+    group.add_argument("--sketch", nargs="+", metavar="PNG", help="edited sketch, or input and edited sketches")
+    ex.add_argument("--alpha", type=float, default=None, help="α along the direction (default: the mode's default)")
+    ex.add_argument("--candidates", type=int, default=None, help="write this many candidates along the trajectory")
+    ex.add_argument("--auto-alpha", action="store_true", help="pick α by the paper's sketch similarity (sketch mode)")
+    ex.add_argument("--vl", default="embedded", help='vision-language model: "embedded" or "openai-clip:PATH"')
+    ex.add_argument("--out", required=True, type=Path, help="output folder")
+    ex.add_argument("--json", action="store_true", help="print the summary as JSON")
+    ex.set_defaults(func=_cmd_explore)
     return parser
+
+
+def _cmd_build_bundle(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from core.explore.build import BundleBuildConfig, build_bundle
+
+    if args.bundle_category is None:
+        raise ClipXploreError("say which category to build: clipxplore build --category chair (or build shape-space / build vl)")
+    cfg = BundleBuildConfig()
+    if args.mapper_steps:
+        cfg = replace(cfg, mapper=replace(cfg.mapper, steps=int(args.mapper_steps)))
+    manifest = build_bundle(args.bundle_category, args.vl, out=args.bundle_out, cfg=cfg)
+    print(json.dumps(manifest["metrics"], indent=2))
+    return 0
+
+
+def _cmd_explore(args: argparse.Namespace) -> int:
+    from core.explore.headless import run_explore
+
+    summary = run_explore(
+        args.category, args.shape, args.out, attribute=args.attribute, text=args.text, sketch=args.sketch,
+        alpha=args.alpha, candidates=args.candidates, auto_alpha=args.auto_alpha, vl=args.vl, up=args.up,
+    )
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(f"wrote {len(summary['files'])} files to {args.out} (α = {summary['alpha']:.3f}, {summary['direction']['label']})")
+    return 0
 
 
 def _cmd_build_vl(args: argparse.Namespace) -> int:

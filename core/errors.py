@@ -19,3 +19,11 @@ class DatasetError(ClipXploreError, ValueError):
 
 class VLError(ClipXploreError, ValueError):
     """A vision-language request that cannot be met (bad sketch or text, missing weights)."""
+
+
+class ExploreError(ClipXploreError, ValueError):
+    """An exploration request that cannot be met (unknown attribute, empty edit, zero direction...)."""
+
+
+class ExploreCancelled(ExploreError):
+    """The user cancelled a running start (co-optimization)."""

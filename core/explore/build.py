@@ -1,0 +1,184 @@
+"""``clipxplore build --category C``: the whole pipeline to one engine bundle, resumable.
+
+dataset -> sketches (the VL training set's, cached) -> VL codes c_i = E_I(I_i) -> shape
+codes z_i = E_S(S_i) (shipped shape space; trained first if missing) -> mapper F ->
+SVM attribute directions -> bundle (``resources/bundles/C`` for the embedded backend) ->
+metrics on held-out shapes. Every stage caches its output under
+``$CLIPXPLORE_CACHE/train/bundle-C-<vl hash>``; a rerun continues where it stopped.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from core.bundle import save_bundle
+from core.explore.bundle import KIND, VERSION, bundle_dir, shape_space_files
+from core.mapper.model import CLIP2Shape
+from core.mapper.train import MapperPairs, MapperTrainConfig, train_mapper
+from core.shape_space.metrics import iou
+from core.shape_space.space import SHAPE_SPACE_DIR, ShapeSpaceModel, load_shape_space
+from core.shapes import attributes, sdf_grid
+from core.shapes.dataset import build_dataset, cache_root, compute_grids
+from core.vl import load as load_vl
+from core.vl.base import VLBackend
+from core.vl.data import VLDataConfig, training_set
+
+EVAL_RESOLUTION = 65  # "IoU at 64³", as the shape space reports it
+
+
+@dataclass(frozen=True)
+class BundleBuildConfig:
+    data: VLDataConfig = field(default_factory=VLDataConfig)
+    mapper: MapperTrainConfig = field(default_factory=MapperTrainConfig)
+    svm_per_class: int = 1200  # balanced: this many positive and negative codes (paper: > 1,000 each)
+    svm_c: float = 1.0
+    code_sample: int = 1024  # training codes kept for the confidence figure
+    demo_shapes: int = 24
+    eval_shapes: int = 50
+    seed: int = 0
+
+
+def _stage(path: Path, make):
+    """Load ``path`` (.npy) if cached, else compute and save it."""
+    if path.exists():
+        return np.load(path, allow_pickle=False)
+    arr = make()
+    tmp = path.with_name(path.stem + ".tmp.npy")
+    np.save(tmp, arr, allow_pickle=False)
+    tmp.replace(path)
+    return arr
+
+
+def clip_codes(vl: VLBackend, images: np.ndarray, batch: int = 256) -> np.ndarray:
+    return np.concatenate([vl.encode_images(images[i : i + batch]) for i in range(0, len(images), batch)])
+
+
+def shape_codes(space: ShapeSpaceModel, grids: np.ndarray, batch: int = 64) -> np.ndarray:
+    return np.concatenate([space.encode_grids(np.asarray(grids[i : i + batch], np.float32)) for i in range(0, len(grids), batch)])
+
+
+def svm_directions(codes: np.ndarray, labels: np.ndarray, names: tuple[str, ...], per_class: int, c: float, seed: int):
+    """Per attribute: unit normal of a linear SVM (positive side = has it), class gap, offset, accuracy."""
+    from sklearn.svm import LinearSVC
+
+    normals, gaps, offsets, info = [], [], [], {}
+    rng = np.random.default_rng([seed, 17])
+    for k, name in enumerate(names):
+        pos = np.flatnonzero(labels[:, k] > 0.5)
+        neg = np.flatnonzero(labels[:, k] < 0.5)
+        n = min(per_class, len(pos), len(neg))
+        idx = np.concatenate([rng.choice(pos, n, replace=False), rng.choice(neg, n, replace=False)])
+        y = np.r_[np.ones(n), np.zeros(n)]
+        svm = LinearSVC(C=c, max_iter=20000, random_state=seed).fit(codes[idx], y)
+        w = svm.coef_[0]
+        norm = float(np.linalg.norm(w))
+        unit = (w / norm).astype(np.float32)
+        proj = codes[idx] @ unit
+        gap = float(proj[:n].mean() - proj[n:].mean())
+        normals.append(unit)
+        gaps.append(gap)
+        offsets.append(float(svm.intercept_[0] / norm))
+        info[name] = {"per_class": int(n), "train_accuracy": float(svm.score(codes[idx], y)), "class_gap": gap}
+    return np.stack(normals), np.array(gaps, np.float32), np.array(offsets, np.float32), info
+
+
+def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = None, workdir: Path | None = None,
+                 cfg: BundleBuildConfig = BundleBuildConfig(), progress: bool = True, log=print) -> dict:
+    vl = load_vl(vl_spec)
+    out = Path(out) if out is not None else bundle_dir(category, vl)
+    workdir = Path(workdir) if workdir is not None else cache_root() / "train" / f"bundle-{category}-{vl.content_hash[:12]}-{cfg.data.key()}"
+    workdir.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    if not (SHAPE_SPACE_DIR / category / "manifest.json").exists():
+        from core.shape_space.build import build_shape_space
+
+        log(f"[{category}] no shipped shape space: training one first")
+        build_shape_space(category)
+    space = load_shape_space(category)
+    log(f"[{category}] sketches of the training shapes")
+    ss = training_set(cfg.data, category)
+    log(f"[{category}] vision-language codes of {2 * len(ss)} sketches")
+    c_clean = _stage(workdir / "c_clean.npy", lambda: clip_codes(vl, ss.clean))
+    c_hand = _stage(workdir / "c_hand.npy", lambda: clip_codes(vl, ss.hand))
+    log(f"[{category}] shape codes of {len(ss)} shapes")
+    r = space.config.input_resolution
+    grids = _stage(workdir / f"grids{r}.npy", lambda: compute_grids(ss.shapes, r, workers=2, progress=progress))
+    z = _stage(workdir / "z.npy", lambda: shape_codes(space, grids))
+    pairs = MapperPairs(np.concatenate([c_clean, c_hand]).astype(np.float32), np.concatenate([z, z]).astype(np.float32))
+    mcfg = MapperTrainConfig(**{**cfg.mapper.__dict__, "mapper": type(cfg.mapper.mapper)(**{**cfg.mapper.mapper.__dict__, "in_dim": vl.dim, "out_dim": z.shape[1]})})
+    mapper, curve, seconds = train_mapper(mcfg, pairs, workdir / "mapper", progress=progress, desc=f"mapper {category}")
+    names = attributes(category)
+    labels = ss.attrs[:, : len(names)]
+    normals, gaps, offsets, svm_info = svm_directions(c_clean, labels, names, cfg.svm_per_class, cfg.svm_c, cfg.seed)
+    rng = np.random.default_rng([cfg.seed, 19])
+    sample = c_clean[rng.choice(len(c_clean), min(cfg.code_sample, len(c_clean)), replace=False)]
+    ds = build_dataset(category, cfg.data.dataset_n, seed=cfg.data.dataset_seed)
+    test = ds.shapes("test")
+    metrics = evaluate_bundle(category, vl, space, mapper, test[: cfg.eval_shapes], normals, progress=progress)
+    metrics["svm"] = svm_info
+    tensors = {
+        "mapper": {k: v.half() for k, v in mapper.state_dict().items()},
+        "directions": {"normals": torch.from_numpy(normals), "gaps": torch.from_numpy(gaps), "offsets": torch.from_numpy(offsets)},
+        "codes": {"train_sample": torch.from_numpy(sample).half()},
+    }
+    manifest = {
+        "kind": KIND,
+        "version": VERSION,
+        "category": category,
+        "dims": {"clip": vl.dim, "shape": int(z.shape[1])},
+        "vl": vl.describe(),
+        "shape_space": {"folder": f"shape_space/{category}", "files": shape_space_files(category)},
+        "mapper": {"config": mcfg.mapper.to_json(), "train": {"config": mcfg.to_json(), "seconds": round(seconds, 1), "curve": curve,
+                                                              "pairs": len(pairs.clip_codes)}},
+        "directions": list(names),
+        "demo_shapes": [s.to_json() for s in test[-cfg.demo_shapes:]],
+        "data": {"vl_data_key": cfg.data.key(), "shapes": len(ss), "dataset": {k: ds.manifest[k] for k in ("n", "seed", "records_sha256", "generator_version")}},
+        "metrics": metrics,
+        "build_seconds": round(time.perf_counter() - t_start, 1),
+    }
+    save_bundle(out, tensors, manifest)
+    (workdir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    return manifest
+
+
+def evaluate_bundle(category, vl, space, mapper: CLIP2Shape, shapes, normals=None, progress: bool = False) -> dict:
+    """Co-optimization ablation on held-out shapes: IoU of D_S(E_S(S)), D_S(F(c)), D_S(F(c̃)) with S."""
+    from tqdm import tqdm
+
+    from core.explore.explorer import ExploreConfig, Explorer
+
+    fake_tensors = {
+        "directions": {"normals": torch.zeros(1, vl.dim), "gaps": torch.ones(1)},
+        "codes": {"train_sample": torch.zeros(1, vl.dim)},
+    }
+    ex = Explorer(category, vl, space, mapper, {"directions": ["_"]}, fake_tensors, ExploreConfig())
+    rows = []
+    for s in tqdm(shapes, desc=f"evaluate {category} bundle", disable=not progress):
+        truth = sdf_grid(s, EVAL_RESOLUTION)
+        t0 = time.perf_counter()
+        st = ex.start(s)
+        start_s = time.perf_counter() - t0
+        grid = lambda z: space.decode_grid(z, EVAL_RESOLUTION)
+        rows.append({
+            "encoder": iou(grid(st.shape_code), truth),
+            "mapped": iou(grid(ex.map(st.clip_code)), truth),
+            "co_optimized": iou(grid(ex.map(st.clip_code_opt)), truth),
+            "iterations": st.iterations,
+            "start_s": start_s,
+        })
+    mean = lambda k: float(np.mean([r[k] for r in rows]))
+    return {
+        "eval_shapes": len(rows),
+        "iou_encoder": mean("encoder"),
+        "iou_mapped": mean("mapped"),
+        "iou_co_optimized": mean("co_optimized"),
+        "co_optimized_over_encoder": mean("co_optimized") / max(mean("encoder"), 1e-9),
+        "co_opt_iterations_mean": mean("iterations"),
+        "start_seconds_median": float(np.median([r["start_s"] for r in rows])),
+    }

@@ -1,0 +1,76 @@
+"""Model bundles of the engine: ``resources/bundles/<category>/`` (manifest.json + safetensors).
+
+A bundle holds what couples the two spaces for one category: the mapper F, the attribute
+directions (SVM normals in the vision-language space) with their scales, and a sample of
+training codes (for the confidence figure). It names the vision-language backend it was
+built on (name and content hash) and the shape space (SHA-256 of its files); loading
+refuses a bundle whose backend or shape space differ, and says what to do. Bundles built
+on OpenAI CLIP live in the user's data folder, never beside the embedded ones.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from core.bundle import BundleError, load_bundle, read_manifest
+from core.shape_space.space import SHAPE_SPACE_DIR
+from core.vl.base import VLBackend
+
+KIND = "explorer"
+VERSION = "1.0.0"
+RESOURCES = Path(__file__).resolve().parents[2] / "resources"
+BUNDLES_DIR = RESOURCES / "bundles"
+
+
+def user_data_dir() -> Path:
+    return Path(os.environ.get("CLIPXPLORE_DATA", Path.home() / ".local" / "share" / "clipxplore"))
+
+
+def bundle_dir(category: str, vl: VLBackend) -> Path:
+    """Where the bundle of ``category`` built on ``vl`` lives."""
+    if vl.name == "embedded" and vl.spec == "embedded":
+        return BUNDLES_DIR / category
+    return user_data_dir() / "bundles" / f"{category}-{vl.name}-{vl.content_hash[:12]}"
+
+
+def shape_space_files(category: str, root: Path | None = None) -> dict[str, str]:
+    """{file: SHA-256} of the shipped shape space of ``category`` (what a bundle pins)."""
+    manifest = read_manifest((root or SHAPE_SPACE_DIR) / category)
+    return {name: f["sha256"] for name, f in manifest["files"].items()}
+
+
+def load_explorer_bundle(category: str, vl: VLBackend, folder: Path | None = None,
+                         shape_space_root: Path | None = None) -> tuple[dict, dict]:
+    """The verified manifest and tensors of a bundle, or a :class:`BundleError` that says why not."""
+    folder = Path(folder) if folder is not None else bundle_dir(category, vl)
+    if not (folder / "manifest.json").exists():
+        raise BundleError(
+            f"no {category} model bundle at {folder}: build it with `clipxplore build --category {category}"
+            + ("" if vl.spec == "embedded" else f" --vl {vl.spec}") + "`"
+        )
+    manifest, tensors = load_bundle(folder, KIND)
+    if manifest.get("category") != category:
+        raise BundleError(f"the bundle at {folder} is for {manifest.get('category')!r}, not {category!r}")
+    built = manifest.get("vl", {})
+    if built.get("content_hash") != vl.content_hash or built.get("name") != vl.name:
+        raise BundleError(
+            f"the bundle at {folder} was built on the vision-language model {built.get('name')!r} "
+            f"({str(built.get('content_hash'))[:12]}), not on {vl.name!r} ({vl.content_hash[:12]}): "
+            f"rebuild it with `clipxplore build --category {category} --vl {vl.spec}`"
+        )
+    if int(manifest.get("dims", {}).get("clip", -1)) != vl.dim:
+        raise BundleError(f"the bundle at {folder} expects {manifest.get('dims')} codes, the backend gives {vl.dim}")
+    try:
+        pinned = shape_space_files(category, shape_space_root)
+    except BundleError as exc:
+        raise BundleError(f"the {category} shape space the bundle needs is missing or broken: {exc}") from None
+    if manifest.get("shape_space", {}).get("files") != pinned:
+        raise BundleError(
+            f"the bundle at {folder} was built on another {category} shape space than the installed one: "
+            f"rebuild it with `clipxplore build --category {category}`"
+        )
+    for stem in ("mapper", "directions", "codes"):
+        if stem not in tensors:
+            raise BundleError(f"the bundle at {folder} lacks {stem}.safetensors; rebuild it")
+    return manifest, tensors

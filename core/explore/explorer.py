@@ -1,0 +1,377 @@
+"""The Explorer: start (sketch, encode, co-optimize), directions, trajectory, candidates, auto α.
+
+Units of α. Attribute directions are the SVM's unit normal times that attribute's *class
+gap* (the distance between the mean codes of shapes with and without it, along the
+normal), so α = 1 moves a code by about what separates the two groups; a negative weight
+removes the part. Text directions E_T(T') - E_T(T) are rescaled to the bundle's median
+class gap, so α means the same as in attribute mode. Sketch directions
+E_I(I') - E_I(I) are used as they are: α = 1 moves c̃ by exactly the edit.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import OrderedDict
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+import trimesh
+
+from core.errors import ExploreCancelled, ExploreError, VLError
+from core.explore.bundle import load_explorer_bundle
+from core.mapper.model import CLIP2Shape, MapperConfig
+from core.shape_space.space import ShapeSpaceModel, load_shape_space
+from core.shapes import CATEGORIES, Shape, sdf_grid
+from core.shapes.mesh import MeshSDFConfig, mesh_to_sdf_grid
+from core.sketch import render_sketch
+from core.vl import load as load_vl
+from core.vl.base import VLBackend, check_sketches
+from core.vl.prompts import attribute_prompt_pair, category_prompt, describe_attributes
+
+MODES = ("attribute", "text", "sketch")
+
+
+@dataclass(frozen=True)
+class ExploreConfig:
+    sketch_size: int = 256
+    co_opt_lr: float = 2e-4  # the paper's
+    co_opt_iterations: int = 2000  # the paper's
+    co_opt_patience: int = 100  # stop once the loss has not improved by co_opt_rel_tol in this many steps
+    co_opt_rel_tol: float = 1e-3
+    progress_every: int = 50
+    alpha_ranges: tuple = (("attribute", (-1.5, 1.5)), ("text", (0.0, 2.0)), ("sketch", (0.0, 2.0)))
+    default_alphas: tuple = (("attribute", 1.0), ("text", 1.0), ("sketch", 1.0))
+    category_temperature: float = 0.02
+    cache_size: int = 96
+
+
+@dataclass
+class StartResult:
+    """Everything ``start`` found about the input; the app keeps it for the session."""
+
+    source: object  # the Shape or trimesh.Trimesh given
+    sketch: np.ndarray  # I, (S, S) uint8
+    clip_code: np.ndarray  # c = E_I(I)
+    clip_code_opt: np.ndarray  # c̃
+    shape_code: np.ndarray  # z̄ = E_S(S)
+    loss_curve: list[float]
+    iterations: int
+    seconds: float
+    input_mesh: trimesh.Trimesh
+    reconstruction: trimesh.Trimesh  # D_S(F(c̃)), preview resolution
+    description: str  # T proposed for the text mode
+    present: dict[str, bool]  # attributes: generator labels for Shapes, zero-shot guesses for meshes
+    timings: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Direction:
+    vector: np.ndarray
+    mode: str
+    label: str
+
+    @property
+    def norm(self) -> float:
+        return float(np.linalg.norm(self.vector))
+
+
+@dataclass
+class Candidate:
+    alpha: float
+    mesh: trimesh.Trimesh
+    code: np.ndarray  # c(α)
+
+
+@dataclass
+class AutoAlpha:
+    alpha: float
+    index: int
+    candidates: list[Candidate]
+    similarities: list[float]
+
+
+class Explorer:
+    """One category's engine: the VL backend, mapper F, shape space (E_S, D_S) and directions."""
+
+    def __init__(self, category: str, vl: VLBackend, space: ShapeSpaceModel, mapper: CLIP2Shape,
+                 manifest: dict, tensors: dict, cfg: ExploreConfig = ExploreConfig()):
+        self.category = category
+        self.vl = vl
+        self.space = space
+        self.mapper = mapper.eval()
+        for p in self.mapper.parameters():
+            p.requires_grad_(False)
+        self.manifest = manifest
+        self.cfg = cfg
+        d = tensors["directions"]
+        self.attributes: tuple[str, ...] = tuple(manifest["directions"])
+        self._normals = d["normals"].float().numpy()
+        self._gaps = d["gaps"].float().numpy()
+        self.text_scale = float(np.median(self._gaps))
+        self._train_codes = tensors["codes"]["train_sample"].float().numpy()
+        self._lock = threading.RLock()
+        self._cache: OrderedDict = OrderedDict()
+        self._last_start: StartResult | None = None
+        self._category_codes: np.ndarray | None = None
+
+    # --- facts --------------------------------------------------------------------------
+    def alpha_range(self, mode: str) -> tuple[float, float]:
+        return dict(self.cfg.alpha_ranges)[self._mode(mode)]
+
+    def default_alpha(self, mode: str) -> float:
+        return dict(self.cfg.default_alphas)[self._mode(mode)]
+
+    def _mode(self, mode: str) -> str:
+        if mode not in MODES:
+            raise ExploreError(f"unknown mode {mode!r}: choose one of {', '.join(MODES)}")
+        return mode
+
+    def demo_shapes(self, n: int = 24) -> list[Shape]:
+        return [Shape.from_json(s) for s in self.manifest.get("demo_shapes", [])[:n]]
+
+    def render_sketch(self, mesh) -> np.ndarray:
+        return render_sketch(mesh, size=self.cfg.sketch_size, category=self.category)
+
+    def guess_category(self, sketch: np.ndarray) -> dict[str, float]:
+        """Zero-shot category probabilities of a sketch (softmax over "a chair", "a table"...)."""
+        if self._category_codes is None:
+            self._category_codes = self.vl.encode_texts([category_prompt(c) for c in CATEGORIES])
+        sims = self.vl.encode_images(sketch)[0] @ self._category_codes.T
+        p = np.exp((sims - sims.max()) / self.cfg.category_temperature)
+        p /= p.sum()
+        return {c: float(v) for c, v in zip(CATEGORIES, p)}
+
+    def read_attributes(self, clip_code: np.ndarray) -> dict[str, bool]:
+        """Zero-shot part presence from a sketch code: closer to "with A" than "without A"."""
+        out = {}
+        for a in self.attributes:
+            t = self.vl.encode_texts(list(attribute_prompt_pair(self.category, a)))
+            out[a] = bool(clip_code @ t[0] > clip_code @ t[1])
+        return out
+
+    # --- the mapper and the decoder -------------------------------------------------------
+    def map(self, clip_code: np.ndarray) -> np.ndarray:
+        """z = F(c)."""
+        c = np.asarray(clip_code, np.float32).reshape(1, -1)
+        if not np.all(np.isfinite(c)):
+            raise ExploreError("the code to map has NaN or infinite values")
+        with torch.inference_mode():
+            return self.mapper(torch.from_numpy(c))[0].numpy()
+
+    def decode(self, clip_code: np.ndarray, resolution: str | int = "preview") -> trimesh.Trimesh:
+        """D_S(F(c)) as a mesh, cached by (code, resolution)."""
+        code = np.asarray(clip_code, np.float32)
+        key = (code.tobytes(), str(resolution))
+        with self._lock:
+            if key in self._cache:
+                self._cache.move_to_end(key)
+                return self._cache[key]
+        mesh = self.space.extract_mesh(self.map(code), resolution)
+        with self._lock:
+            self._cache[key] = mesh
+            while len(self._cache) > self.cfg.cache_size:
+                self._cache.popitem(last=False)
+        return mesh
+
+    # --- start ---------------------------------------------------------------------------
+    def _shape_code(self, obj) -> tuple[np.ndarray, trimesh.Trimesh]:
+        r = self.space.config.input_resolution
+        if isinstance(obj, Shape):
+            from core.shapes.mesh import shape_mesh
+
+            return self.space.encode_grids(sdf_grid(obj, r)[None])[0], shape_mesh(obj, 128)
+        if isinstance(obj, trimesh.Trimesh):
+            if len(obj.faces) == 0:
+                raise ExploreError("the mesh has no faces: there is nothing to explore")
+            grid = mesh_to_sdf_grid(obj, MeshSDFConfig(resolution=r))
+            return self.space.encode_grids(grid[None])[0], obj
+        raise ExploreError(f"start() takes a procedural Shape or a trimesh.Trimesh, got {type(obj).__name__}")
+
+    def start(self, obj, progress: Callable[[int, int, float], None] | None = None,
+              cancel: threading.Event | None = None) -> StartResult:
+        """Render I, c = E_I(I), z̄ = E_S(S), then co-optimize c -> c̃ with F frozen."""
+        if isinstance(obj, Shape) and obj.category != self.category:
+            raise ExploreError(f"this is a {obj.category}, but the loaded model explores {self.category}s: switch category first")
+        t0 = time.perf_counter()
+        timings = {}
+        sketch = render_sketch(obj, size=self.cfg.sketch_size, category=self.category)
+        timings["render_s"] = time.perf_counter() - t0
+        try:
+            c = self.vl.encode_images(sketch)[0]
+        except VLError as exc:
+            raise ExploreError(f"the input's sketch cannot be encoded ({exc}): is the mesh empty or outside the view?") from None
+        timings["encode_s"] = time.perf_counter() - t0 - timings["render_s"]
+        z_bar, input_mesh = self._shape_code(obj)
+        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(z_bar))):
+            raise ExploreError("encoding the input gave NaN values: the shape may be degenerate")
+        t1 = time.perf_counter()
+        c_opt, curve = self.co_optimize(c, z_bar, progress, cancel)
+        timings["co_optimize_s"] = time.perf_counter() - t1
+        present = dict(obj.attributes) if isinstance(obj, Shape) else self.read_attributes(c)
+        recon = self.decode(c_opt, "preview")
+        result = StartResult(
+            source=obj, sketch=sketch, clip_code=c, clip_code_opt=c_opt, shape_code=z_bar,
+            loss_curve=curve, iterations=len(curve), seconds=time.perf_counter() - t0,
+            input_mesh=input_mesh, reconstruction=recon,
+            description=describe_attributes(self.category, present), present=present, timings=timings,
+        )
+        self._last_start = result
+        return result
+
+    def co_optimize(self, c: np.ndarray, z_bar: np.ndarray, progress=None, cancel=None) -> tuple[np.ndarray, list[float]]:
+        """c̃ = argmin ||F(c) - z̄||² from c (Adam, F frozen), stopping early once the loss stalls."""
+        cfg = self.cfg
+        code = torch.tensor(np.asarray(c, np.float32)[None], requires_grad=True)
+        target = torch.from_numpy(np.asarray(z_bar, np.float32)[None])
+        opt = torch.optim.Adam([code], lr=cfg.co_opt_lr)
+        curve: list[float] = []
+        best, since = float("inf"), 0
+        best_code = code.detach().clone()
+        with torch.enable_grad():
+            for it in range(cfg.co_opt_iterations):
+                if cancel is not None and cancel.is_set():
+                    raise ExploreCancelled("loading was cancelled")
+                loss = (self.mapper(code) - target).pow(2).sum()
+                value = float(loss.detach())
+                if not np.isfinite(value):
+                    raise ExploreError("co-optimization diverged (NaN loss)")
+                curve.append(value)
+                if value < best * (1 - cfg.co_opt_rel_tol):
+                    best, since = value, 0
+                else:
+                    since += 1
+                if value <= best:
+                    best_code = code.detach().clone()
+                if since >= cfg.co_opt_patience:
+                    break
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                opt.step()
+                if progress is not None and (it + 1) % cfg.progress_every == 0:
+                    progress(it + 1, cfg.co_opt_iterations, value)
+        if progress is not None:
+            progress(len(curve), len(curve), curve[-1])
+        return best_code[0].numpy(), curve
+
+    # --- directions ----------------------------------------------------------------------
+    def attribute_direction(self, weights: dict[str, float] | str) -> Direction:
+        """Σ w_A · gap_A · n_A; a positive weight adds the part, a negative one removes it."""
+        if isinstance(weights, str):
+            weights = {weights: 1.0}
+        if not weights:
+            raise ExploreError("tick at least one attribute")
+        vec = np.zeros(self.vl.dim, np.float32)
+        for a, w in weights.items():
+            if a not in self.attributes:
+                raise ExploreError(f"{self.category}s have no attribute {a!r}: choose one of {', '.join(self.attributes)}")
+            if not np.isfinite(w):
+                raise ExploreError(f"the strength of {a} is not a number")
+            k = self.attributes.index(a)
+            vec += float(w) * self._gaps[k] * self._normals[k]
+        if not np.any(vec):
+            raise ExploreError("the attribute strengths add up to no change: give a non-zero strength")
+        label = " + ".join(f"{'+' if w > 0 else '−'}{a}" + (f"×{abs(w):g}" if abs(w) != 1 else "") for a, w in weights.items() if w)
+        return Direction(vec, "attribute", label)
+
+    def text_direction(self, target: str, source: str | None = None, start: StartResult | None = None) -> Direction:
+        """E_T(T') − E_T(T), rescaled to the bundle's median class gap; T defaults to the start's description."""
+        if source is None:
+            start = start or self._last_start
+            source = start.description if start is not None else category_prompt(self.category)
+        t_src, t_dst = (" ".join(str(x).split()) for x in (source, target))
+        if not t_dst:
+            raise ExploreError("type a target description first, e.g. \"a chair with armrests\"")
+        if t_src.lower() == t_dst.lower():
+            raise ExploreError("the target description is the same as the input description: change one of them")
+        try:
+            codes = self.vl.encode_texts([t_src, t_dst])
+        except VLError as exc:
+            raise ExploreError(str(exc)) from None
+        diff = codes[1] - codes[0]
+        n = float(np.linalg.norm(diff))
+        if n < 1e-6:
+            raise ExploreError("the two descriptions mean the same to the model: make the target say what should change")
+        return Direction((diff / n * self.text_scale).astype(np.float32), "text", f"“{t_src}” → “{t_dst}”")
+
+    def sketch_direction(self, start: StartResult, edited_sketch: np.ndarray) -> Direction:
+        """E_I(I') − E_I(I) for the rendered sketch I and the user's edit I'."""
+        try:
+            check_sketches(edited_sketch)
+            c_edit = self.vl.encode_images(edited_sketch)[0]
+        except VLError as exc:
+            raise ExploreError(f"the edited sketch cannot be used: {exc}") from None
+        diff = (c_edit - start.clip_code).astype(np.float32)
+        if float(np.linalg.norm(diff)) < 1e-6:
+            raise ExploreError("the edited sketch is the same as the rendered one: draw a change first")
+        return Direction(diff, "sketch", "sketch edit")
+
+    @staticmethod
+    def compose(directions: list[Direction], weights: list[float] | None = None) -> Direction:
+        weights = weights or [1.0] * len(directions)
+        vec = sum(w * d.vector for d, w in zip(directions, weights))
+        return Direction(np.asarray(vec, np.float32), directions[0].mode, " + ".join(d.label for d in directions))
+
+    # --- trajectory ------------------------------------------------------------------------
+    def code_at(self, start: StartResult, direction: Direction, alpha: float) -> np.ndarray:
+        if not np.isfinite(alpha):
+            raise ExploreError("α is not a number")
+        return (start.clip_code_opt + float(alpha) * direction.vector).astype(np.float32)
+
+    def mesh_at(self, start: StartResult, direction: Direction, alpha: float, resolution: str | int = "preview") -> trimesh.Trimesh:
+        return self.decode(self.code_at(start, direction, alpha), resolution)
+
+    def candidate_alphas(self, mode: str, n: int) -> np.ndarray:
+        hi = self.alpha_range(mode)[1]
+        return np.linspace(hi / n, hi, n)
+
+    def candidates(self, start: StartResult, direction: Direction, n: int = 8, resolution: str | int = "preview") -> list[Candidate]:
+        """``n`` shapes at uniformly spaced α in (0, α_max] of the direction's mode."""
+        if n < 1:
+            raise ExploreError("ask for at least one candidate")
+        out = []
+        for a in self.candidate_alphas(direction.mode, int(n)):
+            code = self.code_at(start, direction, a)
+            out.append(Candidate(float(a), self.decode(code, resolution), code))
+        return out
+
+    def auto_alpha(self, start: StartResult, direction: Direction, edited_sketch: np.ndarray, n: int = 16) -> AutoAlpha:
+        """The paper's automatic α: the candidate whose sketch E_I is closest to E_I(I')."""
+        try:
+            target = self.vl.encode_images(edited_sketch)[0]
+        except VLError as exc:
+            raise ExploreError(f"the edited sketch cannot be used: {exc}") from None
+        cands = self.candidates(start, direction, n, "preview")
+        sketches = []
+        for cand in cands:
+            if len(cand.mesh.faces) == 0:
+                sketches.append(None)
+                continue
+            sketches.append(self.render_sketch(cand.mesh))
+        valid = [i for i, s in enumerate(sketches) if s is not None and (s < 128).sum() >= 4]
+        sims = [-1.0] * len(cands)
+        if valid:
+            codes = self.vl.encode_images(np.stack([sketches[i] for i in valid]))
+            for i, s in zip(valid, codes @ target):
+                sims[i] = float(s)
+        best = int(np.argmax(sims))
+        return AutoAlpha(cands[best].alpha, best, cands, sims)
+
+    # --- confidence --------------------------------------------------------------------------
+    def code_distance(self, clip_code: np.ndarray) -> float:
+        """Distance of a code to its nearest training code (the bundle's sample)."""
+        d = np.linalg.norm(self._train_codes - np.asarray(clip_code, np.float32)[None], axis=1)
+        return float(d.min())
+
+
+def load_explorer(category: str, vl: str | VLBackend = "embedded", folder=None, cfg: ExploreConfig = ExploreConfig()) -> Explorer:
+    """The Explorer of ``category`` from its verified bundle (``ExploreError``/``BundleError`` if unusable)."""
+    if category not in CATEGORIES:
+        raise ExploreError(f"unknown category {category!r}: choose one of {', '.join(CATEGORIES)}")
+    backend = load_vl(vl) if isinstance(vl, str) else vl
+    manifest, tensors = load_explorer_bundle(category, backend, folder)
+    mapper = CLIP2Shape(MapperConfig(**manifest["mapper"]["config"]))
+    mapper.load_state_dict({k: v.float() for k, v in tensors["mapper"].items()})
+    return Explorer(category, backend, load_shape_space(category), mapper, manifest, tensors, cfg)

@@ -1,0 +1,159 @@
+"""``clipxplore explore``: one exploration from the command line, written to a folder.
+
+Writes the input and result meshes (OBJ and GLB), the sketches used (PNG), candidate
+meshes and ``summary.json`` (α values, timings, co-optimization loss, the direction's
+norm, per-candidate sketch similarity, confidence).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from core.errors import ExploreError
+from core.explore.explorer import Direction, Explorer, StartResult, load_explorer
+from core.shapes import Shape, generate
+from core.shapes.mesh import export_mesh, load_mesh
+
+
+def parse_shape(spec: str, category: str, up: str = "y"):
+    """``seed:123`` (a procedural shape) or a mesh path."""
+    if spec.startswith("seed:"):
+        try:
+            seed = int(spec[5:])
+        except ValueError:
+            raise ExploreError(f"--shape {spec!r}: a seed is a whole number, e.g. seed:123") from None
+        return generate(category, seed)
+    return load_mesh(spec, up=up)
+
+
+def read_sketch(path: str | Path) -> np.ndarray:
+    path = Path(path)
+    if not path.is_file():
+        raise ExploreError(f"no sketch file at {path}")
+    img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    if img is None:
+        raise ExploreError(f"{path.name} is not an image OpenCV can read (PNG or JPEG)")
+    h, w = img.shape
+    if h != w:
+        side = max(h, w)
+        pad = np.full((side, side), 255, np.uint8)
+        pad[(side - h) // 2 : (side - h) // 2 + h, (side - w) // 2 : (side - w) // 2 + w] = img
+        img = pad
+    return cv2.resize(img, (256, 256), interpolation=cv2.INTER_AREA) if img.shape[0] != 256 else img
+
+
+def attribute_weights(ex: Explorer, start: StartResult, names: list[str]) -> dict[str, float]:
+    """``armrests`` toggles (adds when absent, removes when present); ``+armrests``/``-armrests`` force it."""
+    out = {}
+    for n in names:
+        sign = None
+        if n[:1] in "+-":
+            sign, n = (1.0 if n[0] == "+" else -1.0), n[1:]
+        if n not in ex.attributes:
+            raise ExploreError(f"{ex.category}s have no attribute {n!r}: choose one of {', '.join(ex.attributes)}")
+        out[n] = sign if sign is not None else (-1.0 if start.present.get(n) else 1.0)
+    return out
+
+
+def _write_mesh(mesh, folder: Path, stem: str) -> list[str]:
+    names = []
+    for ext in ("obj", "glb"):
+        export_mesh(mesh, folder / f"{stem}.{ext}")
+        names.append(f"{stem}.{ext}")
+    return names
+
+
+def run_explore(category: str, shape: str, out: Path, *, attribute: list[str] | None = None, text: list[str] | None = None,
+                sketch: list[str] | None = None, alpha: float | None = None, candidates: int | None = None,
+                auto_alpha: bool = False, vl: str = "embedded", up: str = "y", resolution: str = "final") -> dict:
+    modes = [m for m, v in (("attribute", attribute), ("text", text), ("sketch", sketch)) if v]
+    if len(modes) != 1:
+        raise ExploreError("give exactly one of --attribute, --text or --sketch")
+    mode = modes[0]
+    if auto_alpha and mode != "sketch":
+        raise ExploreError("--auto-alpha needs --sketch (it compares candidates' sketches with the edited one)")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    ex = load_explorer(category, vl)
+    obj = parse_shape(shape, category, up)
+    timings = {"load_s": time.perf_counter() - t0}
+    start = ex.start(obj)
+    timings["start_s"] = start.seconds
+    files = _write_mesh(start.input_mesh, out, "input") + _write_mesh(ex.decode(start.clip_code_opt, resolution), out, "reconstruction")
+    cv2.imwrite(str(out / "sketch.png"), start.sketch)
+    files.append("sketch.png")
+    edited = None
+    if mode == "attribute":
+        direction = ex.attribute_direction(attribute_weights(ex, start, attribute))
+    elif mode == "text":
+        if len(text) not in (1, 2):
+            raise ExploreError("--text takes the target description, or the input and target descriptions")
+        source, target = (None, text[0]) if len(text) == 1 else (text[0], text[1])
+        direction = ex.text_direction(target, source, start)
+    else:
+        if len(sketch) not in (1, 2):
+            raise ExploreError("--sketch takes the edited sketch, or the input and edited sketches")
+        edited = read_sketch(sketch[-1])
+        base = start
+        if len(sketch) == 2:
+            base = _with_sketch(ex, start, read_sketch(sketch[0]))
+        direction = ex.sketch_direction(base, edited)
+        cv2.imwrite(str(out / "edited.png"), edited)
+        files.append("edited.png")
+    summary: dict = {
+        "category": category, "shape": shape, "mode": mode, "direction": {"label": direction.label, "norm": direction.norm},
+        "vl": ex.vl.describe(), "alpha_range": list(ex.alpha_range(mode)),
+        "co_optimization": {"iterations": start.iterations, "loss_first": start.loss_curve[0], "loss_last": start.loss_curve[-1],
+                            "loss_curve": start.loss_curve[:: max(1, len(start.loss_curve) // 50)]},
+        "present": start.present, "description": start.description,
+        "confidence": {"code_distance": ex.code_distance(start.clip_code_opt)},
+    }
+    t1 = time.perf_counter()
+    if auto_alpha:
+        auto = ex.auto_alpha(start, direction, edited, n=candidates or 16)
+        summary["auto_alpha"] = {"alpha": auto.alpha, "index": auto.index,
+                                 "candidates": [{"alpha": c.alpha, "similarity": s} for c, s in zip(auto.candidates, auto.similarities)]}
+        alpha = auto.alpha
+    elif candidates:
+        cands = ex.candidates(start, direction, candidates, resolution)
+        (out / "candidates").mkdir(exist_ok=True)
+        rows = []
+        target = ex.vl.encode_images(edited)[0] if edited is not None else None
+        for i, c in enumerate(cands):
+            stem = f"candidates/candidate_{i:02d}_alpha{c.alpha:.3f}"
+            export_mesh(c.mesh, out / f"{stem}.obj")
+            row = {"alpha": c.alpha, "mesh": f"{stem}.obj"}
+            if target is not None and len(c.mesh.faces):
+                row["similarity"] = float(ex.vl.encode_images(ex.render_sketch(c.mesh))[0] @ target)
+            rows.append(row)
+        summary["candidates"] = rows
+        alpha = alpha if alpha is not None else cands[len(cands) // 2].alpha
+    timings["candidates_s"] = time.perf_counter() - t1
+    alpha = ex.default_alpha(mode) if alpha is None else float(alpha)
+    t2 = time.perf_counter()
+    result = ex.mesh_at(start, direction, alpha, resolution)
+    timings["result_s"] = time.perf_counter() - t2
+    if len(result.faces) == 0:
+        raise ExploreError(f"α = {alpha:g} leads outside the shape space (empty shape): try a smaller α")
+    files += _write_mesh(result, out, "result")
+    cv2.imwrite(str(out / "result_sketch.png"), ex.render_sketch(result))
+    files.append("result_sketch.png")
+    summary.update({"alpha": alpha, "timings": {k: round(v, 4) for k, v in timings.items()}, "files": files})
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def _with_sketch(ex: Explorer, start: StartResult, sketch: np.ndarray) -> StartResult:
+    """The start with I replaced by a user-given input sketch (for --sketch IN EDITED)."""
+    import dataclasses
+
+    return dataclasses.replace(start, sketch=sketch, clip_code=ex.vl.encode_images(sketch)[0])
+
+
+__all__ = ["Direction", "Shape", "run_explore"]

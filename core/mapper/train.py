@@ -1,0 +1,99 @@
+"""Training of CLIP2Shape F: L2 regression F(E_I(I_i)) -> E_S(S_i), both encoders frozen.
+
+Pairs come from the training split only: every shape of the vision-language training set
+(the shape-space training shapes and their one-toggle partners), each with two sketch
+variants (clean and hand-drawn), so F learns to read the sketches users draw too.
+Batches are pure functions of (seed, step); training resumes bit for bit.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from core.checkpoint import cosine_lr, load_checkpoint, save_checkpoint
+from core.mapper.model import CLIP2Shape, MapperConfig
+
+
+@dataclass(frozen=True)
+class MapperTrainConfig:
+    mapper: MapperConfig = field(default_factory=MapperConfig)
+    steps: int = 6000
+    batch: int = 256
+    lr: float = 1e-4  # the paper's
+    final_lr: float = 1e-5
+    warmup: int = 100
+    code_noise: float = 0.01  # Gaussian noise on c: F stays smooth off the training codes
+    log_every: int = 100
+    checkpoint_every: int = 1000
+    seed: int = 0
+
+    def to_json(self) -> dict:
+        d = asdict(self)
+        d["mapper"] = self.mapper.to_json()
+        return d
+
+
+@dataclass
+class MapperPairs:
+    clip_codes: np.ndarray  # (N, m) float32
+    shape_codes: np.ndarray  # (N, 256) float32
+
+
+def batch_at(cfg: MapperTrainConfig, pairs: MapperPairs, step: int):
+    rng = np.random.default_rng([cfg.seed, step, 3])
+    idx = rng.integers(0, len(pairs.clip_codes), cfg.batch)
+    c = torch.from_numpy(pairs.clip_codes[idx])
+    noise = torch.from_numpy(rng.standard_normal(c.shape).astype(np.float32)) * cfg.code_noise
+    return c + noise, torch.from_numpy(pairs.shape_codes[idx])
+
+
+def train_mapper(
+    cfg: MapperTrainConfig,
+    pairs: MapperPairs,
+    workdir: Path,
+    progress: bool = True,
+    on_log: Callable[[dict], None] | None = None,
+    until: int | None = None,
+    desc: str = "mapper",
+) -> tuple[CLIP2Shape, list, float]:
+    from tqdm import tqdm
+
+    torch.manual_seed(cfg.seed)
+    workdir.mkdir(parents=True, exist_ok=True)
+    model = CLIP2Shape(cfg.mapper)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    step, curve, elapsed = load_checkpoint(workdir, model, opt)
+    (workdir / "config.json").write_text(json.dumps(cfg.to_json(), indent=2))
+    bar = tqdm(total=cfg.steps, initial=step, desc=desc, unit="step", disable=not progress)
+    start = time.perf_counter() - elapsed
+    running: list[float] = []
+    stop = cfg.steps if until is None else min(until, cfg.steps)
+    while step < stop:
+        for g in opt.param_groups:
+            g["lr"] = cosine_lr(step, cfg.steps, cfg.lr, cfg.final_lr, cfg.warmup)
+        c, z = batch_at(cfg, pairs, step)
+        loss = (model(c) - z).pow(2).sum(-1).mean()
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        running.append(float(loss.detach()))
+        step += 1
+        bar.update(1)
+        if step % cfg.log_every == 0 or step == cfg.steps:
+            entry = {"step": step, "loss": round(float(np.mean(running)), 5), "seconds": round(time.perf_counter() - start, 1)}
+            curve.append(entry)
+            running = []
+            bar.set_postfix(loss=f"{entry['loss']:.4f}")
+            if on_log:
+                on_log(entry)
+        if step % cfg.checkpoint_every == 0 or step == stop:
+            save_checkpoint(workdir, model, opt, step, curve, time.perf_counter() - start)
+    bar.close()
+    return model.eval(), curve, time.perf_counter() - start

@@ -1,0 +1,144 @@
+"""The exploration engine on the shipped bundles: every mode end to end, errors, bundle checks."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from core.bundle import BundleError
+from core.errors import ExploreError
+from core.explore import BUNDLES_DIR, load_explorer
+from core.shapes import CATEGORIES, generate, toggle
+from core.sketch import render_sketch
+
+pytestmark = pytest.mark.skipif(not (BUNDLES_DIR / "chair" / "manifest.json").exists(), reason="no shipped bundles")
+
+
+@pytest.fixture(scope="module")
+def chair():
+    return load_explorer("chair")
+
+
+@pytest.fixture(scope="module")
+def started(chair):
+    shape = chair.demo_shapes(1)[0]
+    if shape.attributes["armrests"]:
+        shape = toggle(shape, "armrests")
+    return chair.start(shape)
+
+
+def test_every_category_has_a_verified_bundle():
+    for c in CATEGORIES:
+        ex = load_explorer(c)
+        assert ex.category == c and len(ex.attributes) >= 7
+        assert len(ex.demo_shapes(24)) == 24
+        m = ex.manifest["metrics"]
+        assert m["iou_co_optimized"] >= m["iou_mapped"]
+
+
+def test_start_co_optimizes_towards_the_shape_code(chair, started):
+    assert started.sketch.shape == (256, 256) and started.sketch.dtype == np.uint8
+    assert started.loss_curve[-1] < started.loss_curve[0]
+    assert np.linalg.norm(chair.map(started.clip_code_opt) - started.shape_code) < np.linalg.norm(
+        chair.map(started.clip_code) - started.shape_code)
+    assert len(started.reconstruction.faces) > 100
+    assert started.description.startswith("a chair")
+
+
+def test_start_reports_progress_and_can_be_cancelled(chair):
+    import threading
+
+    from core.errors import ExploreCancelled
+
+    seen = []
+    cancel = threading.Event()
+
+    def progress(i, total, loss):
+        seen.append(i)
+        if i >= 100:
+            cancel.set()
+
+    with pytest.raises(ExploreCancelled):
+        chair.start(generate("chair", 5), progress=progress, cancel=cancel)
+    assert seen and seen[0] == 50
+
+
+def test_attribute_mode_moves_the_shape(chair, started):
+    d = chair.attribute_direction({"armrests": 1.0})
+    assert d.mode == "attribute" and d.norm > 0
+    a0 = chair.mesh_at(started, d, 0.0)
+    a1 = chair.mesh_at(started, d, chair.default_alpha("attribute"))
+    assert len(a1.faces) > 100
+    assert abs(a1.volume - a0.volume) > 1e-4 or a1.bounds.tolist() != a0.bounds.tolist()
+    both = chair.attribute_direction({"armrests": 1.0, "tall_back": 0.5})
+    assert not np.allclose(both.vector, d.vector)
+
+
+def test_text_mode(chair, started):
+    d = chair.text_direction("a chair with armrests", start=started)
+    assert d.mode == "text" and d.norm == pytest.approx(chair.text_scale, rel=1e-4)
+    assert len(chair.mesh_at(started, d, 1.0).faces) > 100
+
+
+def test_sketch_mode_and_auto_alpha(chair, started):
+    edited = render_sketch(toggle(started.source, "armrests"))
+    d = chair.sketch_direction(started, edited)
+    auto = chair.auto_alpha(started, d, edited, n=6)
+    assert len(auto.candidates) == 6 and auto.alpha == auto.candidates[auto.index].alpha
+    assert auto.similarities[auto.index] == max(auto.similarities)
+
+
+def test_candidates_span_the_trajectory(chair, started):
+    d = chair.attribute_direction("armrests")
+    cands = chair.candidates(started, d, 4)
+    alphas = [c.alpha for c in cands]
+    assert alphas == sorted(alphas) and alphas[-1] == pytest.approx(chair.alpha_range("attribute")[1])
+
+
+def test_decode_cache_returns_the_same_mesh(chair, started):
+    d = chair.attribute_direction("armrests")
+    assert chair.mesh_at(started, d, 0.7) is chair.mesh_at(started, d, 0.7)
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda ex, st: ex.attribute_direction({"wings": 1.0}), "no attribute"),
+        (lambda ex, st: ex.attribute_direction({}), "at least one"),
+        (lambda ex, st: ex.text_direction("a chair", "a chair"), "same"),
+        (lambda ex, st: ex.text_direction("", "a chair"), "target"),
+        (lambda ex, st: ex.sketch_direction(st, np.full((256, 256), 255, np.uint8)), "empty"),
+        (lambda ex, st: ex.sketch_direction(st, st.sketch), "same"),
+        (lambda ex, st: ex.start(generate("car", 1)), "car"),
+        (lambda ex, st: ex.mesh_at(st, ex.attribute_direction("armrests"), float("nan")), "not a number"),
+        (lambda ex, st: ex.map(np.full(ex.vl.dim, np.nan)), "NaN"),
+    ],
+)
+def test_errors_for_users(chair, started, call, message):
+    with pytest.raises(ExploreError, match=message):
+        call(chair, started)
+
+
+def test_corrupted_or_mismatched_bundle_is_refused(tmp_path, chair):
+    folder = tmp_path / "chair"
+    shutil.copytree(BUNDLES_DIR / "chair", folder)
+    mapper = folder / "mapper.safetensors"
+    data = bytearray(mapper.read_bytes())
+    data[-10] ^= 0xFF
+    mapper.write_bytes(bytes(data))
+    with pytest.raises(BundleError, match="SHA-256|sha256|changed|damaged"):
+        load_explorer("chair", folder=folder)
+    shutil.rmtree(folder)
+    shutil.copytree(BUNDLES_DIR / "chair", folder)
+    manifest = json.loads((folder / "manifest.json").read_text())
+    manifest["vl"]["content_hash"] = "0" * 64
+    (folder / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(BundleError, match="vision-language"):
+        load_explorer("chair", folder=folder)
+    with pytest.raises(BundleError, match="for 'chair'"):
+        load_explorer("table", folder=BUNDLES_DIR / "chair")
+    with pytest.raises(BundleError, match="build"):
+        load_explorer("chair", folder=tmp_path / "nothing")

@@ -1,0 +1,39 @@
+"""CLIP2Shape F: architecture, training (loss goes down, resumes bit for bit)."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from core.mapper import CLIP2Shape, MapperConfig
+from core.mapper.train import MapperPairs, MapperTrainConfig, train_mapper
+
+
+def test_architecture_is_the_papers():
+    f = CLIP2Shape(MapperConfig(in_dim=32, out_dim=16, width=64, layers=8))
+    linears = [m for m in f.modules() if isinstance(m, torch.nn.Linear)]
+    assert len(linears) == 8
+    assert any(isinstance(m, torch.nn.LeakyReLU) for m in f.modules())
+    assert f(torch.zeros(3, 32)).shape == (3, 16)
+
+
+def _pairs(n=256, m=32, k=16, seed=0) -> MapperPairs:
+    rng = np.random.default_rng(seed)
+    c = rng.standard_normal((n, m)).astype(np.float32)
+    c /= np.linalg.norm(c, axis=1, keepdims=True)
+    w = rng.standard_normal((m, k)).astype(np.float32)
+    return MapperPairs(c, np.tanh(c @ w).astype(np.float32))
+
+
+def test_training_reduces_the_loss_and_resumes_bit_for_bit(tmp_path):
+    torch.set_num_threads(1)
+    cfg = MapperTrainConfig(mapper=MapperConfig(in_dim=32, out_dim=16, width=64), steps=120, batch=64, lr=1e-3,
+                            warmup=5, log_every=20, checkpoint_every=20)
+    pairs = _pairs()
+    train_mapper(cfg, pairs, tmp_path / "a", progress=False, until=60)
+    resumed, curve, _ = train_mapper(cfg, pairs, tmp_path / "a", progress=False)
+    straight, curve_b, _ = train_mapper(cfg, pairs, tmp_path / "b", progress=False)
+    assert curve[-1]["loss"] < 0.5 * curve[0]["loss"]
+    assert [e["loss"] for e in curve] == [e["loss"] for e in curve_b]
+    for a, b in zip(resumed.state_dict().values(), straight.state_dict().values()):
+        assert torch.equal(a, b)
