@@ -14,6 +14,12 @@ from pathlib import Path
 import torch
 from safetensors.torch import load_file, save_file
 
+from core.errors import ClipXploreError
+
+
+class CheckpointMismatch(ClipXploreError):
+    """A checkpoint folder holds a run with another configuration."""
+
 
 def cosine_lr(step: int, steps: int, lr: float, final_lr: float, warmup: int) -> float:
     """Linear warm-up then cosine decay from ``lr`` to ``final_lr`` at ``steps``."""
@@ -21,6 +27,24 @@ def cosine_lr(step: int, steps: int, lr: float, final_lr: float, warmup: int) ->
         return lr * (step + 1) / warmup
     t = (step - warmup) / max(steps - warmup, 1)
     return final_lr + 0.5 * (lr - final_lr) * (1 + math.cos(math.pi * min(t, 1.0)))
+
+
+def bind_config(path: Path, config: dict) -> None:
+    """Record the run's configuration in ``path``; refuse to resume a checkpoint made with another.
+
+    A checkpoint continued under a changed schedule (other steps, other data) would give a
+    model no fresh run reproduces, so that is an error, not a silent restart.
+    """
+    path.mkdir(parents=True, exist_ok=True)
+    file = path / "config.json"
+    if (path / "checkpoint.json").exists() and file.exists():
+        old = json.loads(file.read_text())
+        if old != json.loads(json.dumps(config)):
+            raise CheckpointMismatch(
+                f"the checkpoint in {path} was made with another configuration: delete that folder "
+                "to start afresh, or pass another --workdir"
+            )
+    file.write_text(json.dumps(config, indent=2, sort_keys=True))
 
 
 def save_checkpoint(path: Path, model: torch.nn.Module, opt: torch.optim.Optimizer, step: int, curve: list, elapsed: float) -> None:

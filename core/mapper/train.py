@@ -8,7 +8,6 @@ Batches are pure functions of (seed, step); training resumes bit for bit.
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -17,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from core.checkpoint import cosine_lr, load_checkpoint, save_checkpoint
+from core.checkpoint import bind_config, cosine_lr, load_checkpoint, save_checkpoint
 from core.mapper.model import CLIP2Shape, MapperConfig
 
 
@@ -69,8 +68,8 @@ def train_mapper(
     workdir.mkdir(parents=True, exist_ok=True)
     model = CLIP2Shape(cfg.mapper)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    bind_config(workdir, cfg.to_json())
     step, curve, elapsed = load_checkpoint(workdir, model, opt)
-    (workdir / "config.json").write_text(json.dumps(cfg.to_json(), indent=2))
     bar = tqdm(total=cfg.steps, initial=step, desc=desc, unit="step", disable=not progress)
     start = time.perf_counter() - elapsed
     running: list[float] = []

@@ -19,7 +19,6 @@ from a checkpoint continues bit for bit.
 from __future__ import annotations
 
 import hashlib
-import json
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -29,7 +28,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from core.checkpoint import cosine_lr, load_checkpoint, save_checkpoint
+from core.checkpoint import bind_config, cosine_lr, load_checkpoint, save_checkpoint
 from core.shapes import CATEGORIES, attributes
 from core.vl.data import MAX_ATTRS, SketchSet, VLDataConfig, data_root, training_set
 from core.vl.embedded import EmbeddedConfig, EmbeddedVL
@@ -41,7 +40,7 @@ from core.vl.text_tower import TextTower
 class VLTrainConfig:
     data: VLDataConfig = field(default_factory=VLDataConfig)
     model: EmbeddedConfig = field(default_factory=EmbeddedConfig)
-    steps: int = 4000
+    steps: int = 1600
     batch_pairs: int = 64  # 2 × this many sketches per step
     lr: float = 1e-3
     final_lr: float = 2e-5
@@ -275,8 +274,8 @@ def train(
     decay = [p for n, p in model.named_parameters() if p.ndim > 1]
     rest = [p for n, p in model.named_parameters() if p.ndim <= 1]
     opt = torch.optim.AdamW([{"params": decay, "weight_decay": cfg.weight_decay}, {"params": rest, "weight_decay": 0.0}], lr=cfg.lr)
+    bind_config(workdir, cfg.to_json())
     step, curve, elapsed = load_checkpoint(workdir, model, opt)
-    (workdir / "config.json").write_text(json.dumps(cfg.to_json(), indent=2))
     model.train()
     bar = tqdm(total=cfg.steps, initial=step, desc="vision-language", unit="step", disable=not progress)
     start = time.perf_counter() - elapsed

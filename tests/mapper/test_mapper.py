@@ -37,3 +37,16 @@ def test_training_reduces_the_loss_and_resumes_bit_for_bit(tmp_path):
     assert [e["loss"] for e in curve] == [e["loss"] for e in curve_b]
     for a, b in zip(resumed.state_dict().values(), straight.state_dict().values()):
         assert torch.equal(a, b)
+
+
+def test_resuming_under_another_configuration_is_refused(tmp_path):
+    import pytest
+
+    from core.checkpoint import CheckpointMismatch
+
+    torch.set_num_threads(1)
+    cfg = MapperTrainConfig(mapper=MapperConfig(in_dim=32, out_dim=16, width=32), steps=10, batch=16, checkpoint_every=5)
+    train_mapper(cfg, _pairs(), tmp_path, progress=False, until=5)
+    other = MapperTrainConfig(mapper=cfg.mapper, steps=20, batch=16, checkpoint_every=5)
+    with pytest.raises(CheckpointMismatch, match="another configuration"):
+        train_mapper(other, _pairs(), tmp_path, progress=False)
