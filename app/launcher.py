@@ -6,6 +6,7 @@ other sub-commands work on machines without a display.
 
 from __future__ import annotations
 
+import os
 import sys
 
 
@@ -20,15 +21,22 @@ def main(argv: list[str] | None = None) -> int:
 
 def open_app() -> int:
     """Open the desktop window, or say what is missing and return non-zero."""
-    try:
-        from app.main_window import run  # noqa: F401  (lands with the desktop-app issue)
-    except ImportError:
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY") or os.environ.get("QT_QPA_PLATFORM")
+    ):
         print(
-            "clipxplore: the desktop window is not built yet (it lands with the issue "
-            "'The desktop app: sketch canvas, 3D viewport, ...').\n"
-            "What works today, headless:\n"
-            "  clipxplore dataset --category chair --n 200 --out DIR\n"
-            "Run 'clipxplore --help' for every sub-command.",
+            "clipxplore: no display to open the window on (DISPLAY is not set).\n"
+            "Run it in a desktop session, or headless under a virtual screen: xvfb-run .venv/bin/clipxplore\n"
+            "Headless commands work without one: clipxplore explore --help, clipxplore build --help.",
+            file=sys.stderr,
+        )
+        return 2
+    try:
+        from app.main_window import run
+    except ImportError as exc:
+        print(
+            f"clipxplore: the desktop window cannot start ({exc}).\n"
+            "Run scripts/setup.sh to install what it needs; headless commands: clipxplore --help.",
             file=sys.stderr,
         )
         return 2

@@ -8,9 +8,9 @@ import sys
 
 import numpy as np
 import trimesh
+from conftest import REPO
 
 from app.launcher import main
-from conftest import REPO
 
 
 def test_dataset_command_writes_meshes_grids_and_records(tmp_path):
@@ -36,9 +36,19 @@ def test_user_errors_print_one_line_and_exit_2(tmp_path, capsys):
     assert "unknown category 'sofa'" in err and "Traceback" not in err
 
 
-def test_console_script_without_arguments_says_what_is_missing():
+def test_console_script_without_a_display_says_so_and_exits_2():
+    import os
+
     exe = REPO / ".venv" / "bin" / "clipxplore"
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "app.launcher"]
-    out = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=60)
-    assert out.returncode != 0
-    assert "desktop window" in out.stderr and "clipxplore dataset" in out.stderr
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "QT_QPA_PLATFORM")}
+    out = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=60, env=env, check=False)
+    assert out.returncode == 2
+    assert "no display" in out.stderr and "xvfb-run" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_console_script_help_lists_every_sub_command():
+    out = subprocess.run([sys.executable, "-m", "app.launcher", "--help"], cwd=REPO, capture_output=True, text=True, timeout=60, check=False)
+    assert out.returncode == 0
+    for command in ("dataset", "build", "explore"):
+        assert command in out.stdout

@@ -22,7 +22,7 @@ import trimesh
 
 from core.errors import ExploreCancelled, ExploreError, VLError
 from core.explore.bundle import load_explorer_bundle
-from core.mapper.model import CLIP2Shape, MapperConfig
+from core.mapper.model import CLIP2Shape, InputGradient, MapperConfig
 from core.shape_space.space import ShapeSpaceModel, load_shape_space
 from core.shapes import CATEGORIES, Shape, sdf_grid
 from core.shapes.mesh import MeshSDFConfig, mesh_to_sdf_grid
@@ -112,6 +112,7 @@ class Explorer:
         self._gaps = d["gaps"].float().numpy()
         self.text_scale = float(np.median(self._gaps))
         self._train_codes = tensors["codes"]["train_sample"].float().numpy()
+        self._input_gradient = InputGradient(self.mapper)
         self._lock = threading.RLock()
         self._cache: OrderedDict = OrderedDict()
         self._last_start: StartResult | None = None
@@ -222,39 +223,47 @@ class Explorer:
         return result
 
     def co_optimize(self, c: np.ndarray, z_bar: np.ndarray, progress=None, cancel=None) -> tuple[np.ndarray, list[float]]:
-        """c̃ = argmin ||F(c) - z̄||² from c (Adam, F frozen), stopping early once the loss stalls."""
+        """c̃ = argmin ||F(c) - z̄||² from c (Adam, F frozen), stopping early once the loss stalls.
+
+        The gradient comes from :class:`core.mapper.model.InputGradient` and the Adam step is
+        written out (torch.optim.Adam's defaults: β = (0.9, 0.999), ε = 1e-8): for a single
+        code, bookkeeping is most of a step's cost.
+        """
         cfg = self.cfg
-        code = torch.tensor(np.asarray(c, np.float32)[None], requires_grad=True)
-        target = torch.from_numpy(np.asarray(z_bar, np.float32)[None])
-        opt = torch.optim.Adam([code], lr=cfg.co_opt_lr)
+        beta1, beta2, eps = 0.9, 0.999, 1e-8
+        code = torch.tensor(np.asarray(c, np.float32))
+        target = torch.from_numpy(np.asarray(z_bar, np.float32))
+        m = torch.zeros_like(code)
+        v = torch.zeros_like(code)
         curve: list[float] = []
         best, since = float("inf"), 0
-        best_code = code.detach().clone()
-        with torch.enable_grad():
-            for it in range(cfg.co_opt_iterations):
-                if cancel is not None and cancel.is_set():
-                    raise ExploreCancelled("loading was cancelled")
-                loss = (self.mapper(code) - target).pow(2).sum()
-                value = float(loss.detach())
-                if not np.isfinite(value):
-                    raise ExploreError("co-optimization diverged (NaN loss)")
-                curve.append(value)
-                if value < best * (1 - cfg.co_opt_rel_tol):
-                    best, since = value, 0
-                else:
-                    since += 1
-                if value <= best:
-                    best_code = code.detach().clone()
-                if since >= cfg.co_opt_patience:
-                    break
-                opt.zero_grad(set_to_none=True)
-                loss.backward()
-                opt.step()
-                if progress is not None and (it + 1) % cfg.progress_every == 0:
-                    progress(it + 1, cfg.co_opt_iterations, value)
+        best_code = code.clone()
+        for it in range(cfg.co_opt_iterations):
+            if cancel is not None and cancel.is_set():
+                raise ExploreCancelled("loading was cancelled")
+            value, grad = self._input_gradient(code, target)
+            if not np.isfinite(value):
+                raise ExploreError("co-optimization diverged (NaN loss)")
+            curve.append(value)
+            if value <= best:
+                best_code = code.clone()
+            if value < best * (1 - cfg.co_opt_rel_tol):
+                best, since = value, 0
+            else:
+                best = min(best, value)
+                since += 1
+            if since >= cfg.co_opt_patience:
+                break
+            m.mul_(beta1).add_(grad, alpha=1 - beta1)
+            v.mul_(beta2).addcmul_(grad, grad, value=1 - beta2)
+            step = it + 1
+            denom = (v / (1 - beta2**step)).sqrt_().add_(eps)
+            code.addcdiv_(m, denom, value=-cfg.co_opt_lr / (1 - beta1**step))
+            if progress is not None and step % cfg.progress_every == 0:
+                progress(step, cfg.co_opt_iterations, value)
         if progress is not None:
             progress(len(curve), len(curve), curve[-1])
-        return best_code[0].numpy(), curve
+        return best_code.numpy(), curve
 
     # --- directions ----------------------------------------------------------------------
     def attribute_direction(self, weights: dict[str, float] | str) -> Direction:

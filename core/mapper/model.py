@@ -38,3 +38,40 @@ class CLIP2Shape(nn.Module):
         for layer in self.hidden:
             h = h + self.act(layer(h))
         return self.out(h)
+
+
+class InputGradient:
+    """Loss ‖F(c) − z̄‖² and its gradient with respect to c, without autograd.
+
+    Co-optimization only needs ∂loss/∂c with F frozen: one forward pass that keeps the
+    pre-activations and one backward pass of matrix-vector products. Written out, it costs
+    a fraction of autograd's bookkeeping per step, which is most of a step's time for a
+    single 256-d code. ``tests/mapper`` checks it against autograd.
+    """
+
+    def __init__(self, mapper: CLIP2Shape):
+        with torch.no_grad():
+            self.w_in, self.b_in = mapper.inp.weight.detach().clone(), mapper.inp.bias.detach().clone()
+            self.hidden = [(m.weight.detach().clone(), m.bias.detach().clone()) for m in mapper.hidden]
+            self.w_out, self.b_out = mapper.out.weight.detach().clone(), mapper.out.bias.detach().clone()
+        self.slope = mapper.cfg.negative_slope
+
+    @torch.inference_mode()
+    def __call__(self, c: torch.Tensor, target: torch.Tensor) -> tuple[float, torch.Tensor]:
+        """(loss, gradient) for one code ``c`` (m,) and target (n,)."""
+        slope = self.slope
+        pre = torch.addmv(self.b_in, self.w_in, c)
+        masks = [pre > 0]
+        h = torch.where(masks[0], pre, pre * slope)
+        for w, b in self.hidden:
+            pre = torch.addmv(b, w, h)
+            mask = pre > 0
+            masks.append(mask)
+            h = h + torch.where(mask, pre, pre * slope)
+        residual = torch.addmv(self.b_out, self.w_out, h) - target
+        loss = float(residual.dot(residual))
+        g = self.w_out.T.mv(2 * residual)  # ∂loss/∂h_last
+        for (w, _), mask in zip(reversed(self.hidden), reversed(masks[1:])):
+            g = g + w.T.mv(torch.where(mask, g, g * slope))
+        g = self.w_in.T.mv(torch.where(masks[0], g, g * slope))
+        return loss, g

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
 from core.mapper import CLIP2Shape, MapperConfig
@@ -40,8 +41,6 @@ def test_training_reduces_the_loss_and_resumes_bit_for_bit(tmp_path):
 
 
 def test_resuming_under_another_configuration_is_refused(tmp_path):
-    import pytest
-
     from core.checkpoint import CheckpointMismatch
 
     torch.set_num_threads(1)
@@ -50,3 +49,17 @@ def test_resuming_under_another_configuration_is_refused(tmp_path):
     other = MapperTrainConfig(mapper=cfg.mapper, steps=20, batch=16, checkpoint_every=5)
     with pytest.raises(CheckpointMismatch, match="another configuration"):
         train_mapper(other, _pairs(), tmp_path, progress=False)
+
+
+def test_input_gradient_equals_autograd():
+    from core.mapper.model import InputGradient
+
+    torch.manual_seed(0)
+    f = CLIP2Shape(MapperConfig(in_dim=32, out_dim=16, width=64)).eval()
+    c, target = torch.randn(32), torch.randn(16)
+    x = c.clone().requires_grad_(True)
+    loss = (f(x[None])[0] - target).pow(2).sum()
+    loss.backward()
+    value, grad = InputGradient(f)(c, target)
+    assert value == pytest.approx(float(loss.detach()), rel=1e-5)
+    torch.testing.assert_close(grad, x.grad, rtol=1e-4, atol=1e-5)

@@ -1,0 +1,173 @@
+"""The shape browser: pick a category and one of its demo shapes, or open a mesh file."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from PySide6.QtCore import QSize, Qt, Signal
+from PySide6.QtGui import QIcon, QImage, QPixmap
+from PySide6.QtWidgets import (
+    QComboBox,
+    QFormLayout,
+    QLabel,
+    QListView,
+    QListWidget,
+    QListWidgetItem,
+    QPushButton,
+    QVBoxLayout,
+    QWidget,
+)
+
+from core.shapes import CATEGORIES
+from core.shapes.mesh import MESH_FORMATS, UP_AXES
+
+UP_AXIS_NAMES = {"y": "+Y (most files)", "z": "+Z (CAD, Blender)", "x": "+X", "-y": "−Y", "-z": "−Z", "-x": "−X"}
+
+
+@dataclass(frozen=True)
+class BrowserConfig:
+    thumb_size: int = 96  # pixels of a demo thumbnail
+
+
+def mesh_file_filter() -> str:
+    """The file-dialog filter for the mesh formats core.shapes.mesh reads."""
+    patterns = " ".join(f"*.{ext}" for ext in MESH_FORMATS)
+    return f"Meshes ({patterns});;All files (*)"
+
+
+def array_to_pixmap(image: np.ndarray) -> QPixmap:
+    """A grey (H, W) or RGB (H, W, 3) uint8 array as a QPixmap (GUI thread)."""
+    image = np.ascontiguousarray(image, dtype=np.uint8)
+    h, w = image.shape[:2]
+    if image.ndim == 2:
+        qimage = QImage(image.data, w, h, w, QImage.Format.Format_Grayscale8)
+    else:
+        qimage = QImage(image.data, w, h, 3 * w, QImage.Format.Format_RGB888)
+    return QPixmap.fromImage(qimage.copy())
+
+
+class ShapeBrowser(QWidget):
+    """Category chooser, demo thumbnails and "Open mesh…" with its up axis.
+
+    Signals
+    -------
+    categoryChanged(str)
+        The user picked another category.
+    shapeChosen(object)
+        The user clicked a demo shape (a core.shapes.Shape).
+    openMeshRequested()
+        The user pressed "Open mesh…" (the window shows the file dialog).
+    """
+
+    categoryChanged = Signal(str)
+    shapeChosen = Signal(object)
+    openMeshRequested = Signal()
+
+    def __init__(self, config: BrowserConfig | None = None, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.config = config or BrowserConfig()
+        self._shapes: list = []
+        layout = QVBoxLayout(self)
+        form = QFormLayout()
+        self.category_box = QComboBox()
+        self.category_box.setObjectName("categoryBox")
+        for category in CATEGORIES:
+            self.category_box.addItem(category.capitalize(), category)
+        self.category_box.currentIndexChanged.connect(self._category_changed)
+        form.addRow("Category", self.category_box)
+        layout.addLayout(form)
+
+        self.list = QListWidget()
+        self.list.setObjectName("demoShapes")
+        self.list.setViewMode(QListView.ViewMode.IconMode)
+        self.list.setResizeMode(QListView.ResizeMode.Adjust)
+        self.list.setMovement(QListView.Movement.Static)
+        self.list.setUniformItemSizes(True)
+        side = self.config.thumb_size
+        self.list.setIconSize(QSize(side, side))
+        self.list.setGridSize(QSize(side + 12, side + 12))
+        self.list.setSpacing(2)
+        self.list.setToolTip("Click a shape to explore it")
+        self.list.itemClicked.connect(self._item_clicked)
+        layout.addWidget(self.list, 1)
+
+        self.status = QLabel("")
+        self.status.setWordWrap(True)
+        layout.addWidget(self.status)
+
+        self.open_button = QPushButton("Open mesh…")
+        self.open_button.setToolTip("Open an OBJ, PLY, STL, OFF or GLB file (or drop one on the window)")
+        self.open_button.clicked.connect(self.openMeshRequested)
+        mesh_form = QFormLayout()
+        self.up_box = QComboBox()
+        self.up_box.setObjectName("upAxisBox")
+        for axis in UP_AXES:
+            self.up_box.addItem(UP_AXIS_NAMES.get(axis, axis), axis)
+        self.up_box.setToolTip("Which axis of the file points up")
+        mesh_form.addRow("Up axis", self.up_box)
+        layout.addWidget(self.open_button)
+        layout.addLayout(mesh_form)
+
+    # --- category ------------------------------------------------------------------------
+
+    def category(self) -> str:
+        return str(self.category_box.currentData())
+
+    def set_category(self, category: str, notify: bool = False) -> None:
+        index = self.category_box.findData(category)
+        if index < 0:
+            raise ValueError(f"unknown category {category!r}: choose one of {', '.join(CATEGORIES)}")
+        if index == self.category_box.currentIndex():
+            return
+        self.category_box.blockSignals(not notify)
+        try:
+            self.category_box.setCurrentIndex(index)
+        finally:
+            self.category_box.blockSignals(False)
+
+    def _category_changed(self, _index: int) -> None:
+        self.categoryChanged.emit(self.category())
+
+    # --- up axis -------------------------------------------------------------------------
+
+    def up_axis(self) -> str:
+        return str(self.up_box.currentData())
+
+    def set_up_axis(self, axis: str) -> None:
+        index = self.up_box.findData(axis)
+        if index >= 0:
+            self.up_box.setCurrentIndex(index)
+
+    # --- demo shapes ---------------------------------------------------------------------
+
+    def set_loading(self, category: str) -> None:
+        self.list.clear()
+        self._shapes = []
+        self.status.setText(f"Loading {category} shapes…")
+
+    def set_shapes(self, shapes: list, thumbnails: list[np.ndarray]) -> None:
+        self.list.clear()
+        self._shapes = list(shapes)
+        for i, (shape, thumb) in enumerate(zip(shapes, thumbnails)):
+            item = QListWidgetItem(QIcon(array_to_pixmap(thumb)), "")
+            item.setData(Qt.ItemDataRole.UserRole, i)
+            parts = [a.replace("_", " ") for a, on in getattr(shape, "attributes", {}).items() if on]
+            item.setToolTip(f"{shape.category} #{shape.seed}" + (f": {', '.join(parts)}" if parts else ""))
+            self.list.addItem(item)
+        self.status.setText(f"{len(shapes)} {self.category()} shapes: click one to explore it.")
+
+    def set_message(self, text: str) -> None:
+        self.status.setText(text)
+
+    def shapes(self) -> list:
+        return list(self._shapes)
+
+    def item_rect_center(self, index: int):
+        """Where demo ``index`` is, in the list's viewport coordinates (for clicks in tests)."""
+        return self.list.visualItemRect(self.list.item(index)).center()
+
+    def _item_clicked(self, item: QListWidgetItem) -> None:
+        index = item.data(Qt.ItemDataRole.UserRole)
+        if index is not None and 0 <= int(index) < len(self._shapes):
+            self.shapeChosen.emit(self._shapes[int(index)])

@@ -1,0 +1,233 @@
+"""Sessions: what the user was exploring, saved as versioned JSON (.clipx), autosaved, restorable.
+
+A session records the input (a procedural shape's record or a mesh file's path and up
+axis), the edited sketch (PNG, base64), the mode, the prompts and attribute strengths,
+alpha and the picked candidate. It never stores engine internals (codes, meshes): they
+are recomputed from the input, so a session file stays small and survives engine updates.
+
+Autosave writes ``autosave.clipx`` in the app's data folder every few seconds when
+something changed. A ``running`` marker beside it is created at start and removed at a
+clean exit; finding it at start means the last run crashed, and the window offers to
+restore the autosave.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from PySide6.QtCore import QObject, QStandardPaths, QTimer, Signal
+
+from app.errors import UserError
+from app.files import atomic_write_bytes
+
+SESSION_FORMAT = "clipxplore-session"
+SESSION_VERSION = 1
+SESSION_SUFFIX = ".clipx"
+AUTOSAVE_NAME = "autosave" + SESSION_SUFFIX
+RUNNING_MARKER = "running"
+MODES = ("attribute", "text", "sketch")
+MAX_SESSION_BYTES = 32 * 1024 * 1024
+
+
+class SessionError(UserError, ValueError):
+    """A session file that cannot be read: not JSON, not a session, newer version, bad field."""
+
+
+@dataclass
+class SessionState:
+    """Everything needed to bring an exploration back."""
+
+    category: str
+    source: dict[str, Any]  # {"kind": "shape", "shape": Shape.to_json()} | {"kind": "mesh", "path", "up"}
+    mode: str = "attribute"
+    attributes: dict[str, float] = field(default_factory=dict)  # ticked attribute -> strength
+    text_target: str = ""
+    text_source: str = ""
+    alpha: float = 0.0
+    picked_candidate: int | None = None
+    n_candidates: int = 8
+    sketch: np.ndarray | None = field(default=None, repr=False)  # edited sketch, (H, W) uint8
+
+    def to_json(self) -> dict[str, Any]:
+        data = asdict(self)
+        data.pop("sketch")
+        data["sketch_png"] = encode_png(self.sketch) if self.sketch is not None else None
+        return {"format": SESSION_FORMAT, "version": SESSION_VERSION, **data}
+
+    @staticmethod
+    def from_json(data: Any, name: str = "the session") -> SessionState:
+        if not isinstance(data, dict) or data.get("format") != SESSION_FORMAT:
+            raise SessionError(f"{name} is not a CLIPXPlore session file")
+        version = data.get("version")
+        if not isinstance(version, int) or version < 1:
+            raise SessionError(f"{name} has no valid version number; it may be damaged")
+        if version > SESSION_VERSION:
+            raise SessionError(
+                f"{name} was saved by a newer CLIPXPlore (session version {version}); update the app to open it"
+            )
+        try:
+            source = data["source"]
+            if not isinstance(source, dict) or source.get("kind") not in ("shape", "mesh"):
+                raise SessionError(f"{name} does not say which shape was explored")
+            if source["kind"] == "shape" and not isinstance(source.get("shape"), dict):
+                raise SessionError(f"{name} has a damaged shape record")
+            if source["kind"] == "mesh" and not isinstance(source.get("path"), str):
+                raise SessionError(f"{name} has no mesh file path")
+            mode = str(data.get("mode", "attribute"))
+            if mode not in MODES:
+                raise SessionError(f"{name} names an unknown mode {mode!r}")
+            attributes = {str(k): float(v) for k, v in dict(data.get("attributes") or {}).items()}
+            picked = data.get("picked_candidate")
+            png = data.get("sketch_png")
+            return SessionState(
+                category=str(data["category"]),
+                source=dict(source),
+                mode=mode,
+                attributes=attributes,
+                text_target=str(data.get("text_target", "")),
+                text_source=str(data.get("text_source", "")),
+                alpha=float(data.get("alpha", 0.0)),
+                picked_candidate=None if picked is None else int(picked),
+                n_candidates=int(data.get("n_candidates", 8)),
+                sketch=decode_png(png, name) if png else None,
+            )
+        except SessionError:
+            raise
+        except (KeyError, TypeError, ValueError) as exc:
+            raise SessionError(f"{name} has a missing or bad field ({exc}); it may be damaged") from None
+
+
+def encode_png(image: np.ndarray) -> str:
+    ok, buf = cv2.imencode(".png", np.ascontiguousarray(image, dtype=np.uint8))
+    if not ok:
+        raise SessionError("the sketch could not be encoded as PNG")
+    return base64.b64encode(buf.tobytes()).decode("ascii")
+
+
+def decode_png(text: str, name: str = "the session") -> np.ndarray:
+    try:
+        raw = np.frombuffer(base64.b64decode(text, validate=True), dtype=np.uint8)
+    except (ValueError, TypeError):
+        raise SessionError(f"{name} has a damaged sketch image") from None
+    image = cv2.imdecode(raw, cv2.IMREAD_GRAYSCALE) if raw.size else None
+    if image is None or image.ndim != 2:
+        raise SessionError(f"{name} has a damaged sketch image")
+    return image
+
+
+def save_session(path: str | os.PathLike, state: SessionState) -> Path:
+    """Write ``state`` as a .clipx JSON file, atomically."""
+    text = json.dumps(state.to_json(), indent=1, sort_keys=True)
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def load_session(path: str | os.PathLike) -> SessionState:
+    """Read a .clipx file; :class:`SessionError` in plain words for anything wrong with it."""
+    path = Path(path)
+    if not path.is_file():
+        raise SessionError(f"session file not found: {path}")
+    if path.stat().st_size > MAX_SESSION_BYTES:
+        raise SessionError(f"{path.name} is too large to be a session file")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise SessionError(f"{path.name} is not a CLIPXPlore session file (it is not JSON)") from None
+    return SessionState.from_json(data, name=path.name)
+
+
+def default_data_dir() -> Path:
+    """The per-user folder for autosaves (QStandardPaths.AppDataLocation)."""
+    folder = QStandardPaths.writableLocation(QStandardPaths.StandardLocation.AppDataLocation)
+    return Path(folder or Path.home() / ".clipxplore")
+
+
+class RunMarker:
+    """A file that exists while the app runs; left behind, it means the last run crashed."""
+
+    def __init__(self, data_dir: Path) -> None:
+        self.path = Path(data_dir) / RUNNING_MARKER
+        self.previous_run_crashed = False
+
+    def mark_running(self) -> None:
+        self.previous_run_crashed = self.path.exists()
+        atomic_write_bytes(self.path, str(os.getpid()).encode("ascii"))
+
+    def mark_clean_exit(self) -> None:
+        self.path.unlink(missing_ok=True)
+
+
+class Autosaver(QObject):
+    """Every ``interval_ms``, asks for the current state and writes it when it changed.
+
+    The snapshot is taken on the GUI thread (cheap); the write, with its fsync, runs on a
+    small background thread so a slow disk never stalls the window.
+    """
+
+    saved = Signal(str)
+    failed = Signal(object)  # the OSError, for the status bar
+
+    def __init__(
+        self,
+        data_dir: Path,
+        snapshot: Callable[[], SessionState | None],
+        interval_ms: int,
+        parent: QObject | None = None,
+    ) -> None:
+        super().__init__(parent)
+        self.path = Path(data_dir) / AUTOSAVE_NAME
+        self._snapshot = snapshot
+        self._last_text: str | None = None
+        self._writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="autosave")
+        self.timer = QTimer(self)
+        self.timer.setInterval(interval_ms)
+        self.timer.timeout.connect(self.save_now)
+
+    def start(self) -> None:
+        self.timer.start()
+
+    def stop(self) -> None:
+        """Stop the timer and finish the write in progress."""
+        self.timer.stop()
+        self._writer.shutdown(wait=True)
+
+    def save_now(self, wait: bool = False) -> bool:
+        """Write the autosave if the state changed since the last write; True if one was started.
+
+        ``wait=True`` returns only once the file is on disk (shutdown, tests).
+        """
+        state = self._snapshot()
+        if state is None:
+            return False
+        text = json.dumps(state.to_json(), indent=1, sort_keys=True)
+        if text == self._last_text:
+            return False
+        self._last_text = text
+        try:
+            future = self._writer.submit(self._write, text)
+        except RuntimeError:  # stopped
+            return False
+        if wait:
+            future.result()
+        return True
+
+    def _write(self, text: str) -> None:  # background thread
+        try:
+            atomic_write_bytes(self.path, text.encode("utf-8"))
+        except OSError as exc:
+            self._last_text = None  # try again next time
+            self.failed.emit(exc)
+        else:
+            self.saved.emit(str(self.path))
+
+    def load(self) -> SessionState | None:
+        """The autosaved state, or None when there is none."""
+        return load_session(self.path) if self.path.is_file() else None

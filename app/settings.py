@@ -1,0 +1,81 @@
+"""What the app remembers between runs (QSettings): last category, folders, window layout, VL backend."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from PySide6.QtCore import QByteArray, QSettings
+
+ORGANIZATION = "CLIPXPlore"
+APPLICATION = "CLIPXPlore"
+DEFAULT_CATEGORY = "chair"
+DEFAULT_VL_BACKEND = "embedded"  # or "openai-clip:PATH" (a local CLIP ViT-B/32 folder)
+DEFAULT_UP_AXIS = "y"
+
+
+def valid_vl_backend(spec: str) -> bool:
+    """``embedded`` or ``openai-clip:PATH`` with a non-empty path."""
+    spec = spec.strip()
+    return spec == "embedded" or (spec.startswith("openai-clip:") and len(spec) > len("openai-clip:"))
+
+
+class AppSettings:
+    """Typed access to a ``QSettings`` store (the user's, or a file one passed in by tests)."""
+
+    def __init__(self, store: QSettings | None = None) -> None:
+        self.store = store if store is not None else QSettings(ORGANIZATION, APPLICATION)
+
+    def _str(self, key: str, default: str) -> str:
+        value = self.store.value(key, default)
+        return str(value) if value is not None else default
+
+    @property
+    def last_category(self) -> str:
+        return self._str("browser/category", DEFAULT_CATEGORY)
+
+    @last_category.setter
+    def last_category(self, value: str) -> None:
+        self.store.setValue("browser/category", value)
+
+    @property
+    def up_axis(self) -> str:
+        return self._str("browser/up_axis", DEFAULT_UP_AXIS)
+
+    @up_axis.setter
+    def up_axis(self, value: str) -> None:
+        self.store.setValue("browser/up_axis", value)
+
+    @property
+    def vl_backend(self) -> str:
+        spec = self._str("engine/vl_backend", DEFAULT_VL_BACKEND)
+        return spec if valid_vl_backend(spec) else DEFAULT_VL_BACKEND
+
+    @vl_backend.setter
+    def vl_backend(self, value: str) -> None:
+        if not valid_vl_backend(value):
+            raise ValueError(f"the vision-language backend must be 'embedded' or 'openai-clip:PATH', got {value!r}")
+        self.store.setValue("engine/vl_backend", value.strip())
+
+    def folder(self, purpose: str) -> str:
+        """Last folder used for ``purpose`` ("mesh", "export", "session"); home by default."""
+        folder = self._str(f"folders/{purpose}", "")
+        return folder if folder and Path(folder).is_dir() else str(Path.home())
+
+    def set_folder(self, purpose: str, path: str | Path) -> None:
+        path = Path(path)
+        self.store.setValue(f"folders/{purpose}", str(path if path.is_dir() else path.parent))
+
+    def window_geometry(self) -> QByteArray | None:
+        value = self.store.value("window/geometry")
+        return value if isinstance(value, QByteArray) and not value.isEmpty() else None
+
+    def window_state(self) -> QByteArray | None:
+        value = self.store.value("window/state")
+        return value if isinstance(value, QByteArray) and not value.isEmpty() else None
+
+    def save_window(self, geometry: QByteArray, state: QByteArray) -> None:
+        self.store.setValue("window/geometry", geometry)
+        self.store.setValue("window/state", state)
+
+    def sync(self) -> None:
+        self.store.sync()

@@ -1,0 +1,345 @@
+"""FakeExplorer: a test double of ``core.explore.Explorer`` (core/explore/api.md) for the GUI tests.
+
+It learns nothing and knows no CLIP: codes are seeded random vectors, text "embeddings"
+are hashes, a sketch's "embedding" is a fixed random projection of its ink density.
+But everything the window receives is real data of the documented types and shapes:
+sketches rendered by :func:`core.sketch.render_sketch` from the procedural shapes of
+:mod:`core.shapes`, and trimesh meshes whose size changes with alpha along the direction
+(so a test can see the viewport's mesh change). The errors the interface promises
+(unknown attribute, empty sketch, T == T', another category, cancel) are raised as
+``ClipXploreError`` subclasses with plain messages.
+
+It also checks the app's threading rule: every call records its thread, and a second
+caller while one is inside raises (the engine takes one caller at a time).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import threading
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+import trimesh
+
+from core.errors import ClipXploreError
+from core.shapes import (
+    CATEGORIES,
+    Shape,
+    attributes,
+    captions,
+    generate,
+    primitive_mesh,
+)
+from core.sketch import render_sketch
+
+CODE_DIM = 32  # length of the fake CLIP codes
+ALPHA_RANGES = {"attribute": (-1.0, 2.0), "text": (0.0, 2.0), "sketch": (0.0, 1.5)}
+DEFAULT_ALPHAS = {"attribute": 1.0, "text": 1.0, "sketch": 0.75}
+PROGRESS_EVERY = 50
+SIZE_GAIN = 0.3  # per-axis scale change per unit of alpha
+
+
+class FakeExploreError(ClipXploreError):
+    """What the fake raises where the real engine raises ExploreError."""
+
+
+class FakeExploreCancelled(FakeExploreError):
+    """start() was cancelled through its threading.Event."""
+
+
+@dataclass(frozen=True)
+class FakeDirection:
+    vector: np.ndarray
+    mode: str
+    norm: float
+    label: str
+
+
+@dataclass
+class FakeStartResult:
+    sketch: np.ndarray
+    clip_code: np.ndarray
+    clip_code_opt: np.ndarray
+    shape_code: np.ndarray
+    loss_curve: list[float]
+    iterations: int
+    seconds: float
+    input_mesh: trimesh.Trimesh
+    reconstruction: trimesh.Trimesh
+    description: str
+    present: dict[str, bool]
+    key: str = field(default="", repr=False)
+
+
+@dataclass(frozen=True)
+class FakeCandidate:
+    alpha: float
+    mesh: trimesh.Trimesh
+    code: np.ndarray
+
+
+@dataclass(frozen=True)
+class FakeAutoAlpha:
+    alpha: float
+    candidates: list[FakeCandidate]
+    similarities: list[float]
+
+
+def _seeded_unit(*key: object, dim: int = CODE_DIM) -> np.ndarray:
+    digest = hashlib.sha256(repr(key).encode()).digest()
+    rng = np.random.default_rng(int.from_bytes(digest[:8], "little"))
+    v = rng.standard_normal(dim).astype(np.float32)
+    return v / np.linalg.norm(v)
+
+
+def _ink_features(sketch: np.ndarray, cells: int = 8) -> np.ndarray:
+    ink = (np.asarray(sketch) < 128).astype(np.float32)
+    h, w = ink.shape
+    ink = ink[: h - h % cells, : w - w % cells]
+    return ink.reshape(cells, ink.shape[0] // cells, cells, ink.shape[1] // cells).mean(axis=(1, 3)).ravel()
+
+
+def _guarded(name: str) -> Callable:
+    """Record the calling thread, and fail if another caller is inside the explorer."""
+
+    def wrap(fn: Callable) -> Callable:
+        @functools.wraps(fn)
+        def inner(self: FakeExplorer, *args, **kwargs):
+            self._enter(name)
+            try:
+                return fn(self, *args, **kwargs)
+            finally:
+                self._leave()
+
+        return inner
+
+    return wrap
+
+
+class FakeExplorer:
+    """Implements the Explorer interface of core/explore/api.md with real geometry, no learning.
+
+    Parameters
+    ----------
+    category
+        The "bundle's" category.
+    iterations
+        Steps of the fake co-optimisation (progress is reported every 50).
+    start_delay, mesh_delay
+        Seconds that start() and mesh_at() sleep, to make the app's workers visible.
+    """
+
+    def __init__(self, category: str, iterations: int = 200, start_delay: float = 0.0, mesh_delay: float = 0.0) -> None:
+        if category not in CATEGORIES:
+            raise FakeExploreError(f"no model bundle for {category!r}")
+        self.category = category
+        self.attributes = tuple(attributes(category))
+        self.iterations = int(iterations)
+        self.start_delay = float(start_delay)
+        self.mesh_delay = float(mesh_delay)
+        self.calls: list[tuple[str, str]] = []  # (method, thread name)
+        self._inside = threading.Lock()
+        self._cache: dict[tuple[bytes, str], trimesh.Trimesh] = {}
+        self._projection = np.stack([_seeded_unit("sketch-proj", i, dim=64) for i in range(CODE_DIM)])
+        self._last_description = f"a {category}"
+
+    # --- bookkeeping -------------------------------------------------------------------------
+
+    def _enter(self, name: str) -> None:
+        if not self._inside.acquire(blocking=False):
+            raise AssertionError(f"two callers inside the explorer at once ({name})")
+        self.calls.append((name, threading.current_thread().name))
+
+    def _leave(self) -> None:
+        self._inside.release()
+
+    def threads(self) -> set[str]:
+        return {t for _n, t in self.calls}
+
+    def count(self, method: str) -> int:
+        return sum(1 for n, _t in self.calls if n == method)
+
+    # --- the interface -----------------------------------------------------------------------
+
+    @_guarded("alpha_range")
+    def alpha_range(self, mode: str) -> tuple[float, float]:
+        return ALPHA_RANGES[self._mode(mode)]
+
+    @_guarded("default_alpha")
+    def default_alpha(self, mode: str) -> float:
+        return DEFAULT_ALPHAS[self._mode(mode)]
+
+    @_guarded("demo_shapes")
+    def demo_shapes(self, n: int = 24) -> list[Shape]:
+        return [generate(self.category, 1000 + i) for i in range(int(n))]
+
+    @_guarded("guess_category")
+    def guess_category(self, sketch: np.ndarray) -> dict[str, float]:
+        """From the ink's bounding-box aspect ratio (wide: car/airplane, tall: chair)."""
+        ys, xs = np.nonzero(np.asarray(sketch) < 128)
+        if len(xs) == 0:
+            raise FakeExploreError("the sketch is empty: nothing to recognise")
+        ratio = (np.ptp(xs) + 1) / (np.ptp(ys) + 1)
+        typical = {"chair": 0.75, "table": 1.15, "airplane": 1.6, "car": 2.1}
+        scores = np.array([-abs(np.log(ratio / typical[c])) * 4 for c in CATEGORIES])
+        p = np.exp(scores - scores.max())
+        p /= p.sum()
+        return {c: float(v) for c, v in zip(CATEGORIES, p)}
+
+    @_guarded("start")
+    def start(self, obj, progress=None, cancel: threading.Event | None = None) -> FakeStartResult:
+        t0 = time.perf_counter()
+        if isinstance(obj, Shape):
+            if obj.category != self.category:
+                raise FakeExploreError(
+                    f"this is a {obj.category}, but the {self.category} model is loaded: choose the {obj.category} category"
+                )
+            mesh = primitive_mesh(obj)
+            description = captions(obj, 1)[0]
+            present = {a: bool(obj.attributes[a]) for a in self.attributes}
+            key = obj.key()
+        elif isinstance(obj, trimesh.Trimesh):
+            mesh = obj.copy()
+            description = f"a {self.category}"
+            present = {a: False for a in self.attributes}
+            key = hashlib.sha256(np.asarray(obj.vertices).tobytes()).hexdigest()
+        else:
+            raise FakeExploreError(f"cannot explore a {type(obj).__name__}: give a Shape or a trimesh.Trimesh")
+        sketch = render_sketch(mesh, category=self.category)
+        steps = max(self.iterations // PROGRESS_EVERY, 1)
+        losses = []
+        for k in range(steps + 1):
+            if cancel is not None and cancel.is_set():
+                raise FakeExploreCancelled("cancelled")
+            loss = float(np.exp(-3.0 * k / steps))
+            losses.append(loss)
+            if progress is not None:
+                progress(min(k * PROGRESS_EVERY, self.iterations), self.iterations, loss)
+            if self.start_delay:
+                time.sleep(self.start_delay / (steps + 1))
+        code = _seeded_unit("clip", key)
+        self._last_description = description
+        return FakeStartResult(
+            sketch=sketch,
+            clip_code=code,
+            clip_code_opt=(code + 0.01 * _seeded_unit("opt", key)).astype(np.float32),
+            shape_code=_seeded_unit("shape", key, dim=64),
+            loss_curve=losses,
+            iterations=self.iterations,
+            seconds=time.perf_counter() - t0,
+            input_mesh=mesh,
+            reconstruction=mesh.copy(),
+            description=description,
+            present=present,
+            key=key,
+        )
+
+    @_guarded("attribute_direction")
+    def attribute_direction(self, weights: Mapping[str, float]) -> FakeDirection:
+        unknown = sorted(set(weights) - set(self.attributes))
+        if unknown:
+            raise FakeExploreError(f"unknown attribute {unknown[0]!r} for {self.category}: choose from {', '.join(self.attributes)}")
+        v = sum((float(w) * _seeded_unit("attr", self.category, a) for a, w in weights.items()), np.zeros(CODE_DIM, np.float32))
+        label = " + ".join(f"{w:g}·{a}" for a, w in weights.items())
+        return self._direction(v, "attribute", label)
+
+    @_guarded("text_direction")
+    def text_direction(self, target: str, source: str | None = None) -> FakeDirection:
+        source = self._last_description if source is None else source
+        t, s = " ".join(target.lower().split()), " ".join(source.lower().split())
+        if not t:
+            raise FakeExploreError("the target text is empty: say what the shape should become")
+        v = _seeded_unit("text", t) - _seeded_unit("text", s)
+        return self._direction(v, "text", f"{source} → {target}")
+
+    @_guarded("sketch_direction")
+    def sketch_direction(self, start: FakeStartResult, edited: np.ndarray) -> FakeDirection:
+        edited = np.asarray(edited)
+        if edited.ndim != 2 or edited.dtype != np.uint8:
+            raise FakeExploreError(f"an edited sketch is a (H, W) uint8 image, got {edited.dtype} {edited.shape}")
+        if not np.any(edited < 128):
+            raise FakeExploreError("the edited sketch is empty (all white): draw something")
+        v = self._embed(edited) - self._embed(start.sketch)
+        return self._direction(v, "sketch", "sketch edit")
+
+    @_guarded("mesh_at")
+    def mesh_at(self, start: FakeStartResult, d: FakeDirection, alpha: float, resolution: str = "preview") -> trimesh.Trimesh:
+        return self._mesh(start, d, alpha, resolution)
+
+    @_guarded("candidates")
+    def candidates(self, start: FakeStartResult, d: FakeDirection, n: int = 8, resolution: str = "preview") -> list[FakeCandidate]:
+        return self._candidates(start, d, n, resolution)
+
+    @_guarded("auto_alpha")
+    def auto_alpha(self, start: FakeStartResult, d: FakeDirection, edited: np.ndarray, n: int = 16) -> FakeAutoAlpha:
+        cands = self._candidates(start, d, n, "preview")
+        target = _ink_features(edited)
+        sims = [-float(np.abs(_ink_features(render_sketch(c.mesh, category=self.category)) - target).sum()) for c in cands]
+        best = int(np.argmax(sims))
+        return FakeAutoAlpha(cands[best].alpha, cands, sims)
+
+    @_guarded("render_sketch")
+    def render_sketch(self, mesh: trimesh.Trimesh) -> np.ndarray:
+        return render_sketch(mesh, category=self.category)
+
+    # --- helpers (inside a call) ----------------------------------------------------------------
+
+    def _mode(self, mode: str) -> str:
+        if mode not in ALPHA_RANGES:
+            raise FakeExploreError(f"unknown mode {mode!r}: choose attribute, text or sketch")
+        return mode
+
+    def _embed(self, sketch: np.ndarray) -> np.ndarray:
+        return (self._projection @ _ink_features(sketch)).astype(np.float32)
+
+    def _direction(self, v: np.ndarray, mode: str, label: str) -> FakeDirection:
+        norm = float(np.linalg.norm(v))
+        if not np.isfinite(norm):
+            raise FakeExploreError("the direction is not a number (NaN)")
+        if norm < 1e-6:
+            raise FakeExploreError("the direction is zero: the target is the same as the input")
+        return FakeDirection(v.astype(np.float32), mode, norm, label)
+
+    def _mesh(self, start: FakeStartResult, d: FakeDirection, alpha: float, resolution: str) -> trimesh.Trimesh:
+        if resolution not in ("preview", "final"):
+            raise FakeExploreError(f"unknown resolution {resolution!r}")
+        code = (start.clip_code_opt + float(alpha) * d.vector).astype(np.float32)
+        key = (code.tobytes(), resolution)
+        if key in self._cache:
+            return self._cache[key]
+        if self.mesh_delay:
+            time.sleep(self.mesh_delay)
+        mesh = start.input_mesh.copy()
+        if resolution == "final":
+            mesh = mesh.subdivide()
+        axis = d.vector[:3] / max(float(np.linalg.norm(d.vector[:3])), 1e-6)
+        scale = np.clip(1.0 + SIZE_GAIN * float(alpha) * axis, 0.2, None)
+        mesh.vertices = np.asarray(mesh.vertices) * scale
+        self._cache[key] = mesh
+        return mesh
+
+    def _candidates(self, start: FakeStartResult, d: FakeDirection, n: int, resolution: str) -> list[FakeCandidate]:
+        lo, hi = ALPHA_RANGES[d.mode]
+        out = []
+        for a in np.linspace(lo, hi, int(n)):
+            code = (start.clip_code_opt + float(a) * d.vector).astype(np.float32)
+            out.append(FakeCandidate(float(a), self._mesh(start, d, float(a), resolution), code))
+        return out
+
+
+
+def fake_factory(**kwargs) -> Callable[[str], FakeExplorer]:
+    """``category -> FakeExplorer`` that keeps the explorers it made in ``.made`` (for assertions)."""
+    made: dict[str, FakeExplorer] = {}
+
+    def factory(category: str) -> FakeExplorer:
+        ex = FakeExplorer(category, **kwargs)
+        made[category] = ex
+        return ex
+
+    factory.made = made  # type: ignore[attr-defined]
+    return factory

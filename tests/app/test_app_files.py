@@ -1,0 +1,158 @@
+"""Files in and out of the window: open meshes (dialog path, drop), broken files, exports, clipboard."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+import trimesh
+from app_harness import (  # noqa: F401
+    SIGNAL_TIMEOUT_MS,
+    explorer,
+    make_window,
+    needs_display,
+    settle,
+    start_demo,
+    wait_demos,
+)
+from fake_engine import FakeExplorer
+from PySide6.QtCore import QMimeData, QPointF, Qt, QUrl
+from PySide6.QtGui import QDropEvent, QGuiApplication
+from PySide6.QtWidgets import QMessageBox
+
+from core.shapes import generate, primitive_mesh
+
+pytestmark = needs_display
+
+
+@pytest.fixture
+def table_obj(tmp_path):
+    """A real OBJ file of a procedural table, z up (as a CAD file would be)."""
+    mesh = primitive_mesh(generate("table", 3))
+    mesh = mesh.copy()
+    mesh.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))  # y up -> z up
+    path = tmp_path / "my table.obj"
+    mesh.export(path)
+    return path
+
+
+def test_opening_a_mesh_presets_the_category_to_the_guess_and_explores_it(qtbot, make_window, table_obj):
+    w = make_window()
+    wait_demos(qtbot, w)
+    w.browser.set_up_axis("z")
+    with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS) as blocker:
+        w.open_mesh(table_obj)
+    started = blocker.args[0]
+    assert explorer(w, "chair").count("guess_category") == 1  # asked of the explorer that was open
+    same = FakeExplorer("chair")  # a twin, so the test itself never calls the window's explorer
+    guesses = same.guess_category(same.render_sketch(started.obj))
+    best = max(guesses, key=guesses.get)
+    assert w.browser.category() == best == started.category
+    assert started.obj.bounds[1][1] - started.obj.bounds[0][1] < 0.95  # normalised into the unit cube
+    assert w.session_state().source == {"kind": "mesh", "path": str(table_obj.resolve()), "up": "z"}
+    assert w.viewport.mesh("input") is started.start.input_mesh
+
+
+def test_a_broken_mesh_file_shows_a_plain_error_dialog(qtbot, make_window, tmp_path):
+    w = make_window()
+    wait_demos(qtbot, w)
+    bad = tmp_path / "broken.obj"
+    bad.write_text("this is not\nan obj file\nv 1 2\nf 9 9 9\n")
+    with qtbot.waitSignal(w.reporter.reported, timeout=SIGNAL_TIMEOUT_MS) as blocker:
+        w.open_mesh(bad)
+    message = blocker.args[0]
+    box = w.reporter.dialog
+    assert isinstance(box, QMessageBox) and box.isVisible() and not box.isModal()
+    assert "broken.obj" in box.windowTitle()
+    assert "Traceback" not in box.text()
+    assert message.text and "Traceback" not in message.text
+    assert "broken.obj" in w.statusBar().currentMessage()
+    box.close()
+    assert w._started is None  # nothing half-loaded
+
+
+def test_an_unknown_format_says_which_formats_work(qtbot, make_window, tmp_path):
+    w = make_window()
+    bad = tmp_path / "model.fbx"
+    bad.write_bytes(b"\x00" * 64)
+    with qtbot.waitSignal(w.reporter.reported, timeout=SIGNAL_TIMEOUT_MS) as blocker:
+        w.open_mesh(bad)
+    assert "OBJ" in blocker.args[0].text
+    w.reporter.close_dialog()
+
+
+def test_dropping_a_mesh_file_on_the_window_opens_it(qtbot, make_window, table_obj):
+    w = make_window()
+    wait_demos(qtbot, w)
+    mime = QMimeData()
+    mime.setUrls([QUrl.fromLocalFile(str(table_obj))])
+    event = QDropEvent(QPointF(50, 50), Qt.DropAction.CopyAction, mime, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier)
+    # Qt delivers a synthetic drop only inside a real drag, so the handler is called as Qt would
+    with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS):
+        w.dropEvent(event)
+    assert event.isAccepted()
+    assert w.session_state().source["kind"] == "mesh"
+
+
+def test_dropping_another_kind_of_file_is_refused(qtbot, make_window, tmp_path):
+    w = make_window()
+    text = tmp_path / "notes.txt"
+    text.write_text("hello")
+    mime = QMimeData()
+    mime.setUrls([QUrl.fromLocalFile(str(text))])
+    event = QDropEvent(QPointF(50, 50), Qt.DropAction.CopyAction, mime, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier)
+    w.dropEvent(event)
+    assert not event.isAccepted()
+
+
+@pytest.mark.parametrize("ext", ["obj", "ply", "stl", "glb"])
+def test_exporting_the_shape_and_reading_it_back(qtbot, make_window, tmp_path, ext):
+    w = make_window()
+    start_demo(qtbot, w)
+    w.modes.checkbox(w.modes.attribute_names()[0]).click()
+    settle(qtbot, w)
+    shown = w.viewport.mesh("result")
+    path = tmp_path / "out" / f"explored.{ext}"
+    with qtbot.waitSignal(w.fileWritten, timeout=SIGNAL_TIMEOUT_MS):
+        w.export_shape(path)
+    back = trimesh.load(path, force="mesh")
+    assert len(back.faces) == len(shown.faces)
+    assert np.allclose(back.bounds, shown.bounds, atol=1e-4)
+    assert [p.name for p in path.parent.iterdir()] == [path.name]  # no temporary file left behind
+
+
+def test_exporting_the_edited_sketch_as_png(qtbot, make_window, tmp_path):
+    w = make_window()
+    start_demo(qtbot, w)
+    path = tmp_path / "sketch.png"
+    with qtbot.waitSignal(w.fileWritten, timeout=SIGNAL_TIMEOUT_MS):
+        w.export_sketch(path)
+    assert np.array_equal(cv2.imread(str(path), cv2.IMREAD_GRAYSCALE), w.canvas.sketch())
+
+
+def test_export_before_anything_is_explored_says_so(qtbot, make_window, tmp_path):
+    w = make_window()
+    assert w.export_shape(tmp_path / "x.obj") is None
+    assert "explore a shape first" in w.reporter.last.text
+    w.reporter.close_dialog()
+
+
+def test_copy_view_puts_a_picture_on_the_clipboard(qtbot, make_window):
+    w = make_window()
+    start_demo(qtbot, w)
+    w.copy_view_action.trigger()
+    image = QGuiApplication.clipboard().image()
+    assert not image.isNull() and image.width() > 10
+
+
+def test_changing_the_category_re_explores_an_opened_mesh(qtbot, make_window, table_obj):
+    w = make_window()
+    wait_demos(qtbot, w)
+    with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS):
+        w.open_mesh(table_obj, up="z")
+    other = "car" if w.browser.category() != "car" else "chair"
+    with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS) as blocker:
+        w.browser.category_box.setCurrentIndex(w.browser.category_box.findData(other))
+    assert blocker.args[0].category == other
+    assert w.modes.attribute_names() == explorer(w, other).attributes
+    assert w.session_state().category == other

@@ -1,0 +1,211 @@
+"""The widgets one by one, and the window's smaller promises (keys, view toggles, settings, errors)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from app_harness import (  # noqa: F401
+    SIGNAL_TIMEOUT_MS,
+    draw_stroke,
+    explorer,
+    make_window,
+    needs_display,
+    settle,
+    start_demo,
+)
+from PySide6.QtCore import QSettings, Qt
+
+from app.canvas import SketchCanvas
+from app.errors import describe
+from app.settings import AppSettings
+from app.slider import AlphaSlider
+from core.errors import MeshLoadError
+from core.shapes import generate
+from core.sketch import render_sketch, stroke_width
+from core.sketch.style import pen_width_px
+
+REPO_ROOT = __import__("pathlib").Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture
+def canvas(qtbot):
+    c = SketchCanvas()
+    qtbot.addWidget(c)
+    c.resize(512, 512)
+    c.show()
+    qtbot.waitExposed(c)
+    return c
+
+
+def test_the_pen_draws_binary_strokes_as_wide_as_rendered_sketches(qtbot, canvas):
+    assert canvas.pen_width() == pen_width_px(canvas.sketch_size)
+    canvas.set_sketch(np.full((256, 256), 255, np.uint8))
+    draw_stroke(qtbot, canvas, [(20, 60), (230, 60)])
+    draw_stroke(qtbot, canvas, [(40, 100), (40, 230)])
+    img = canvas.sketch()
+    assert set(np.unique(img)) == {0, 255}  # no anti-aliased greys: like the renderer's sketches
+    rendered = render_sketch(generate("chair", 0))
+    assert abs(stroke_width(img) - stroke_width(rendered)) < 0.75
+
+
+def test_sketch_edited_fires_per_stroke_and_live_sketch_once_after_a_pause(qtbot, canvas):
+    edited, live = [], []
+    canvas.sketchEdited.connect(edited.append)
+    canvas.liveSketch.connect(live.append)
+    draw_stroke(qtbot, canvas, [(20, 20), (60, 60)])
+    draw_stroke(qtbot, canvas, [(80, 20), (120, 60)])
+    assert len(edited) == 2 and not live
+    qtbot.waitUntil(lambda: len(live) == 1, timeout=2000)
+    qtbot.wait(canvas.config.live_delay_ms + 100)
+    assert len(live) == 1
+    assert live[0].dtype == np.uint8 and live[0].shape == (256, 256)
+    assert np.array_equal(live[0], edited[-1])
+
+
+def test_the_eraser_and_the_right_button_remove_ink(qtbot, canvas):
+    sketch = render_sketch(generate("chair", 1))
+    canvas.set_sketch(sketch)
+    ys, xs = np.nonzero(sketch < 128)
+    y, x = int(np.median(ys)), int(np.median(xs))
+    ink = lambda: int((canvas.sketch() < 128).sum())
+    before = ink()
+    draw_stroke(qtbot, canvas, [(x - 30, y), (x + 30, y)], button=Qt.MouseButton.RightButton)
+    assert ink() < before
+    canvas.set_tool("eraser")
+    after_right = ink()
+    draw_stroke(qtbot, canvas, [(x, y - 30), (x, y + 30)])
+    assert ink() <= after_right
+    canvas.reset()
+    assert np.array_equal(canvas.sketch(), sketch) and not canvas.is_edited()
+    canvas.clear()
+    assert canvas.is_blank()
+    canvas.undo_stack.undo()
+    assert np.array_equal(canvas.sketch(), sketch)
+
+
+def test_the_overlay_shows_the_original_under_the_edit(qtbot, canvas):
+    sketch = render_sketch(generate("chair", 2))
+    canvas.set_sketch(sketch)
+    canvas.clear()
+    plain = canvas.grab().toImage()
+    canvas.set_overlay(True)
+    overlaid = canvas.grab().toImage()
+    assert plain != overlaid
+    assert canvas.is_blank()  # the overlay is only drawn, never part of the sketch
+
+
+def test_arrow_keys_step_alpha_and_ask_for_the_final_shape(qtbot):
+    slider = AlphaSlider()
+    qtbot.addWidget(slider)
+    slider.set_range(0.0, 2.0)
+    slider.set_alpha(1.0)
+    slider.show()
+    previews, finals = [], []
+    slider.previewRequested.connect(previews.append)
+    slider.finalRequested.connect(finals.append)
+    slider.slider.setFocus()
+    qtbot.keyClick(slider.slider, Qt.Key.Key_Right)
+    qtbot.keyClick(slider.slider, Qt.Key.Key_Right)
+    assert previews == pytest.approx([1.02, 1.04])
+    qtbot.waitUntil(lambda: len(finals) == 1, timeout=2000)
+    assert finals[0] == pytest.approx(1.04)
+    assert slider.value_label.text() == "α = 1.04"
+
+
+def test_settings_remember_values_and_refuse_a_bad_backend(tmp_path):
+    s = AppSettings(QSettings(str(tmp_path / "s.ini"), QSettings.Format.IniFormat))
+    assert s.vl_backend == "embedded"
+    s.vl_backend = "openai-clip:/models/clip-vit-b32"
+    s.last_category = "car"
+    s.set_folder("mesh", tmp_path / "file.obj")
+    s.sync()
+    again = AppSettings(QSettings(str(tmp_path / "s.ini"), QSettings.Format.IniFormat))
+    assert again.vl_backend == "openai-clip:/models/clip-vit-b32" and again.last_category == "car"
+    assert again.folder("mesh") == str(tmp_path)
+    with pytest.raises(ValueError):
+        s.vl_backend = "openai-clip:"
+
+
+def test_error_messages_are_plain_words():
+    msg = describe(MeshLoadError("chair.obj has no faces: export the object as a surface mesh"), "Could not open chair.obj", "Traceback ...")
+    assert msg.text == "Chair.obj has no faces: export the object as a surface mesh."
+    odd = describe(KeyError("x"), "Could not do it", "Traceback (most recent call last): ...")
+    assert "Traceback" not in odd.text and "KeyError" not in odd.text and odd.details.startswith("Traceback")
+
+
+def test_the_window_module_imports_without_the_engine():
+    code = "import sys, app.main_window; sys.exit(1 if 'core.explore' in sys.modules else 0)"
+    out = subprocess.run([sys.executable, "-c", code], cwd=REPO_ROOT, capture_output=True, text=True, check=False, env={"QT_QPA_PLATFORM": "offscreen", "PATH": ""})
+    assert out.returncode == 0, out.stderr[-800:]
+
+
+@needs_display
+def test_view_toggles_and_frame_key(qtbot, make_window):
+    w = make_window()
+    start_demo(qtbot, w)
+    w.activateWindow()
+    qtbot.waitUntil(w.isActiveWindow)
+    assert w.viewport.side_by_side and w.viewport.labels()[0] == "input"
+    w.side_action.trigger()
+    assert not w.viewport.side_by_side and w.viewport.labels()[0] == ""
+    framed = w.viewport.plotter.camera_position
+    w.viewport.plotter.camera.position = (9.0, -4.0, 2.0)  # as if the user had orbited away
+    w.viewport.plotter.setFocus()
+    qtbot.keyClick(w.viewport.plotter, Qt.Key.Key_F)
+    assert np.allclose(w.viewport.plotter.camera_position.position, framed.position, atol=1e-6)
+    w.side_action.trigger()
+    assert w.viewport.side_by_side
+
+
+@needs_display
+def test_switching_modes_uses_each_modes_alpha_range(qtbot, make_window):
+    w = make_window()
+    start_demo(qtbot, w)
+    ranges = w._started.info.alpha_ranges
+    for index, mode in enumerate(("attribute", "text", "sketch")):
+        w.modes.tabs.setCurrentIndex(index)
+        assert w.slider.range() == ranges[mode]
+        assert w.slider.alpha() == pytest.approx(w._started.info.default_alphas[mode], abs=2e-3)
+
+
+@needs_display
+def test_a_target_equal_to_the_description_is_explained(qtbot, make_window):
+    w = make_window()
+    start_demo(qtbot, w)
+    w.modes.tabs.setCurrentIndex(1)
+    w.modes.target_edit.setText(w.modes.source_edit.text())
+    with qtbot.waitSignal(w.reporter.reported, timeout=SIGNAL_TIMEOUT_MS) as blocker:
+        w.modes.text_button.click()
+    assert "zero" in blocker.args[0].text
+    assert w.reporter.dialog is not None and "Traceback" not in w.reporter.dialog.text()
+    w.reporter.close_dialog()
+    assert w.viewport.mesh("result") is w._started.start.reconstruction
+
+
+@needs_display
+def test_using_an_empty_sketch_is_explained(qtbot, make_window):
+    w = make_window()
+    start_demo(qtbot, w)
+    w.modes.tabs.setCurrentIndex(2)
+    w.clear_sketch_action.trigger()
+    w.modes.sketch_button.click()
+    assert w.reporter.dialog is not None and "empty" in w.reporter.dialog.text()
+    w.reporter.close_dialog()
+    assert explorer(w).count("sketch_direction") == 0
+
+
+@needs_display
+def test_the_window_remembers_the_category_and_its_layout(qtbot, make_window, tmp_path):
+    w = make_window()
+    qtbot.waitUntil(lambda: w.browser.list.count() > 0, timeout=SIGNAL_TIMEOUT_MS)
+    with qtbot.waitSignal(w.demosShown, timeout=SIGNAL_TIMEOUT_MS):
+        w.browser.category_box.setCurrentIndex(w.browser.category_box.findData("airplane"))
+    assert all(s.category == "airplane" for s in w.browser.shapes())
+    w.resize(1000, 650)
+    w.close()
+    w2 = make_window()
+    assert w2.browser.category() == "airplane"
+    assert (w2.width(), w2.height()) == (1000, 650)
