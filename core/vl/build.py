@@ -80,3 +80,21 @@ def build_vl(steps: int | None = None, out: Path | None = None, workdir: Path | 
     export_embedded(model, out, manifest)
     (workdir / "metrics.json").write_text(json.dumps(metrics, indent=2))
     return manifest
+
+
+def refresh_metrics(folder: Path | None = None, cfg: VLTrainConfig | None = None) -> dict:
+    """Re-measure a built model on the current test sets and paraphrase file; the weights stay as they are."""
+    from core.bundle import load_bundle, save_bundle
+    from core.vl.embedded import KIND, load_embedded
+
+    folder = Path(folder) if folder is not None else EMBEDDED_DIR
+    cfg = cfg or VLTrainConfig()
+    backend = load_embedded(folder)
+    manifest, tensors = load_bundle(folder, KIND)
+    sets = {c: test_set(cfg.data, c) for c in cfg.data.categories}
+    metrics = evaluate(backend, sets, load_paraphrases(PARAPHRASES))
+    metrics["speed"] = manifest["metrics"].get("speed")
+    manifest = {k: v for k, v in manifest.items() if k not in ("files", "bundle_format")}
+    manifest["metrics"] = metrics
+    save_bundle(folder, tensors, manifest)
+    return metrics
