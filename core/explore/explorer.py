@@ -39,8 +39,8 @@ class ExploreConfig:
     sketch_size: int = 256
     co_opt_lr: float = 2e-4  # the paper's
     co_opt_iterations: int = 2000  # the paper's
-    co_opt_patience: int = 100  # stop once the loss has not improved by co_opt_rel_tol in this many steps
-    co_opt_rel_tol: float = 1e-3
+    co_opt_patience: int = 200  # stop once the loss has not improved by co_opt_rel_tol in this many steps
+    co_opt_rel_tol: float = 1e-4
     progress_every: int = 50
     alpha_ranges: tuple = (("attribute", (-1.5, 1.5)), ("text", (0.0, 2.0)), ("sketch", (0.0, 2.0)))
     default_alphas: tuple = (("attribute", 1.0), ("text", 1.0), ("sketch", 1.0))

@@ -8,6 +8,8 @@ Batches are pure functions of (seed, step); training resumes bit for bit.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -25,7 +27,9 @@ class MapperTrainConfig:
     mapper: MapperConfig = field(default_factory=MapperConfig)
     steps: int = 6000
     batch: int = 256
-    lr: float = 1e-4  # the paper's
+    # The paper's 1e-4 leaves F under-fitted in this budget (chair, 6,000 steps: co-optimized
+    # IoU 0.73 vs 0.83 with 1e-3, on 12 held-out chairs); 1e-3 with cosine decay fits it.
+    lr: float = 1e-3
     final_lr: float = 1e-5
     warmup: int = 100
     code_noise: float = 0.01  # Gaussian noise on c: F stays smooth off the training codes
@@ -37,6 +41,9 @@ class MapperTrainConfig:
         d = asdict(self)
         d["mapper"] = self.mapper.to_json()
         return d
+
+    def key(self) -> str:
+        return hashlib.sha256(json.dumps(self.to_json(), sort_keys=True).encode()).hexdigest()[:12]
 
 
 @dataclass
