@@ -9,7 +9,6 @@ is called anywhere).
 
 from __future__ import annotations
 
-import hashlib
 import json
 from pathlib import Path
 from typing import Mapping
@@ -18,6 +17,7 @@ import torch
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
+from core.digest import sha256_file
 from core.errors import ClipXploreError
 
 MANIFEST = "manifest.json"
@@ -27,14 +27,6 @@ FORBIDDEN_SUFFIXES = (".pt", ".pth", ".pkl", ".pickle", ".bin", ".ckpt", ".jobli
 
 class BundleError(ClipXploreError):
     """A model bundle that is missing, damaged, tampered with or for another version."""
-
-
-def sha256_file(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def save_bundle(folder: str | Path, weights: Mapping[str, Mapping[str, torch.Tensor]], manifest: dict) -> Path:

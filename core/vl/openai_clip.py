@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from core.digest import sha256_file
 from core.errors import VLError
 from core.vl.base import PromptTruncatedWarning, VLBackend, l2_normalise
 
@@ -308,18 +309,10 @@ def _weight_files(folder: Path) -> list[Path]:
 
 def weights_hash(files: list[Path]) -> str:
     """SHA-256 of the weights: of the one file's bytes, or, for shards, of their hex digests in sorted order."""
-    digests = [_file_sha256(f) for f in files]
+    digests = [sha256_file(f) for f in files]
     if len(digests) == 1:
         return digests[0]
     return hashlib.sha256("".join(sorted(digests)).encode("ascii")).hexdigest()
-
-
-def _file_sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def _tokenizer_message(folder: Path, what: str) -> str:
