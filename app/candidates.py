@@ -15,6 +15,7 @@ from PySide6.QtWidgets import (
     QListWidgetItem,
     QPushButton,
     QSpinBox,
+    QStackedWidget,
     QVBoxLayout,
     QWidget,
 )
@@ -22,11 +23,12 @@ from PySide6.QtWidgets import (
 from app.browser import array_to_pixmap
 
 AUTO_MARK = "★"
+EMPTY_HINT = "Show candidates: N shapes along the direction, from a little to a lot. Click one to pick it."
 
 
 @dataclass(frozen=True)
 class StripConfig:
-    thumb_size: int = 80
+    thumb_size: int = 104
     count_range: tuple[int, int] = (2, 16)
     default_count: int = 8
     auto_colour: tuple[int, int, int] = (255, 226, 150)
@@ -79,7 +81,17 @@ class CandidateStrip(QWidget):
         self.list.setFixedHeight(side + 48)
         self.list.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAsNeeded)
         self.list.itemClicked.connect(self._clicked)
-        outer.addWidget(self.list, 1)
+        # before there are candidates, the strip says what it is for
+        self.hint = QLabel(EMPTY_HINT)
+        self.hint.setObjectName("candidateHint")
+        self.hint.setWordWrap(True)
+        self.hint.setAlignment(Qt.AlignmentFlag.AlignCenter)
+        self.hint.setStyleSheet("color: palette(dark); border: 1px dashed palette(mid); border-radius: 4px;")
+        self.stack = QStackedWidget()
+        self.stack.addWidget(self.hint)
+        self.stack.addWidget(self.list)
+        self.stack.setFixedHeight(side + 48)
+        outer.addWidget(self.stack, 1)
         self.placeholder = QLabel("")
         outer.addWidget(self.placeholder)
 
@@ -96,9 +108,13 @@ class CandidateStrip(QWidget):
         self.list.clear()
         self._alphas = []
         self.auto_index = self.picked = None
+        self.hint.setText(EMPTY_HINT)
+        self.stack.setCurrentWidget(self.hint)
 
     def set_busy(self, busy: bool) -> None:
         self.placeholder.setText("computing…" if busy else "")
+        if self.list.count() == 0:
+            self.hint.setText("Computing the candidates…" if busy else EMPTY_HINT)
 
     def set_candidates(self, alphas: list[float], thumbnails: list[np.ndarray], auto_index: int | None = None) -> None:
         self.clear()
@@ -115,6 +131,7 @@ class CandidateStrip(QWidget):
                 item.setBackground(QBrush(QColor(*self.config.auto_colour)))
             self.list.addItem(item)
         self.placeholder.setText("")
+        self.stack.setCurrentWidget(self.list if self._alphas else self.hint)
 
     def mark_picked(self, index: int | None) -> None:
         self.picked = index

@@ -28,6 +28,7 @@ from PySide6.QtWidgets import QSizePolicy, QWidget
 from core.sketch.style import DEFAULT_STYLE, SketchStyle, pen_width_px
 
 TOOLS = ("pen", "eraser")
+CANVAS_HINT = "Left button draws, right button erases. Ctrl+Z undoes a stroke, Ctrl+R goes back to the rendered sketch."
 
 
 @dataclass(frozen=True)
@@ -39,8 +40,10 @@ class CanvasConfig:
     live_delay_ms: int = 300  # "live sketch" fires this long after the last change
     overlay_colour: tuple[int, int, int] = (60, 120, 220)
     overlay_opacity: float = 0.35
-    margin_colour: tuple[int, int, int] = (226, 226, 222)
+    margin_colour: tuple[int, int, int] = (246, 246, 243)  # the 3D view's background: one stage
+    border_colour: tuple[int, int, int] = (200, 200, 196)
     min_side_px: int = 192
+    hint_colour: tuple[int, int, int] = (110, 110, 116)
 
 
 def to_qimage(array: np.ndarray) -> QImage:
@@ -225,9 +228,10 @@ class SketchCanvas(QWidget):
         return QSize(self.sketch_size * 2, self.sketch_size * 2)
 
     def target_rect(self) -> QRectF:
-        """Where the sketch is drawn in the widget: the largest centred square."""
+        """Where the sketch is drawn in the widget: the largest square, centred across and at
+        the top (the room below holds a hint)."""
         side = float(min(self.width(), self.height()))
-        return QRectF((self.width() - side) / 2, (self.height() - side) / 2, side, side)
+        return QRectF((self.width() - side) / 2, 0.0, side, side)
 
     def to_sketch(self, pos: QPointF) -> QPointF:
         """Widget coordinates to sketch pixel coordinates."""
@@ -296,4 +300,11 @@ class SketchCanvas(QWidget):
         painter.drawImage(rect, self._image)
         if self._overlay:
             painter.drawImage(rect, self._overlay_image)
+        painter.setPen(QColor(*self.config.border_colour))
+        painter.drawRect(rect.adjusted(0, 0, -1, -1))
+        below = self.height() - rect.bottom()
+        if below >= 2.5 * self.fontMetrics().height():
+            painter.setPen(QColor(*self.config.hint_colour))
+            hint = QRectF(8, rect.bottom() + 6, self.width() - 16, below - 12)
+            painter.drawText(hint, int(Qt.AlignmentFlag.AlignHCenter | Qt.AlignmentFlag.AlignTop | Qt.TextFlag.TextWordWrap), CANVAS_HINT)
         painter.end()

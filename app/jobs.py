@@ -68,6 +68,15 @@ def sketch_thumbnail(shape: Any, size: int) -> np.ndarray:
     return render_sketch(shape, size=size)
 
 
+def display_ready(mesh: Any) -> Any:
+    """Compute a decoded mesh's vertex normals here, on the worker (trimesh caches them on
+    the mesh), so that the viewport's smooth shading costs the GUI thread nothing."""
+    faces = getattr(mesh, "faces", None)
+    if faces is not None and len(faces) and hasattr(mesh, "vertex_normals"):
+        mesh.vertex_normals  # noqa: B018  (computed and cached)
+    return mesh
+
+
 # --- records ------------------------------------------------------------------------------
 
 
@@ -153,6 +162,7 @@ def start_job(
         if cancel.is_set():  # ExploreCancelled, or anything the cancel caused
             raise Cancelled() from None
         raise
+    display_ready(start.reconstruction)
     return Started(category, obj, start, ex, info)
 
 
@@ -193,7 +203,8 @@ def make_direction(ex: Explorer, start: Any, spec: DirectionSpec) -> Any:
 
 def direction_job(ex: Explorer, start: Any, spec: DirectionSpec, alpha: float, resolution: str) -> Explored:
     d = make_direction(ex, start, spec)
-    return Explored(spec, d, float(alpha), resolution, ex.mesh_at(start, d, float(alpha), resolution=resolution))
+    mesh = display_ready(ex.mesh_at(start, d, float(alpha), resolution=resolution))
+    return Explored(spec, d, float(alpha), resolution, mesh)
 
 
 @dataclass(frozen=True)
@@ -205,7 +216,8 @@ class MeshAt:
 
 
 def mesh_job(ex: Explorer, start: Any, direction: Any, alpha: float, resolution: str) -> MeshAt:
-    return MeshAt(direction, float(alpha), resolution, ex.mesh_at(start, direction, float(alpha), resolution=resolution))
+    mesh = display_ready(ex.mesh_at(start, direction, float(alpha), resolution=resolution))
+    return MeshAt(direction, float(alpha), resolution, mesh)
 
 
 @dataclass(frozen=True)
@@ -219,6 +231,8 @@ class Candidates:
 
 
 def _thumbs(items: list[Any], size: int, category: str) -> list[np.ndarray]:
+    for c in items:  # a picked candidate is shown in the viewport
+        display_ready(c.mesh)
     return [shaded_thumbnail(c.mesh, size, category) for c in items]
 
 

@@ -12,6 +12,7 @@ passes ``core.explore.load_explorer``, tests pass a stand-in.
 
 from __future__ import annotations
 
+import os
 import sys
 import threading
 from collections.abc import Callable
@@ -77,6 +78,11 @@ from core.shapes import Shape
 from core.shapes.mesh import MESH_FORMATS
 
 APP_NAME = "CLIPXPlore"
+# between the steps that show a finished start: long enough that the event loop runs
+# everything else that is waiting (input, repaints, timers) before the next step starts
+START_STEP_GAP_MS = 5
+INPUT_CAPTION = "Input"
+RECONSTRUCTION_CAPTION = "Reconstruction (α = 0)"
 ExplorerFactory = Callable[[str], Any]
 
 
@@ -88,6 +94,7 @@ class AppConfig:
     autosave_ms: int = 5000
     status_ms: int = 8000
     window_size: tuple[int, int] = (1440, 900)
+    dock_widths: tuple[int, int] = (252, 290)  # shape browser, mode panel (the 3D view gets the rest)
     browser: BrowserConfig = field(default_factory=BrowserConfig)
     canvas: CanvasConfig = field(default_factory=CanvasConfig)
     viewport: ViewportConfig = field(default_factory=ViewportConfig)
@@ -253,6 +260,7 @@ class MainWindow(QMainWindow):
         layout.addWidget(self.strip)
         self.setCentralWidget(central)
         self.resize(*cfg.window_size)
+        self.resizeDocks([browser_dock, modes_dock], list(cfg.dock_widths), Qt.Orientation.Horizontal)
 
     def _build_status_bar(self) -> None:
         bar = self.statusBar()
@@ -295,8 +303,11 @@ class MainWindow(QMainWindow):
         self.undo_action.setShortcuts([K("Ctrl+Z")])
         self.redo_action = self.canvas.undo_stack.createRedoAction(self, "Redo")
         self.redo_action.setShortcuts([K("Ctrl+Shift+Z"), K("Ctrl+Y")])
+        self.undo_action.setIconText("Undo")  # the toolbar stays short; the menu says what is undone
+        self.redo_action.setIconText("Redo")
         self.addActions([self.undo_action, self.redo_action])
         self.reset_sketch_action = self._action("Reset sketch", self.canvas.reset, K("Ctrl+R"), "Back to the rendered sketch")
+        self.reset_sketch_action.setIconText("Reset")
         self.clear_sketch_action = self._action("Clear sketch", self.canvas.clear, None, "An empty page")
         self.pen_action = self._action("Pen", lambda: self._set_tool("pen"), K("P"))
         self.eraser_action = self._action("Eraser", lambda: self._set_tool("eraser"), K("E"))
@@ -305,6 +316,8 @@ class MainWindow(QMainWindow):
         self.pen_action.setChecked(True)
         self.overlay_action = self._action("Show original sketch", lambda: self.canvas.set_overlay(self.overlay_action.isChecked()), K("O"))
         self.overlay_action.setCheckable(True)
+        self.overlay_action.setIconText("Original")
+        self.overlay_action.setToolTip("Show the rendered sketch under your edit (O)")
 
         self.frame_action = self._action("Frame shapes", self.viewport.reset_camera, K("F"), "Reset the 3D camera")
         self.side_action = self._action("Side by side", lambda: self.viewport.set_side_by_side(self.side_action.isChecked()), K("Ctrl+T"))
@@ -562,22 +575,57 @@ class MainWindow(QMainWindow):
         return False
 
     def _on_started(self, started: jobs.Started, ticket: int) -> None:
+        """Show a finished start over several event-loop turns, so none blocks the GUI for long.
+
+        Rebuilding the panels, drawing each new mesh (its upload and silhouette) and framing
+        the camera cost tens of ms each; done in one slot they stalled the GUI for 55-105 ms.
+        Each step runs in its own event-loop turn, a few ms after the previous one (a
+        ``singleShot(0)`` chain can run back to back with the repaints it causes), and each
+        draws at most once; the steps stop if another input begins meanwhile.
+        """
         self._end_progress(ticket)
         self._started = started
+        self._shown_ticket = ticket
+        self.viewport.hold_render(True)
+        steps = [self._show_start_panels, self._show_start_input, self._show_start_result, self._finish_start]
+        self._run_start_steps(started, self._generation, steps)
+
+    def _run_start_steps(self, started: jobs.Started, generation: int, steps: list[Callable[[jobs.Started], None]]) -> None:
+        if self._closed:
+            return
+        if generation != self._generation or self._started is not started:
+            if self._started is None:  # another input is starting: the view is free again
+                self.viewport.hold_render(False)
+            return  # (a newer start that already finished holds the view itself)
+        steps[0](started)
+        if len(steps) > 1:
+            QTimer.singleShot(START_STEP_GAP_MS, self, lambda: self._run_start_steps(started, generation, steps[1:]))
+
+    def _show_start_panels(self, started: jobs.Started) -> None:
         start = started.start
         self.canvas.set_sketch(start.sketch)
         present = dict(getattr(start, "present", {}) or {})
         self.modes.set_attributes(started.category, started.info.attributes, present)
         self.modes.set_description(str(getattr(start, "description", "")))
         self._apply_mode_range(self.modes.mode(), reset_alpha=True)
-        self.viewport.show_mesh("input", start.input_mesh, label="input")
-        self._shown_ticket = ticket
-        self._current_mesh = start.reconstruction
+
+    def _show_start_input(self, started: jobs.Started) -> None:
+        start = started.start
+        self.viewport.show_mesh("input", start.input_mesh, label=INPUT_CAPTION)
+        # framed for both shapes now, so the view does not jump when the result joins it
+        self.viewport.reset_camera(coming={"result": start.reconstruction})
+        self.viewport.render_now()
+
+    def _show_start_result(self, started: jobs.Started) -> None:
+        self._current_mesh = started.start.reconstruction
         self._current_alpha = 0.0
-        self.viewport.show_mesh("result", start.reconstruction, label="reconstruction")
-        self.viewport.reset_camera()
+        self.viewport.show_mesh("result", started.start.reconstruction, label=RECONSTRUCTION_CAPTION)
+        self.viewport.render_now()
+
+    def _finish_start(self, started: jobs.Started) -> None:
+        self.viewport.hold_render(False)
         self._set_explore_enabled(True)
-        seconds = float(getattr(start, "seconds", 0.0))
+        seconds = float(getattr(started.start, "seconds", 0.0))
         self.statusBar().showMessage(
             f"Ready: {started.category} fitted in {seconds:.1f} s. Pick an attribute, type a target or edit the sketch.",
             self.config.status_ms,
@@ -653,7 +701,7 @@ class MainWindow(QMainWindow):
         if spec is None:
             self._direction = None
             self._direction_ticket = next_ticket()
-            self._show_result(self._started.start.reconstruction, 0.0, "final", self._direction_ticket, "reconstruction")
+            self._show_result(self._started.start.reconstruction, 0.0, "final", self._direction_ticket, RECONSTRUCTION_CAPTION)
             return None
         started, alpha = self._started, self.slider.alpha()
         ticket = self._submit(
@@ -671,7 +719,7 @@ class MainWindow(QMainWindow):
         if ticket == self._direction_ticket and self._started is not None:
             # no direction: back to the reconstruction, so the view never shows a direction the panel no longer asks for
             self._spec = self._direction = None
-            self._show_result(self._started.start.reconstruction, 0.0, "final", next_ticket(), "reconstruction")
+            self._show_result(self._started.start.reconstruction, 0.0, "final", next_ticket(), RECONSTRUCTION_CAPTION)
         return False
 
     def _on_explored(self, result: jobs.Explored, ticket: int) -> None:
@@ -715,11 +763,21 @@ class MainWindow(QMainWindow):
         self._shown_ticket = ticket
         self._current_mesh, self._current_alpha = mesh, float(alpha)
         if label is None:
-            mode = self._spec.mode if self._spec is not None else ""
-            # VTK's default font has no Greek letters: the 3D view's caption spells alpha out
-            label = f"{mode} alpha = {alpha:.2f}" + ("  (preview)" if resolution == "preview" else "")
+            label = self._result_caption(alpha, resolution)
         self.viewport.show_mesh("result", mesh, label=label, outline=resolution != "preview")
         self.meshShown.emit(resolution, float(alpha))
+
+    def _result_caption(self, alpha: float, resolution: str) -> str:
+        """What the 3D view's right caption says: the direction in short, alpha, preview or not."""
+        spec, what = self._spec, ""
+        if spec is not None and spec.mode == "text":
+            what = f"“{spec.target}”"
+        elif spec is not None and spec.mode == "sketch":
+            what = "your sketch"
+        elif self._direction is not None:
+            what = str(getattr(self._direction, "label", "")).replace("_", " ")
+        text = f"{what} · α = {alpha:.2f}" if what else f"α = {alpha:.2f}"
+        return text + (" · preview" if resolution == "preview" else "")
 
     # --- candidates ----------------------------------------------------------------------
 
@@ -1078,6 +1136,20 @@ def _dropped_file(mime) -> Path | None:
     return None
 
 
+def engine_threads(environ: dict | None = None, cpus: int | None = None) -> int | None:
+    """Torch threads for the engine's worker: ``CLIPXPLORE_ENGINE_THREADS`` if set, nothing
+    (torch's own choice) where ``OMP_NUM_THREADS`` says, else one core less than the machine
+    has, so the GUI thread and the 3D view keep one. Torch's default (every core) makes its
+    threads spin against the GUI's; on a busy 2-core machine that made every engine call
+    10-100 times slower (a co-optimization step 0.7 ms on one thread, 200 ms on two)."""
+    environ = os.environ if environ is None else environ
+    if environ.get("CLIPXPLORE_ENGINE_THREADS", "").strip():
+        return max(1, int(environ["CLIPXPLORE_ENGINE_THREADS"]))
+    if environ.get("OMP_NUM_THREADS", "").strip():
+        return None
+    return max(1, (cpus if cpus is not None else os.cpu_count() or 1) - 1)
+
+
 def engine_factory(settings: AppSettings) -> ExplorerFactory:
     """``category -> Explorer`` with the real engine, importing it only when first used."""
 
@@ -1086,6 +1158,11 @@ def engine_factory(settings: AppSettings) -> ExplorerFactory:
             load_explorer,  # lazy: the window opens even without the engine
         )
 
+        threads = engine_threads()
+        if threads is not None:
+            import torch
+
+            torch.set_num_threads(threads)  # called on the worker, where every engine call runs
         return load_explorer(category, vl=settings.vl_backend)
 
     return factory

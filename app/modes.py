@@ -12,10 +12,12 @@ from dataclasses import dataclass
 
 from PySide6.QtCore import Signal
 from PySide6.QtWidgets import (
+    QAbstractScrollArea,
     QCheckBox,
     QComboBox,
     QDoubleSpinBox,
     QFormLayout,
+    QFrame,
     QGridLayout,
     QHBoxLayout,
     QLabel,
@@ -30,6 +32,17 @@ from PySide6.QtWidgets import (
 from app.jobs import MODES, DirectionSpec
 
 MODE_TITLES = {"attribute": "Attributes", "text": "Text", "sketch": "Sketch"}
+HELP_COLOUR = (96, 96, 104)
+ALPHA_HELP = "Then drag α under the 3D view to go further or less far, or press Show candidates to see several steps at once."
+
+
+def _help(text: str) -> QLabel:
+    """A short, wrapped explanation in a muted colour."""
+    label = QLabel(text)
+    label.setWordWrap(True)
+    label.setObjectName("help")
+    label.setStyleSheet(f"color: rgb{HELP_COLOUR};")
+    return label
 
 
 @dataclass(frozen=True)
@@ -38,6 +51,7 @@ class ModeConfig:
     strength_step: float = 0.1
     default_strength: float = 1.0
     default_auto_candidates: int = 16
+    max_attribute_rows_px: int = 360
 
 
 def words(attribute: str) -> str:
@@ -108,17 +122,22 @@ class ModePanel(QWidget):
     def _build_attribute_tab(self) -> QWidget:
         page = QWidget()
         outer = QVBoxLayout(page)
-        outer.addWidget(QLabel("Tick parts to add (or remove, with a negative strength):"))
+        outer.addWidget(_help("Tick the parts to add. A negative strength removes a part; ticks add up."))
         self._attr_host = QWidget()
         self._attr_grid = QGridLayout(self._attr_host)
         self._attr_grid.setColumnStretch(0, 1)
-        scroll = QScrollArea()
+        self._attr_grid.setContentsMargins(2, 2, 2, 2)
+        scroll = self._attr_scroll = QScrollArea()
         scroll.setWidgetResizable(True)
+        scroll.setFrameShape(QFrame.Shape.NoFrame)
+        scroll.setSizeAdjustPolicy(QAbstractScrollArea.SizeAdjustPolicy.AdjustToContents)
         scroll.setWidget(self._attr_host)
-        outer.addWidget(scroll, 1)
+        outer.addWidget(scroll)
         self.clear_attributes_button = QPushButton("Untick all")
         self.clear_attributes_button.clicked.connect(self.clear_attributes)
         outer.addWidget(self.clear_attributes_button)
+        outer.addWidget(_help(ALPHA_HELP))
+        outer.addStretch(1)
         return page
 
     def _build_text_tab(self) -> QWidget:
@@ -138,21 +157,21 @@ class ModePanel(QWidget):
         self.text_button = QPushButton("Explore")
         self.text_button.setObjectName("textExplore")
         self.text_button.clicked.connect(self._request_text)
+        form.addRow(_help("Say what the shape should become. “Input is” is the app's description of the input: correct it if it is wrong."))
         form.addRow("Input is", self.source_edit)
         form.addRow("Make it", self.target_edit)
         form.addRow("Suggestions", self.suggestions)
         form.addRow(self.text_button)
+        form.addRow(_help(ALPHA_HELP))
         return page
 
     def _build_sketch_tab(self) -> QWidget:
         page = QWidget()
         layout = QVBoxLayout(page)
-        help_text = QLabel(
+        layout.addWidget(_help(
             "Edit the sketch on the left: draw what you want added, erase (right button) what should go. "
             "Then use it, or let Auto α pick the step along the way."
-        )
-        help_text.setWordWrap(True)
-        layout.addWidget(help_text)
+        ))
         row = QHBoxLayout()
         self.sketch_button = QPushButton("Use my sketch")
         self.sketch_button.setObjectName("sketchExplore")
@@ -169,6 +188,7 @@ class ModePanel(QWidget):
         self.live_box.setChecked(True)
         self.live_box.toggled.connect(self.liveToggled)
         layout.addWidget(self.live_box)
+        layout.addWidget(_help("“Original” (O) above the sketch lays the rendered sketch under your edit, in blue."))
         layout.addStretch(1)
         return page
 
@@ -195,6 +215,14 @@ class ModePanel(QWidget):
         for r in range(self._attr_grid.rowCount()):
             self._attr_grid.setRowStretch(r, 0)
         self._attr_grid.setRowStretch(len(self._rows), 1)  # rows packed at the top
+        # as tall as the rows (up to a limit, then it scrolls), so the hints sit under them
+        # (from the rows' own size hints: the new rows are not shown yet, so the grid's hint leaves them out)
+        if self._rows:
+            row = next(iter(self._rows.values()))
+            row_px = max(row.check.sizeHint().height(), row.strength.sizeHint().height()) + self._attr_grid.spacing()
+            margins = self._attr_grid.contentsMargins()
+            rows_px = len(self._rows) * row_px + margins.top() + margins.bottom()
+            self._attr_scroll.setMinimumHeight(min(rows_px, self.config.max_attribute_rows_px))
         self.suggestions.clear()
         self.suggestions.addItem("— pick one —", None)
         for s in text_suggestions(category, tuple(attributes), present):
@@ -235,6 +263,7 @@ class ModePanel(QWidget):
 
     def set_description(self, description: str) -> None:
         self.source_edit.setText(description)
+        self.source_edit.setCursorPosition(0)  # show the start of a long description
 
     def text_pair(self) -> tuple[str, str]:
         return self.target_edit.text().strip(), self.source_edit.text().strip()
@@ -242,6 +271,7 @@ class ModePanel(QWidget):
     def set_text(self, target: str, source: str) -> None:
         self.target_edit.setText(target)
         self.source_edit.setText(source)
+        self.source_edit.setCursorPosition(0)
 
     def _suggestion_picked(self, index: int) -> None:
         text = self.suggestions.itemData(index)

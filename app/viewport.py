@@ -15,9 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import pyvista as pv
-from PySide6.QtCore import QTimer
-from PySide6.QtWidgets import QVBoxLayout, QWidget
+from PySide6.QtCore import Qt, QTimer
+from PySide6.QtWidgets import QHBoxLayout, QLabel, QVBoxLayout, QWidget
 from pyvistaqt import QtInteractor
+from vtkmodules.vtkFiltersHybrid import vtkPolyDataSilhouette
 
 SLOTS = ("input", "result")
 
@@ -28,7 +29,7 @@ class ViewportConfig:
 
     background: tuple[int, int, int] = (246, 246, 243)
     input_colour: tuple[int, int, int] = (214, 204, 186)
-    result_colour: tuple[int, int, int] = (150, 172, 205)
+    result_colour: tuple[int, int, int] = (160, 184, 222)
     outline_colour: tuple[int, int, int] = (48, 48, 56)
     outline_width: float = 1.5
     text_colour: tuple[int, int, int] = (70, 70, 78)
@@ -36,6 +37,8 @@ class ViewportConfig:
     gap: float = 1.1  # distance between the two shapes' centres (unit-cube units)
     camera_direction: tuple[float, float, float] = (0.55, 0.45, 1.0)  # eye offset from the focus, y up
     multi_samples: int = 0
+    smooth_result: bool = True  # decoded shapes are iso-surfaces: shade them with vertex normals
+    parallel_projection: bool = True  # side by side, perspective would draw the nearer shape larger
 
 
 class _Slot:
@@ -46,7 +49,8 @@ class _Slot:
         self.surface = None
         self.outline = None
         self.mesh = None  # the trimesh last shown
-        self.visible = True
+        self.bounds: np.ndarray | None = None  # (2, 3) of the mesh, before the slot's offset
+        self.visible = False
 
 
 class Viewport(QWidget):
@@ -57,22 +61,77 @@ class Viewport(QWidget):
         self.config = config or ViewportConfig()
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
+        layout.setSpacing(0)
+        # the captions are Qt labels above the 3D view, not VTK text: changing a VTK text
+        # costs a font rasterisation (15-20 ms in software GL) in every slider frame
+        self.caption_bar = QWidget()
+        self.caption_bar.setObjectName("viewportCaptions")
+        self.caption_bar.setAutoFillBackground(True)
+        bar = QHBoxLayout(self.caption_bar)
+        bar.setContentsMargins(8, 4, 8, 2)
+        self.caption_labels = (QLabel(""), QLabel(""))
+        for label in self.caption_labels:
+            label.setAlignment(Qt.AlignmentFlag.AlignCenter)
+            bar.addWidget(label, 1)
+        bg, fg = self.config.background, self.config.text_colour
+        self.caption_bar.setStyleSheet(
+            f"#viewportCaptions {{ background: rgb{bg}; }} #viewportCaptions QLabel {{ color: rgb{fg}; font-weight: 600; }}"
+        )
+        layout.addWidget(self.caption_bar)
         self.plotter = QtInteractor(self, auto_update=False, multi_samples=self.config.multi_samples)
         self.plotter.clear_events_for_key("q")  # pyvista's "q" closes the plotter inside the window
         self.plotter.set_background(self.config.background)
-        layout.addWidget(self.plotter.interactor)
+        if self.config.parallel_projection:
+            self.plotter.renderer.GetActiveCamera().ParallelProjectionOn()
+        layout.addWidget(self.plotter.interactor, 1)
         self._slots = {name: _Slot() for name in SLOTS}
         self._side_by_side = True
         self._labels = {"input": "", "result": ""}
         self._shown_labels: tuple[str, str] | None = None
-        # one text actor for both corner labels, updated in place: a new text actor per
-        # update costs a font rasterisation and an extra render
-        self._label_actor = self.plotter.add_text(
-            " ", position="upper_left", font_size=10, color=self.config.text_colour, name="labels", render=False
-        )
+        self._reserved: set[str] = set()  # slots framed for a mesh that is about to be shown
+        self._outline_result = True  # whether the result is drawn with its outline (not for previews)
+        self._warmed = False
         self._render_queued = False
+        self._render_held = False
+        self._render_dirty = False
         self._closed = False
         self.revision = 0  # bumps at every shown mesh (tests wait on it)
+
+    def showEvent(self, event) -> None:
+        super().showEvent(event)
+        if not self._warmed:
+            self._warmed = True
+            QTimer.singleShot(0, self, self._warm_up)
+
+    def _warm_up(self) -> None:
+        """Make the actors and compile their shaders while the window is idle, just shown.
+
+        The first frame with a surface and an outline compiles VTK's shaders (20-30 ms in
+        software GL); done here, it does not add to the turn that shows the first shape.
+        A speck (a tiny tetrahedron) is drawn once, then the slots are emptied again.
+        """
+        if self._closed:
+            return
+        # a closed speck (a tetrahedron), so that its silhouette has lines and their shader is compiled too
+        points = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], np.float32) * 1e-3
+        speck = pv.PolyData(points, np.array([3, 0, 2, 1, 3, 0, 1, 3, 3, 0, 3, 2, 3, 1, 2, 3]))
+        warmed = []
+        for name, s in self._slots.items():
+            if s.surface is None:
+                s.data.copy_from(speck)
+                if name == "result" and self.config.smooth_result:  # the shader variant with normals
+                    s.data.point_data["Normals"] = np.tile(np.float32([0, 0, 1]), (4, 1))
+                    s.data.GetPointData().SetActiveNormals("Normals")
+                self._make_actors(name, s)
+                warmed.append(s)
+        if not warmed:
+            return
+        self.plotter.render()
+        for s in warmed:
+            if s.mesh is None:
+                s.data.copy_from(pv.PolyData())
+                s.visible = False
+        self._place()
 
     # --- content -------------------------------------------------------------------------
 
@@ -85,30 +144,60 @@ class Viewport(QWidget):
         empty = mesh is None or len(mesh.faces) == 0
         if empty:
             s.data.copy_from(pv.PolyData())
+            s.bounds = None
         else:
-            s.data.copy_from(_to_polydata(mesh))
+            s.data.copy_from(_to_polydata(mesh, normals=slot == "result" and self.config.smooth_result))
+            s.bounds = _bounds(mesh)
         if s.surface is None and not empty:
-            colour = self.config.input_colour if slot == "input" else self.config.result_colour
-            s.surface = self.plotter.add_mesh(
-                s.data, color=colour, specular=self.config.specular, reset_camera=False, name=f"{slot}-surface", render=False
-            )
-            s.outline = self.plotter.add_silhouette(s.data, color=self.config.outline_colour, line_width=self.config.outline_width)
+            self._make_actors(slot, s)
         s.visible = not empty
+        self._reserved.discard(slot)
         if label is not None:
             self._labels[slot] = label
-        self._place(outline_result=outline)
+        if slot == "result":
+            self._outline_result = outline
+        self._place()
         self.revision += 1
         self.request_render()
 
+    def _make_actors(self, slot: str, s: _Slot) -> None:
+        """The slot's surface and silhouette actors, added without a render (pyvista's
+        ``add_silhouette`` renders at once: 40-70 ms for a 30k-face mesh in software GL)."""
+        colour = self.config.input_colour if slot == "input" else self.config.result_colour
+        s.surface = self.plotter.add_mesh(
+            s.data, color=colour, specular=self.config.specular, reset_camera=False, name=f"{slot}-surface", render=False
+        )
+        # Gouraud: smooth where the data has normals (results); VTK falls back to facet normals where not
+        s.surface.GetProperty().SetInterpolationToGouraud()
+        silhouette = vtkPolyDataSilhouette()
+        silhouette.SetInputData(s.data)
+        silhouette.SetCamera(self.plotter.renderer.camera)
+        silhouette.SetEnableFeatureAngle(False)
+        mapper = pv.DataSetMapper()
+        mapper.SetInputConnection(silhouette.GetOutputPort())
+        s.outline, prop = self.plotter.add_actor(mapper, reset_camera=False, name=f"{slot}-outline", render=False)
+        prop.SetColor(*(c / 255.0 for c in self.config.outline_colour))
+        prop.SetLineWidth(self.config.outline_width)
+
     def request_render(self) -> None:
         """Render once when the event loop is next free, however many changes come before."""
-        if not self._render_queued and not self._closed:
+        if self._render_held:
+            self._render_dirty = True
+        elif not self._render_queued and not self._closed:
             self._render_queued = True
             QTimer.singleShot(0, self._render)
 
+    def hold_render(self, held: bool) -> None:
+        """While held, changes are not drawn by themselves (a staged update draws with
+        :meth:`render_now` when it wants); releasing draws what is still undrawn."""
+        self._render_held = bool(held)
+        if not held and self._render_dirty:
+            self.request_render()
+
     def _render(self) -> None:
         self._render_queued = False
-        if not self._closed:
+        if not self._closed and not self._render_held:
+            self._render_dirty = False
             self.plotter.render()
 
     def clear(self) -> None:
@@ -129,8 +218,10 @@ class Viewport(QWidget):
         self._place()
         self.reset_camera()
 
-    def _place(self, outline_result: bool = True) -> None:
-        both = self._side_by_side and self._slots["input"].visible and self._slots["result"].visible
+    def _place(self) -> None:
+        outline_result = self._outline_result  # previews go without their outline (cheaper)
+        on_stage = {name for name, s in self._slots.items() if s.visible} | self._reserved
+        both = self._side_by_side and on_stage >= {"input", "result"}
         offsets = {"input": -self.config.gap / 2 if both else 0.0, "result": self.config.gap / 2 if both else 0.0}
         for name, s in self._slots.items():
             if s.surface is None:
@@ -147,8 +238,10 @@ class Viewport(QWidget):
         labels = (left, self._labels["result"])
         if labels != self._shown_labels:
             self._shown_labels = labels
-            self._label_actor.set_text("upper_left", labels[0])
-            self._label_actor.set_text("upper_right", labels[1])
+            left, right = self.caption_labels
+            left.setText(labels[0])
+            left.setVisible(bool(labels[0]))
+            right.setText(labels[1])
 
     def labels(self) -> tuple[str, str]:
         """The (left, right) captions on the view."""
@@ -156,14 +249,57 @@ class Viewport(QWidget):
 
     # --- camera and pictures ---------------------------------------------------------------
 
-    def reset_camera(self) -> None:
-        """Frame both shapes from the canonical three-quarter view (y up)."""
+    def shown_bounds(self, coming: dict | None = None) -> np.ndarray | None:
+        """(2, 3) bounds of what is on stage, placed; ``coming`` (slot -> mesh) counts meshes about to be shown."""
+        slots = {name: s.bounds for name, s in self._slots.items() if s.bounds is not None}
+        for name, mesh in (coming or {}).items():
+            slots[name] = _bounds(mesh) if mesh is not None and len(mesh.faces) else None
+        slots = {name: box for name, box in slots.items() if box is not None}
+        both = self._side_by_side and "input" in slots and "result" in slots
+        boxes = []
+        for name, box in slots.items():
+            if name == "input" and not (self._side_by_side or "result" not in slots):
+                continue
+            offset = (-self.config.gap / 2 if name == "input" else self.config.gap / 2) if both else 0.0
+            boxes.append(np.asarray(box, float) + np.array([offset, 0.0, 0.0]))
+        if not boxes:
+            return None
+        return np.stack([np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)])
+
+    def reset_camera(self, coming: dict | None = None) -> None:
+        """Frame both shapes from the canonical three-quarter view (y up).
+
+        The framing comes from the meshes' own bounds (``coming``: slot -> mesh about to be
+        shown, framed already), not from VTK's visible-prop bounds: those update the
+        camera-dependent silhouettes first, which costs as much as a render.
+        """
         if self._closed:
             return
+        bounds = self.shown_bounds(coming)
+        self._reserved |= {name for name, mesh in (coming or {}).items() if mesh is not None and len(mesh.faces)}
+        self._place()
         direction = np.asarray(self.config.camera_direction, float)
-        self.plotter.camera_position = [tuple(direction * 3.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0)]
-        self.plotter.reset_camera(render=False)
+        renderer = self.plotter.renderer
+        if bounds is None:
+            self.plotter.camera_position = [tuple(direction * 3.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0)]
+            self.plotter.reset_camera(render=False)
+        else:
+            centre = bounds.mean(axis=0)
+            camera = renderer.GetActiveCamera()
+            camera.SetFocalPoint(*centre)
+            camera.SetPosition(*(centre + direction * 3.0))
+            camera.SetViewUp(0.0, 1.0, 0.0)
+            vtk_bounds = [float(v) for pair in zip(bounds[0], bounds[1]) for v in pair]
+            renderer.ResetCamera(vtk_bounds)
+            renderer.ResetCameraClippingRange(vtk_bounds)
+            renderer.camera_set = True
         self.request_render()
+
+    def render_now(self) -> None:
+        """Draw at once (a step of a staged update that wants its own event-loop turn)."""
+        if not self._closed:
+            self._render_dirty = False
+            self.plotter.render()
 
     def screenshot(self) -> np.ndarray:
         """The 3D view as an (H, W, 3) uint8 picture (rendered now)."""
@@ -177,11 +313,27 @@ class Viewport(QWidget):
         return super().close()
 
     @property
+    def warmed_up(self) -> bool:
+        """Whether both slots' actors exist (made by the idle warm-up or the first shapes)."""
+        return all(s.surface is not None for s in self._slots.values())
+
+    @property
     def closed(self) -> bool:
         return self._closed
 
 
-def _to_polydata(mesh) -> pv.PolyData:
+def _bounds(mesh) -> np.ndarray:
+    vertices = np.asarray(mesh.vertices)
+    return np.stack([vertices.min(axis=0), vertices.max(axis=0)])
+
+
+def _to_polydata(mesh, normals: bool = False) -> pv.PolyData:
+    """A trimesh as PolyData; ``normals`` adds its vertex normals (computed on the worker by
+    :func:`app.jobs.display_ready`, cached by trimesh) for smooth shading."""
     faces = np.asarray(mesh.faces, dtype=np.int64)
     cells = np.hstack([np.full((len(faces), 1), 3, dtype=np.int64), faces]).ravel()
-    return pv.PolyData(np.asarray(mesh.vertices, dtype=np.float32), cells)
+    data = pv.PolyData(np.asarray(mesh.vertices, dtype=np.float32), cells)
+    if normals and hasattr(mesh, "vertex_normals"):
+        data.point_data["Normals"] = np.asarray(mesh.vertex_normals, dtype=np.float32)
+        data.GetPointData().SetActiveNormals("Normals")
+    return data

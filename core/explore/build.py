@@ -112,7 +112,14 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
     z = _stage(workdir / "z.npy", lambda: shape_codes(space, grids))
     pairs = MapperPairs(np.concatenate([c_clean, c_hand]).astype(np.float32), np.concatenate([z, z]).astype(np.float32))
     mcfg = MapperTrainConfig(**{**cfg.mapper.__dict__, "mapper": type(cfg.mapper.mapper)(**{**cfg.mapper.mapper.__dict__, "in_dim": vl.dim, "out_dim": z.shape[1]})})
-    mapper, curve, seconds = train_mapper(mcfg, pairs, workdir / f"mapper-{mcfg.key()}", progress=progress, desc=f"mapper {category}")
+    # One thread: a 512-wide MLP on batches of 256 gains little from a second core, and with
+    # two threads it slows to a crawl whenever anything else runs (measured: 60 -> 2 steps/s).
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        mapper, curve, seconds = train_mapper(mcfg, pairs, workdir / f"mapper-{mcfg.key()}", progress=progress, desc=f"mapper {category}")
+    finally:
+        torch.set_num_threads(threads)
     names = attributes(category)
     labels = ss.attrs[:, : len(names)]
     normals, gaps, offsets, svm_info = svm_directions(c_clean, labels, names, cfg.svm_per_class, cfg.svm_c, cfg.seed)

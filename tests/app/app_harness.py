@@ -2,6 +2,11 @@
 
 Import the fixture into a test module (``from app_harness import make_window``); every
 window made is closed in teardown, which closes its pyvistaqt plotter.
+
+``make_window(factory=...)`` takes any ``category -> explorer`` factory whose explorers
+record their calls (``calls``, ``threads()``, ``count()``) and that lists them in
+``factory.made``: :func:`fake_factory` for the test double, :func:`recording_factory`
+around the real engine (``core.explore.load_explorer``).
 """
 
 from __future__ import annotations
@@ -20,6 +25,59 @@ from PySide6.QtWidgets import QStyle, QStyleOptionSlider
 from app.browser import BrowserConfig
 from app.candidates import StripConfig
 from app.main_window import AppConfig, MainWindow
+
+
+class RecordingExplorer:
+    """A real Explorer seen through a recorder: every method call is delegated, with its
+    name and calling thread recorded (as FakeExplorer records them), and a second caller
+    while one is inside fails the test (the engine takes one caller at a time)."""
+
+    def __init__(self, inner) -> None:
+        self._inner = inner
+        self._inside = threading.Lock()
+        self.calls: list[tuple[str, str]] = []
+
+    def __getattr__(self, name: str):
+        attr = getattr(self._inner, name)
+        if name.startswith("_") or not callable(attr):
+            return attr
+
+        def call(*args, **kwargs):
+            if not self._inside.acquire(blocking=False):
+                raise AssertionError(f"two callers inside the explorer at once ({name})")
+            self.calls.append((name, threading.current_thread().name))
+            try:
+                return attr(*args, **kwargs)
+            finally:
+                self._inside.release()
+
+        return call
+
+    def threads(self) -> set[str]:
+        return {t for _n, t in self.calls}
+
+    def count(self, method: str) -> int:
+        return sum(1 for n, _t in self.calls if n == method)
+
+
+def recording_factory(load, loaded: dict | None = None):
+    """``category -> RecordingExplorer`` around ``load(category)`` (e.g. ``core.explore.load_explorer``).
+
+    ``loaded`` (category -> Explorer) shares engines already loaded between windows, so a
+    test module pays a bundle's load once; each window still gets its own recorder.
+    """
+    loaded = {} if loaded is None else loaded
+    made: dict[str, RecordingExplorer] = {}
+
+    def factory(category: str) -> RecordingExplorer:
+        if category not in loaded:
+            loaded[category] = load(category)
+        made[category] = RecordingExplorer(loaded[category])
+        return made[category]
+
+    factory.made = made  # type: ignore[attr-defined]
+    return factory
+
 
 needs_display = pytest.mark.skipif(not os.environ.get("DISPLAY"), reason="the 3D viewport needs an X server (Xvfb)")
 
@@ -121,6 +179,7 @@ class StallMeter:
     def __init__(self, interval_ms: int = 10) -> None:
         self.interval_ms = interval_ms
         self.gaps: list[float] = []
+        self.ends: list[float] = []  # perf_counter() at the end of each gap
         self._last = None
         self._timer = QTimer()
         self._timer.setTimerType(Qt.TimerType.PreciseTimer)
@@ -131,6 +190,7 @@ class StallMeter:
         now = time.perf_counter()
         if self._last is not None:
             self.gaps.append((now - self._last) * 1000.0)
+            self.ends.append(now)
         self._last = now
 
     def __enter__(self) -> StallMeter:
@@ -144,3 +204,8 @@ class StallMeter:
     @property
     def longest_ms(self) -> float:
         return max(self.gaps) if self.gaps else float("inf")
+
+    def longest_since(self, t: float) -> float:
+        """The longest gap that ended after ``t`` (a ``time.perf_counter()``)."""
+        gaps = [g for g, end in zip(self.gaps, self.ends) if end > t]
+        return max(gaps) if gaps else float("inf")

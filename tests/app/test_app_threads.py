@@ -78,6 +78,22 @@ def test_dragging_alpha_with_a_slow_engine_never_stalls_the_gui(qtbot, make_wind
 
 
 @needs_display
+def test_showing_a_finished_start_never_stalls_the_gui(qtbot, make_window):
+    # the moment a start completes: panels rebuilt, the first meshes drawn, the camera framed
+    w = make_window()
+    wait_demos(qtbot, w)
+    qtbot.waitUntil(lambda: w.viewport.warmed_up, timeout=SIGNAL_TIMEOUT_MS)
+    for index in (0, 1):  # the first start (nothing on stage yet), then one replacing it
+        with StallMeter() as meter:
+            with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS):
+                qtbot.mouseClick(w.browser.list.viewport(), Qt.MouseButton.LeftButton, pos=w.browser.item_rect_center(index))
+            settle(qtbot, w)
+            qtbot.wait(50)
+        assert w.viewport.mesh("result") is w._started.start.reconstruction
+        assert meter.longest_ms < MAX_STALL_MS, f"start {index}: the GUI thread stalled {meter.longest_ms:.0f} ms"
+
+
+@needs_display
 def test_a_start_can_be_cancelled(qtbot, make_window):
     w = make_window(factory=fake_factory(start_delay=3.0, iterations=2000))
     wait_demos(qtbot, w)

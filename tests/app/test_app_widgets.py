@@ -148,7 +148,7 @@ def test_view_toggles_and_frame_key(qtbot, make_window):
     start_demo(qtbot, w)
     w.activateWindow()
     qtbot.waitUntil(w.isActiveWindow)
-    assert w.viewport.side_by_side and w.viewport.labels()[0] == "input"
+    assert w.viewport.side_by_side and w.viewport.labels()[0] == "Input"
     w.side_action.trigger()
     assert not w.viewport.side_by_side and w.viewport.labels()[0] == ""
     framed = w.viewport.plotter.camera_position

@@ -1,0 +1,269 @@
+#!/usr/bin/env python
+"""Desktop app on the real engine: cold start, slider frame time, peak memory (medians, JSON).
+
+- cold start: from process start (a fresh interpreter, in a subprocess) to a usable window
+  with the first demo chair explored: the ``Started`` result shown (panels, sketch, both
+  meshes drawn). Median of ``--cold-runs`` (3). Target ≤ 5 s.
+- slider frame: one preview step of α along "armrests" on a demo chair, as a drag makes it:
+  the worker's ``mesh_at`` (decode + marching cubes), the result's trip to the GUI thread,
+  the viewport update and its render. Median over ``--steps`` (30) new α values (no cache
+  hits). Target ≤ 66 ms.
+- peak memory: ``ru_maxrss`` of the app process after the slider run, candidates and
+  auto α. Target ≤ 2 GB.
+
+Runs the window on the current DISPLAY (``xvfb-run -a -s "-screen 0 1600x1200x24"`` on a
+headless machine). ``--torch-threads N`` sets OMP_NUM_THREADS for the app processes (by
+default the app gives the engine one core less than the machine has:
+``app.main_window.engine_threads``). Needs resources/bundles/chair.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+TARGETS = {"cold_start_s": 5.0, "frame_ms": 66.0, "peak_rss_mb": 2048.0}
+COLD_DEMO = 0  # the first demo chair, as a user would click it
+SESSION_DEMO = 2  # the chair bundle's third demo: no armrests, for the "armrests" slider run
+
+
+# --- the app process (child) ---------------------------------------------------------------
+
+
+def _child(mode: str, t0: float, steps: int) -> dict:
+    """Open the window, explore a demo; for ``session`` also run the slider, candidates, auto α."""
+    sys.path.insert(0, str(REPO))
+    from PySide6.QtCore import QSettings
+    from PySide6.QtWidgets import QApplication
+
+    app = QApplication(sys.argv[:1])
+    from app.main_window import AppConfig, MainWindow, engine_factory
+    from app.settings import AppSettings
+
+    out: dict = {"imports_s": time.time() - t0}
+    timings = _TimedFactory()
+
+    def spin_until(predicate, timeout: float = 300.0) -> None:
+        end = time.perf_counter() + timeout
+        while not predicate():
+            if time.perf_counter() > end:
+                raise TimeoutError("the app did not get there in time")
+            app.processEvents()
+            time.sleep(0.001)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        settings = QSettings(str(Path(tmp) / "settings.ini"), QSettings.Format.IniFormat)
+        real = engine_factory(AppSettings(settings))
+        w = MainWindow(timings.wrap(real), settings=settings, data_dir=Path(tmp) / "data", config=AppConfig(window_size=(1280, 800)))
+        w.show()
+        app.processEvents()
+        out["window_shown_s"] = time.time() - t0
+        spin_until(lambda: w.browser.list.count() > 0)
+        out["demos_shown_s"] = time.time() - t0
+        started: list = []
+        w.startFinished.connect(started.append)
+        w.explore_shape(w.browser.shapes()[COLD_DEMO if mode == "cold" else SESSION_DEMO])
+        spin_until(lambda: bool(started))
+        spin_until(lambda: not w.viewport._render_queued)
+        out["started_shown_s"] = time.time() - t0
+        out["start_engine_s"] = round(float(started[0].start.seconds), 3)
+        out["start_iterations"] = int(started[0].start.iterations)
+        out["start_phases_s"] = {k: round(float(v), 3) for k, v in (getattr(started[0].start, "timings", {}) or {}).items()}
+        if mode == "session":
+            out.update(_slider_frames(app, w, timings, steps, spin_until))
+            out.update(_candidates_and_auto(w, spin_until))
+        out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+        import torch
+
+        out["torch_threads"] = torch.get_num_threads()
+        w.close()
+    return out
+
+
+class _TimedFactory:
+    """Wraps the real factory: the explorer's ``mesh_at`` calls are timed (worker thread)."""
+
+    def __init__(self) -> None:
+        self.mesh_at_s: list[float] = []
+
+    def wrap(self, factory):
+        bench = self
+
+        class Timed:
+            def __init__(self, inner) -> None:
+                self._inner = inner
+
+            def __getattr__(self, name):
+                return getattr(self._inner, name)
+
+            def mesh_at(self, *args, **kwargs):
+                t = time.perf_counter()
+                try:
+                    return self._inner.mesh_at(*args, **kwargs)
+                finally:
+                    bench.mesh_at_s.append(time.perf_counter() - t)
+
+        return lambda category: Timed(factory(category))
+
+
+def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until) -> dict:
+    import numpy as np
+
+    directions: list = []
+    w.directionShown.connect(directions.append)
+    w.modes.checkbox("armrests").click()
+    spin_until(lambda: bool(directions))
+    spin_until(lambda: not w.queue.is_busy())
+    rw = w.viewport.plotter.ren_win
+    rendered: list[float] = []
+    rw.AddObserver("EndEvent", lambda *_a: rendered.append(time.perf_counter()))
+    shown: list[tuple[str, float, float]] = []
+    w.meshShown.connect(lambda res, a: shown.append((res, a, time.perf_counter())))
+    slider = w.slider
+    lo, hi = slider.range()
+    # new positions only (the default alpha and its final mesh are cached already)
+    positions = [int(p) for p in np.linspace(0.08, 0.92, steps) * slider.config.steps]
+    positions = [p + 1 if abs(slider.alpha() - (lo + (hi - lo) * p / slider.config.steps)) < 1e-6 else p for p in positions]
+    frames, gui, engine = [], [], []
+    slider.slider.setSliderDown(True)  # as in a drag: previews only, the final mesh waits for the release
+    try:
+        for p in positions:
+            n_engine, n_shown = len(timings.mesh_at_s), len(shown)
+            t0 = time.perf_counter()
+            slider.slider.setValue(p)
+            spin_until(lambda n=n_shown: len(shown) > n and shown[-1][0] == "preview")
+            t_shown = shown[-1][2]
+            spin_until(lambda t=t_shown: bool(rendered) and rendered[-1] >= t)
+            t1 = rendered[-1]
+            frames.append((t1 - t0) * 1000.0)
+            if len(timings.mesh_at_s) > n_engine:
+                engine.append(timings.mesh_at_s[-1] * 1000.0)
+            gui.append((t1 - t_shown) * 1000.0)
+            app.processEvents()
+    finally:
+        slider.slider.setSliderDown(False)
+    spin_until(lambda: not w.queue.is_busy())
+    faces = len(w.viewport.mesh("result").faces)
+    return {
+        "frame_ms": round(statistics.median(frames), 1),
+        "frame_ms_p90": round(float(np.percentile(frames, 90)), 1),
+        "frame_engine_mesh_at_ms": round(statistics.median(engine), 1) if engine else None,
+        "frame_gui_show_and_render_ms": round(statistics.median(gui), 1),
+        "frame_steps": len(frames),
+        "preview_faces": faces,
+    }
+
+
+def _candidates_and_auto(w, spin_until) -> dict:
+    from core.shapes import toggle
+    from core.sketch import render_sketch
+
+    out = {}
+    shown: list = []
+    w.candidatesShown.connect(shown.append)
+    t0 = time.perf_counter()
+    w.request_candidates(8)
+    spin_until(lambda: bool(shown))
+    out["candidates8_s"] = round(time.perf_counter() - t0, 3)
+    w.modes.live_box.setChecked(False)
+    w.modes.tabs.setCurrentIndex(2)
+    w.canvas.set_edited(render_sketch(toggle(w.browser.shapes()[SESSION_DEMO], "armrests"), category="chair"))
+    t0 = time.perf_counter()
+    w.request_auto_alpha()
+    spin_until(lambda: len(shown) > 1)
+    out["auto_alpha8_s"] = round(time.perf_counter() - t0, 3)
+    spin_until(lambda: not w.queue.is_busy())
+    return out
+
+
+# --- the benchmark (parent) ------------------------------------------------------------------
+
+
+def _run_child(mode: str, steps: int, env: dict) -> dict:
+    t0 = time.time()
+    proc = subprocess.run(
+        [sys.executable, str(Path(__file__).resolve()), "--child", mode, "--t0", repr(t0), "--steps", str(steps)],
+        cwd=REPO, env=env, capture_output=True, text=True, check=False, timeout=900,
+    )
+    if proc.returncode != 0:
+        raise RuntimeError(f"the app process failed ({proc.returncode}):\n{proc.stderr[-3000:]}")
+    line = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")][-1]
+    return json.loads(line)
+
+
+def _loadavg() -> list[float] | None:
+    try:
+        return [round(x, 2) for x in os.getloadavg()]
+    except OSError:
+        return None
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--cold-runs", type=int, default=3)
+    parser.add_argument("--steps", type=int, default=30, help="alpha steps of the slider run")
+    parser.add_argument("--torch-threads", type=int, default=None, help="OMP_NUM_THREADS of the app processes")
+    parser.add_argument("--json", type=Path, default=None, help="also write the results here")
+    parser.add_argument("--child", choices=("cold", "session"), help=argparse.SUPPRESS)
+    parser.add_argument("--t0", type=float, default=None, help=argparse.SUPPRESS)
+    args = parser.parse_args()
+
+    if args.child:
+        result = _child(args.child, args.t0 if args.t0 is not None else time.time(), args.steps)
+        print(json.dumps(result), flush=True)
+        return 0
+
+    if not (REPO / "resources" / "bundles" / "chair" / "manifest.json").is_file():
+        print("bench_app: resources/bundles/chair is not built", file=sys.stderr)
+        return 2
+    if not os.environ.get("DISPLAY"):
+        print('bench_app: no DISPLAY; run it under xvfb-run -a -s "-screen 0 1600x1200x24"', file=sys.stderr)
+        return 2
+    env = dict(os.environ)
+    if args.torch_threads is not None:
+        env["OMP_NUM_THREADS"] = str(args.torch_threads)
+    load_before = _loadavg()
+    colds = [_run_child("cold", args.steps, env) for _ in range(args.cold_runs)]
+    session = _run_child("session", args.steps, env)
+    med = lambda key: round(statistics.median(c[key] for c in colds), 3)
+    result = {
+        "cold_start_s": med("started_shown_s"),
+        "cold_start_runs_s": [round(c["started_shown_s"], 3) for c in colds],
+        "cold_phases_s": {k: med(k) for k in ("imports_s", "window_shown_s", "demos_shown_s", "started_shown_s")},
+        "start_engine_s": med("start_engine_s"),
+        "start_iterations": colds[0]["start_iterations"],
+        "start_phases_s": colds[0]["start_phases_s"],
+        "frame_ms": session["frame_ms"],
+        "frame_ms_p90": session["frame_ms_p90"],
+        "frame_engine_mesh_at_ms": session["frame_engine_mesh_at_ms"],
+        "frame_gui_show_and_render_ms": session["frame_gui_show_and_render_ms"],
+        "frame_steps": session["frame_steps"],
+        "preview_faces": session["preview_faces"],
+        "candidates8_s": session["candidates8_s"],
+        "auto_alpha8_s": session["auto_alpha8_s"],
+        "peak_rss_mb": round(max([session["peak_rss_mb"]] + [c["peak_rss_mb"] for c in colds]), 1),
+        "torch_threads": session["torch_threads"],
+        "cpu_count": os.cpu_count(),
+        "loadavg_before": load_before,
+        "loadavg_after": _loadavg(),
+        "targets": TARGETS,
+    }
+    result["meets"] = {k: result[k] <= v for k, v in TARGETS.items()}
+    text = json.dumps(result, indent=2)
+    print(text)
+    if args.json:
+        args.json.write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
