@@ -25,6 +25,7 @@ from core.shape_space.metrics import iou
 from core.shape_space.space import SHAPE_SPACE_DIR, ShapeSpaceModel, load_shape_space
 from core.shapes import attributes, sdf_grid
 from core.shapes.dataset import build_dataset, cache_root, compute_grids
+from core.threads import torch_threads
 from core.vl import load as load_vl
 from core.vl.base import VLBackend
 from core.vl.data import VLDataConfig, training_set
@@ -112,14 +113,10 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
     z = _stage(workdir / "z.npy", lambda: shape_codes(space, grids))
     pairs = MapperPairs(np.concatenate([c_clean, c_hand]).astype(np.float32), np.concatenate([z, z]).astype(np.float32))
     mcfg = MapperTrainConfig(**{**cfg.mapper.__dict__, "mapper": type(cfg.mapper.mapper)(**{**cfg.mapper.mapper.__dict__, "in_dim": vl.dim, "out_dim": z.shape[1]})})
-    # One thread: a 512-wide MLP on batches of 256 gains little from a second core, and with
-    # two threads it slows to a crawl whenever anything else runs (measured: 60 -> 2 steps/s).
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
+    # one thread: a 512-wide MLP on batches of 256 gains little from a second core and
+    # crawls when anything else runs (measured: 60 -> 2 steps/s)
+    with torch_threads(1):
         mapper, curve, seconds = train_mapper(mcfg, pairs, workdir / f"mapper-{mcfg.key()}", progress=progress, desc=f"mapper {category}")
-    finally:
-        torch.set_num_threads(threads)
     names = attributes(category)
     labels = ss.attrs[:, : len(names)]
     normals, gaps, offsets, svm_info = svm_directions(c_clean, labels, names, cfg.svm_per_class, cfg.svm_c, cfg.seed)

@@ -27,6 +27,7 @@ from core.shape_space.space import ShapeSpaceModel, load_shape_space
 from core.shapes import CATEGORIES, Shape, sdf_grid
 from core.shapes.mesh import MeshSDFConfig, mesh_to_sdf_grid
 from core.sketch import render_sketch
+from core.threads import torch_threads
 from core.vl import load as load_vl
 from core.vl.base import VLBackend, check_sketches
 from core.vl.prompts import attribute_prompt_pair, category_prompt, describe_attributes
@@ -229,10 +230,14 @@ class Explorer:
         written out (torch.optim.Adam's defaults: β = (0.9, 0.999), ε = 1e-8): for a single
         code, bookkeeping is most of a step's cost.
         """
-        cfg = self.cfg
-        beta1, beta2, eps = 0.9, 0.999, 1e-8
         code = torch.tensor(np.asarray(c, np.float32))
         target = torch.from_numpy(np.asarray(z_bar, np.float32))
+        with torch_threads(1):
+            return self._co_optimize_loop(code, target, progress, cancel)
+
+    def _co_optimize_loop(self, code, target, progress, cancel):
+        cfg = self.cfg
+        beta1, beta2, eps = 0.9, 0.999, 1e-8
         m = torch.zeros_like(code)
         v = torch.zeros_like(code)
         curve: list[float] = []
