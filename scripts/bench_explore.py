@@ -53,17 +53,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--categories", nargs="+", default=["chair", "table"])
     parser.add_argument("--cases", type=int, default=25, help="cases per category and direction (add, remove)")
-    parser.add_argument("--speed-repeats", type=int, default=5)
+    parser.add_argument("--speed-repeats", type=int, default=5, help="0 skips the speed benchmark")
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args()
     out = {}
     for c in args.categories:
         ex = load_explorer(c)
-        cs = cases(c, args.cases, args.cases)
+        cs = cases(c, args.cases, args.cases) if args.cases else []
         rows = [run_case(ex, k) for k in tqdm(cs, desc=f"{c} cases")]
-        out[c] = {"modes": summarise(rows), "judge_accuracy": judge_accuracy(ex, cs[:20]),
+        out[c] = {"modes": summarise(rows), "judge_accuracy": judge_accuracy(ex, cs[:20]) if cs else None,
                   "co_optimization": {k: v for k, v in ex.manifest["metrics"].items() if k.startswith(("iou", "co_opt"))},
-                  "speed": speed(ex, args.speed_repeats), "rows": rows}
+                  "speed": speed(ex, args.speed_repeats) if args.speed_repeats else None, "rows": rows}
         print(json.dumps({k: v for k, v in out[c].items() if k != "rows"}, indent=2), flush=True)
     if args.json:
         args.json.write_text(json.dumps(out, indent=2))
