@@ -36,9 +36,9 @@ class Case:
     add: bool
 
 
-def cases(category: str, n_add: int, n_remove: int, dataset_n: int = 5000, seed: int = 0) -> list[Case]:
-    """Cases from the test split, cycling over attributes so each gets its share."""
-    test = build_dataset(category, dataset_n, seed=seed).shapes("test")
+def cases(category: str, n_add: int, n_remove: int, dataset_n: int = 5000, seed: int = 0, split: str = "test") -> list[Case]:
+    """Cases from a split (the test split unless told), cycling over attributes so each gets its share."""
+    test = build_dataset(category, dataset_n, seed=seed).shapes(split)
     names = attributes(category)
     out: list[Case] = []
     for add, count in ((True, n_add), (False, n_remove)):
@@ -110,3 +110,35 @@ def judge_accuracy(ex: Explorer, case_list: list[Case]) -> float:
             grid = ex.space.decode_grid(z, JUDGE_RESOLUTION)
             right.append(shows_edit(grid, c.shape, c.attribute) == edited)
     return float(np.mean(right))
+
+
+ALPHA_GRID = {"attribute": (0.75, 1.0, 1.25, 1.5), "text": (1.0, 1.5, 2.0, 2.5, 3.0)}
+
+
+def calibrate_alphas(ex: Explorer, n: int = 8, grid: dict = ALPHA_GRID) -> dict:
+    """Default α per mode: the grid value with the best mean success on validation cases.
+
+    Validation shapes only (never test): ``n`` additions and ``n`` removals. Ties go to the
+    smaller α, which keeps the rest of the shape closer to the input.
+    """
+    from core.explore.judge import JUDGE_RESOLUTION, shows_edit
+
+    rows = {m: {a: [] for a in grid[m]} for m in grid}
+    for case in cases(ex.category, n, n, split="val"):
+        s, a = case.shape, case.attribute
+        st = ex.start(s)
+        pos, neg = attribute_prompt_pair(ex.category, a)
+        directions = {
+            "attribute": ex.attribute_direction({a: 1.0 if case.add else -1.0}),
+            "text": ex.text_direction(*((pos, neg) if case.add else (neg, pos)), start=st),
+        }
+        for m, d in directions.items():
+            for alpha in grid[m]:
+                grid_ = ex.space.decode_grid(ex.map(ex.code_at(st, d, alpha)), JUDGE_RESOLUTION)
+                rows[m][alpha].append(bool(shows_edit(grid_, s, a)))
+    out = {}
+    for m, by_alpha in rows.items():
+        scores = {alpha: float(np.mean(v)) for alpha, v in by_alpha.items()}
+        best = max(scores.values())
+        out[m] = {"alpha": min(alpha for alpha, v in scores.items() if v == best), "success_by_alpha": scores, "cases": 2 * n}
+    return out

@@ -43,7 +43,7 @@ class ExploreConfig:
     co_opt_patience: int = 200  # stop once the loss has not improved by co_opt_rel_tol in this many steps
     co_opt_rel_tol: float = 1e-4
     progress_every: int = 50
-    alpha_ranges: tuple = (("attribute", (-1.5, 1.5)), ("text", (0.0, 2.0)), ("sketch", (0.0, 2.0)))
+    alpha_ranges: tuple = (("attribute", (-1.5, 1.5)), ("text", (0.0, 3.0)), ("sketch", (0.0, 2.0)))
     default_alphas: tuple = (("attribute", 1.0), ("text", 1.0), ("sketch", 1.0))
     category_temperature: float = 0.02
     cache_size: int = 96
@@ -124,7 +124,12 @@ class Explorer:
         return dict(self.cfg.alpha_ranges)[self._mode(mode)]
 
     def default_alpha(self, mode: str) -> float:
-        return dict(self.cfg.default_alphas)[self._mode(mode)]
+        """The bundle's calibrated default (validation split) where it has one, else the config's."""
+        calibrated = self.manifest.get("alphas", {}).get(self._mode(mode))
+        if calibrated is not None:
+            lo, hi = self.alpha_range(mode)
+            return float(min(max(calibrated["alpha"], lo), hi))
+        return dict(self.cfg.default_alphas)[mode]
 
     def _mode(self, mode: str) -> str:
         if mode not in MODES:
