@@ -131,10 +131,8 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
         "directions": {"normals": torch.from_numpy(normals), "gaps": torch.from_numpy(gaps), "offsets": torch.from_numpy(offsets)},
         "codes": {"train_sample": torch.from_numpy(sample).half()},
     }
-    alphas = calibrate_defaults(category, vl, space, mapper, names, normals, gaps, sample)
     manifest = {
         "kind": KIND,
-        "alphas": alphas,
         "version": VERSION,
         "category": category,
         "dims": {"clip": vl.dim, "shape": int(z.shape[1])},
@@ -189,15 +187,3 @@ def evaluate_bundle(category, vl, space, mapper: CLIP2Shape, shapes, normals=Non
         "start_seconds_median": float(np.median([r["start_s"] for r in rows])),
     }
 
-
-def calibrate_defaults(category, vl, space, mapper: CLIP2Shape, names, normals, gaps, sample) -> dict:
-    """Default α per mode, calibrated on validation cases with the mapper as shipped (fp16)."""
-    from core.explore.evaluate import calibrate_alphas
-    from core.explore.explorer import ExploreConfig, Explorer
-
-    shipped = CLIP2Shape(mapper.cfg)
-    shipped.load_state_dict({k: v.half().float() for k, v in mapper.state_dict().items()})
-    tensors = {"directions": {"normals": torch.from_numpy(normals), "gaps": torch.from_numpy(gaps)},
-               "codes": {"train_sample": torch.from_numpy(sample)}}
-    ex = Explorer(category, vl, space, shipped, {"directions": list(names)}, tensors, ExploreConfig())
-    return calibrate_alphas(ex)

@@ -119,7 +119,10 @@ def calibrate_alphas(ex: Explorer, n: int = 8, grid: dict = ALPHA_GRID) -> dict:
     """Default α per mode: the grid value with the best mean success on validation cases.
 
     Validation shapes only (never test): ``n`` additions and ``n`` removals. Ties go to the
-    smaller α, which keeps the rest of the shape closer to the input.
+    smaller α, which keeps the rest of the shape closer to the input. Not used by the build
+    yet: tried on 2026-12-14 (chair text 2.0, table attribute 1.5 / text 2.5), it raised
+    additions but lowered removals, and ground-truth IoU fell to 0.08-0.31 (the part appears
+    while the rest of the shape degrades): success alone is the wrong criterion.
     """
     from core.explore.judge import JUDGE_RESOLUTION, shows_edit
 

@@ -43,7 +43,7 @@ class ExploreConfig:
     co_opt_patience: int = 200  # stop once the loss has not improved by co_opt_rel_tol in this many steps
     co_opt_rel_tol: float = 1e-4
     progress_every: int = 50
-    alpha_ranges: tuple = (("attribute", (-1.5, 1.5)), ("text", (0.0, 3.0)), ("sketch", (0.0, 2.0)))
+    alpha_ranges: tuple = (("attribute", (-1.5, 1.5)), ("text", (0.0, 2.0)), ("sketch", (0.0, 2.0)))
     default_alphas: tuple = (("attribute", 1.0), ("text", 1.0), ("sketch", 1.0))
     category_temperature: float = 0.02
     cache_size: int = 96
