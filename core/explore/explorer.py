@@ -118,6 +118,7 @@ class Explorer:
         self._cache: OrderedDict = OrderedDict()
         self._last_start: StartResult | None = None
         self._category_codes: np.ndarray | None = None
+        self._pair_codes: np.ndarray | None = None
 
     # --- facts --------------------------------------------------------------------------
     def alpha_range(self, mode: str) -> tuple[float, float]:
@@ -153,11 +154,11 @@ class Explorer:
 
     def read_attributes(self, clip_code: np.ndarray) -> dict[str, bool]:
         """Zero-shot part presence from a sketch code: closer to "with A" than "without A"."""
-        out = {}
-        for a in self.attributes:
-            t = self.vl.encode_texts(list(attribute_prompt_pair(self.category, a)))
-            out[a] = bool(clip_code @ t[0] > clip_code @ t[1])
-        return out
+        if self._pair_codes is None:  # (A, 2, m): every "with A" / "without A" prompt, encoded once
+            prompts = [p for a in self.attributes for p in attribute_prompt_pair(self.category, a)]
+            self._pair_codes = self.vl.encode_texts(prompts).reshape(len(self.attributes), 2, -1)
+        sims = self._pair_codes @ np.asarray(clip_code, np.float32)
+        return {a: bool(s[0] > s[1]) for a, s in zip(self.attributes, sims)}
 
     # --- the mapper and the decoder -------------------------------------------------------
     def map(self, clip_code: np.ndarray) -> np.ndarray:
@@ -326,12 +327,6 @@ class Explorer:
         if float(np.linalg.norm(diff)) < 1e-6:
             raise ExploreError("the edited sketch is the same as the rendered one: draw a change first")
         return Direction(diff, "sketch", "sketch edit")
-
-    @staticmethod
-    def compose(directions: list[Direction], weights: list[float] | None = None) -> Direction:
-        weights = weights or [1.0] * len(directions)
-        vec = sum(w * d.vector for d, w in zip(directions, weights))
-        return Direction(np.asarray(vec, np.float32), directions[0].mode, " + ".join(d.label for d in directions))
 
     # --- trajectory ------------------------------------------------------------------------
     def code_at(self, start: StartResult, direction: Direction, alpha: float) -> np.ndarray:

@@ -15,8 +15,8 @@ import cv2
 import numpy as np
 
 from core.errors import ExploreError
-from core.explore.explorer import Direction, Explorer, StartResult, load_explorer
-from core.shapes import Shape, generate
+from core.explore.explorer import Explorer, StartResult, load_explorer
+from core.shapes import generate
 from core.shapes.mesh import export_mesh, load_mesh
 
 
@@ -155,5 +155,3 @@ def _with_sketch(ex: Explorer, start: StartResult, sketch: np.ndarray) -> StartR
 
     return dataclasses.replace(start, sketch=sketch, clip_code=ex.vl.encode_images(sketch)[0])
 
-
-__all__ = ["Direction", "Shape", "run_explore"]

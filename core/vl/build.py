@@ -13,7 +13,7 @@ import torch
 from core.shapes import CATEGORIES
 from core.shapes.dataset import cache_root
 from core.vl.data import test_set
-from core.vl.embedded import EMBEDDED_DIR, EmbeddedBackend, EmbeddedVL, export_embedded
+from core.vl.embedded import EMBEDDED_DIR, EmbeddedBackend, EmbeddedVL, export_embedded, ships_as_fp16
 from core.vl.evaluate import evaluate, load_paraphrases
 from core.vl.text_tower import TextTower
 from core.vl.train import VLTrainConfig, load_training_data, train
@@ -26,7 +26,7 @@ def as_shipped(model: EmbeddedVL) -> EmbeddedVL:
     m = copy.deepcopy(model).eval()
     with torch.no_grad():
         for k, v in m.state_dict().items():
-            if v.dtype.is_floating_point and not any(s in k for s in ("running_", "log_scale")):
+            if ships_as_fp16(k, v):
                 v.copy_(v.half().float())
     return m
 

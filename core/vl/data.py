@@ -31,7 +31,6 @@ from core.shapes import (
     attributes,
     captions,
     toggle,
-    toggled_attributes,
 )
 from core.shapes.dataset import build_dataset, cache_root
 from core.sketch import hand_drawn, render_sketch
@@ -232,8 +231,3 @@ def test_set(cfg: VLDataConfig, category: str, workers: int = 2) -> SketchSet:
 
     return _cached(data_root(cfg) / f"test-{category}", make)
 
-
-def toggled_flip(ss: SketchSet, i: int) -> list[str]:
-    """Attributes that differ between shape ``i`` and its partner."""
-    j = int(ss.partner[i])
-    return toggled_attributes(ss.shapes[i], ss.shapes[j]) if j >= 0 else []

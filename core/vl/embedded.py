@@ -82,13 +82,14 @@ class EmbeddedVL(nn.Module):
         return nn.functional.normalize(self.text(sentence), dim=-1)
 
 
+def ships_as_fp16(name: str, tensor: torch.Tensor) -> bool:
+    """Weights ship in fp16; BatchNorm statistics and the temperature stay fp32."""
+    return tensor.dtype.is_floating_point and not any(s in name for s in ("running_", "log_scale"))
+
+
 def export_embedded(model: EmbeddedVL, folder: Path, extra_manifest: dict) -> Path:
-    """Write the trained parts as an fp16 bundle (BatchNorm statistics in fp32)."""
-    state = {}
-    for k, v in model.state_dict().items():
-        if v.dtype.is_floating_point and not any(s in k for s in ("running_", "log_scale")):
-            v = v.half()
-        state[k] = v
+    """Write the trained parts as an fp16 bundle (see :func:`ships_as_fp16`)."""
+    state = {k: v.half() if ships_as_fp16(k, v) else v for k, v in model.state_dict().items()}
     manifest = {
         "kind": KIND,
         "version": VERSION,

@@ -29,10 +29,6 @@ def balanced_accuracy(pred: np.ndarray, truth: np.ndarray) -> float:
     return float(np.mean(rates)) if rates else float("nan")
 
 
-def _codes(backend: VLBackend, images: np.ndarray) -> np.ndarray:
-    return backend.encode_images(images)
-
-
 def part_presence(codes: np.ndarray, labels: np.ndarray, backend: VLBackend, pairs: list[tuple[str, str]]) -> float:
     """Mean balanced accuracy over prompt pairs of "closer to the with-prompt than the without-prompt"."""
     accs = []
@@ -52,15 +48,15 @@ def evaluate(backend: VLBackend, sets: dict[str, SketchSet] | None = None, parap
     clean_all, hand_all, para_all, coupling_all = [], [], [], []
     for c, ss in sets.items():
         base = np.flatnonzero(ss.partner < 0)
-        clean = _codes(backend, ss.clean[base])
-        hand = _codes(backend, ss.hand[base])
+        clean = backend.encode_images(ss.clean[base])
+        hand = backend.encode_images(ss.hand[base])
         pred = np.argmax(clean @ cat_prompts.T, 1)
         ok = pred == CATEGORIES.index(c)
         correct += int(ok.sum())
         total += len(ok)
         out["category_accuracy"][c] = float(ok.mean())
         pair_idx = np.flatnonzero(ss.partner >= 0)
-        pair_codes = _codes(backend, ss.clean[pair_idx]) if len(pair_idx) else np.zeros((0, backend.dim))
+        pair_codes = backend.encode_images(ss.clean[pair_idx]) if len(pair_idx) else np.zeros((0, backend.dim))
         row_of = {int(i): r for r, i in enumerate(pair_idx)}
         for k, a in enumerate(attributes(c)):
             labels = ss.attrs[base, k] > 0.5
