@@ -10,6 +10,7 @@ parts (ray parity and winding numbers are not robust to open boundaries and are 
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,6 +38,9 @@ class MeshSDFConfig:
     surface_samples_per_voxel: float = 6.0  # surface points per voxel face area, for distances
     close_gaps_voxels: int = 1  # dilation that closes small holes before the flood fill
     truncation: float | None = 0.1
+    # parts thinner than this (in voxels) are thickened to it where no grid point falls
+    # inside them: a seat panel or a rod thinner than the grid spacing would vanish
+    min_thickness_voxels: float | None = 1.2
 
 
 def grid_to_mesh(grid: np.ndarray, level: float = 0.0) -> trimesh.Trimesh:
@@ -101,18 +105,89 @@ def load_mesh(path: str | os.PathLike, up: str = "y", max_faces: int = MAX_FACES
         raise MeshLoadError(
             f"unknown mesh format '.{fmt}' for {path.name}: open an OBJ, PLY, STL, OFF or GLB file"
         )
-    if path.stat().st_size > MAX_FILE_BYTES:
+    size = path.stat().st_size
+    if size > MAX_FILE_BYTES:
         raise MeshLoadError(f"{path.name} is larger than {MAX_FILE_BYTES >> 20} MB; simplify it first")
+    _check_declared_sizes(path, fmt, size, max_faces)
     try:
         loaded = trimesh.load(path, file_type=fmt, force="mesh", process=False)
-    except Exception as exc:  # trimesh raises many types for broken files
-        raise MeshLoadError(f"cannot read {path.name} as {fmt.upper()}: {exc}") from None
-    if isinstance(loaded, trimesh.Scene):
-        geoms = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
-        loaded = trimesh.util.concatenate(geoms) if geoms else trimesh.Trimesh()
+        if isinstance(loaded, trimesh.Scene):
+            geoms = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
+            loaded = trimesh.util.concatenate(geoms) if geoms else trimesh.Trimesh()
+    except Exception as exc:  # noqa: BLE001 (trimesh raises many types for broken files)
+        if isinstance(exc, IndexError) and fmt in ("obj", "off", "ply"):
+            raise MeshLoadError(f"{path.name} has faces that point at missing vertices: repair the file") from None
+        detail = " ".join(str(exc).split())[:200] or type(exc).__name__
+        raise MeshLoadError(
+            f"cannot read {path.name} as {fmt.upper()}: the file is damaged, truncated or not {fmt.upper()} ({detail})"
+        ) from None
     if not isinstance(loaded, trimesh.Trimesh):
         raise MeshLoadError(f"{path.name} holds no triangle mesh (only points or lines?)")
     return normalise_mesh(loaded, up=up, max_faces=max_faces, name=path.name)
+
+
+_PLY_SIZES = {"char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort": 2, "int16": 2, "uint16": 2,
+              "int": 4, "uint": 4, "int32": 4, "uint32": 4, "float": 4, "float32": 4, "double": 8, "float64": 8}
+
+
+def _check_declared_sizes(path: Path, fmt: str, size: int, max_faces: int) -> None:
+    """Refuse a file whose header declares more data than the file holds, or more faces
+    than allowed, before any parser allocates for the declared counts."""
+
+    def refuse(what: str) -> None:
+        raise MeshLoadError(f"{path.name} {what}: the file is truncated or damaged")
+
+    with open(path, "rb") as f:
+        head = f.read(1 << 16)
+        if fmt == "glb":  # 12-byte header (magic, version, length), then chunks (length, type, data)
+            if size < 12 or head[:4] != b"glTF":
+                refuse("is not a binary glTF (GLB) file")
+            length = int.from_bytes(head[8:12], "little")
+            if length > size:
+                refuse(f"says it is {length:,} bytes long but holds {size:,}")
+            offset = 12
+            while offset + 8 <= length:
+                f.seek(offset)
+                chunk = int.from_bytes(f.read(4), "little")
+                if offset + 8 + chunk > length:
+                    refuse(f"declares a {chunk:,}-byte chunk where {length - offset - 8:,} bytes remain")
+                offset += 8 + chunk
+            return
+    if fmt == "stl" and size >= 84 and head.lstrip(b"\xef\xbb\xbf \t\r\n")[:5].lower() != b"solid":
+        count = int.from_bytes(head[80:84], "little")
+        if 84 + 50 * count != size:
+            refuse(f"is a binary STL that declares {count:,} triangles ({84 + 50 * count:,} bytes) but holds {size:,} bytes")
+        if count > max_faces:
+            refuse(f"declares {count:,} triangles, more than the {max_faces:,} allowed")
+        return
+    if fmt not in ("ply", "off"):
+        return
+    text = head.decode("latin-1")
+    rows: list[tuple[str, int, int]] = []  # (element, count, fewest bytes a row can take)
+    if fmt == "ply":
+        end = text.find("end_header")
+        binary = "format binary" in text[: max(end, 0)]
+        for line in text[: max(end, 0)].splitlines():
+            words = line.split()
+            if len(words) == 3 and words[0] == "element" and re.fullmatch(r"-?\d+", words[2]):
+                rows.append((words[1], int(words[2]), 0))
+            elif rows and len(words) >= 3 and words[0] == "property":  # a list takes at least its count
+                name, count, least = rows[-1]
+                rows[-1] = (name, count, least + (_PLY_SIZES.get(words[2], 1) if binary else 2))
+    else:  # OFF: the keyword, then "vertices faces [edges]"; a text row takes at least 2 bytes
+        words = [w for ln in text.splitlines()[:8] for w in ln.split("#")[0].split()][:3]
+        if words and words[0].upper().endswith("OFF"):
+            words = words[1:]
+        numbers = [int(w) for w in words[:2] if re.fullmatch(r"-?\d+", w)]
+        rows = [(name, count, 2) for name, count in zip(("vertex", "face"), numbers)]
+    for name, count, _ in rows:
+        if count < 0:
+            refuse(f"declares a negative number of {name} rows ({count:,})")
+        if name == "face" and count > max_faces:
+            refuse(f"declares {count:,} faces, more than the {max_faces:,} allowed")
+    if sum(count * least for _, count, least in rows) > size:
+        declared = ", ".join(f"{count:,} {name}" for name, count, _ in rows)
+        refuse(f"declares {declared} rows, more than its {size:,} bytes can hold")
 
 
 def normalise_mesh(mesh: trimesh.Trimesh, up: str = "y", max_faces: int = MAX_FACES, name: str = "mesh") -> trimesh.Trimesh:
@@ -129,14 +204,21 @@ def normalise_mesh(mesh: trimesh.Trimesh, up: str = "y", max_faces: int = MAX_FA
         raise MeshLoadError(f"{name} has faces that point at missing vertices")
     used = verts[np.unique(faces)]
     lo, hi = used.min(axis=0), used.max(axis=0)
-    extent = float(np.max(hi - lo))
-    if not extent > 0 or np.count_nonzero(hi - lo > 1e-9 * max(extent, 1e-30)) < 2:
+    with np.errstate(over="ignore", invalid="ignore"):
+        extent = float(np.max(hi - lo))
+    if not np.isfinite(extent):
+        raise MeshLoadError(f"{name} has vertex coordinates too large to handle: rescale it")
+    if not extent > 0:
         raise MeshLoadError(f"{name} is degenerate (all its faces lie on a point or a line)")
     rot = _up_rotation(up)
-    verts = (verts - (lo + hi) / 2) @ rot.T
+    verts = (verts - (lo / 2 + hi / 2)) @ rot.T  # halves first: lo + hi may overflow
     lo, hi = verts[np.unique(faces)].min(axis=0), verts[np.unique(faces)].max(axis=0)
     scale = FIT_EXTENT / float(np.max(hi - lo))
-    verts = (verts - (lo + hi) / 2) * scale
+    verts = (verts - (lo / 2 + hi / 2)) * scale
+    tri = verts[faces]
+    area = 0.5 * float(np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum())
+    if not area > 1e-9:  # in the fitted unit cube: every face is a point or a sliver on one line
+        raise MeshLoadError(f"{name} is degenerate (all its faces lie on a point or a line)")
     out = trimesh.Trimesh(verts.astype(np.float64), faces, process=False)
     out.remove_unreferenced_vertices()
     return out
@@ -212,6 +294,20 @@ def _flood_fill_inside(surface: np.ndarray, close_gaps: int) -> np.ndarray:
     return inside
 
 
+def _thicken_thin_parts(sdf: np.ndarray, inside: np.ndarray, dist: np.ndarray, near_voxels: float, radius: float) -> None:
+    """Offset the surface by ``radius`` where it has no inside grid point within two voxels.
+
+    A closed part thinner than the grid spacing (an IKEA seat panel, a thin rod, a sheet)
+    has no grid point inside it, so its sampled SDF is positive everywhere and marching
+    cubes drops it. There, ``dist - radius`` makes it a solid about ``2 * radius`` thick;
+    near parts that do hold grid points the SDF is left exact.
+    """
+    res = sdf.shape[0]
+    supported = ndimage.binary_dilation(inside, iterations=2)
+    thin = ~supported & (dist < near_voxels / (res - 1))
+    sdf[thin] = dist[thin] - radius
+
+
 def mesh_to_sdf_grid(mesh: trimesh.Trimesh, config: MeshSDFConfig | None = None) -> np.ndarray:
     """SDF grid (negative inside) of a mesh already in the unit cube, on ``grid_axis``.
 
@@ -257,6 +353,8 @@ def mesh_to_sdf_grid(mesh: trimesh.Trimesh, config: MeshSDFConfig | None = None)
     else:
         sign_inside[tuple(n[in_shell] for n in near)] = True
     sdf = np.where(sign_inside, -dist, dist).astype(np.float32)
+    if cfg.min_thickness_voxels:
+        _thicken_thin_parts(sdf, sign_inside, dist, near_voxels, 0.5 * cfg.min_thickness_voxels / (res - 1))
     if cfg.truncation is not None:
         np.clip(sdf, -cfg.truncation, cfg.truncation, out=sdf)
     return sdf

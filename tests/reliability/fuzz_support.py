@@ -1,0 +1,88 @@
+"""Shared pieces of the bad-input tests: fixed hypothesis settings, a time and memory cap
+for one call, and the case counter the session summary prints.
+
+Every property test here runs derandomized (the same cases on every machine and every run)
+with no example database, so CI is deterministic; ``max_examples`` is chosen per target
+so that the whole folder runs in well under a minute on two cores.
+"""
+
+from __future__ import annotations
+
+import signal
+import time
+import tracemalloc
+from collections import Counter
+from collections.abc import Callable
+from contextlib import contextmanager
+from typing import Any
+
+from hypothesis import HealthCheck, settings
+
+CASES: Counter[str] = Counter()  # target -> number of cases run (printed at the end of the session)
+OUTCOMES: dict[str, Counter[str]] = {}  # target -> {"refused": n, "accepted": n}
+
+
+def fuzz(max_examples: int) -> settings:
+    return settings(
+        max_examples=max_examples,
+        derandomize=True,
+        database=None,
+        deadline=None,
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.function_scoped_fixture],
+    )
+
+
+def record(target: str, outcome: str) -> None:
+    CASES[target] += 1
+    OUTCOMES.setdefault(target, Counter())[outcome] += 1
+
+
+class Hung(AssertionError):
+    """A call ran past its time cap."""
+
+
+@contextmanager
+def time_cap(seconds: float, what: str = "the call"):
+    """Fail (instead of hanging the suite) when the body runs longer than ``seconds``.
+
+    SIGALRM interrupts Python code; a loop inside C code is caught when it returns, and the
+    elapsed-time check below still fails the case.
+    """
+
+    def _alarm(signum, frame):
+        raise Hung(f"{what} ran past its {seconds:g} s cap")
+
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    start = time.perf_counter()
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+    elapsed = time.perf_counter() - start
+    if elapsed > seconds:
+        raise Hung(f"{what} took {elapsed:.2f} s, more than its {seconds:g} s cap")
+
+
+def bounded(fn: Callable[[], Any], seconds: float, max_bytes: int, what: str) -> tuple[Any, BaseException | None, int]:
+    """Run ``fn`` under a time cap, tracing Python and numpy allocations.
+
+    Returns (result, exception raised or None, peak traced bytes). Fails the test when the
+    call hangs or its peak allocation exceeds ``max_bytes``.
+    """
+    result, error = None, None
+    tracemalloc.start()
+    try:
+        with time_cap(seconds, what):
+            try:
+                result = fn()
+            except Hung:
+                raise
+            except Exception as exc:  # noqa: BLE001 (the caller judges the type)
+                error = exc
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak <= max_bytes, f"{what} allocated {peak / 2**20:.1f} MiB, more than the {max_bytes / 2**20:.0f} MiB cap"
+    return result, error, peak
