@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import base64
 import json
+import math
 import os
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -28,6 +29,7 @@ from PySide6.QtCore import QObject, QStandardPaths, QTimer, Signal
 
 from app.errors import UserError
 from app.files import atomic_write_bytes
+from core.shapes.mesh import UP_AXES
 
 SESSION_FORMAT = "clipxplore-session"
 SESSION_VERSION = 1
@@ -68,42 +70,119 @@ class SessionState:
         if not isinstance(data, dict) or data.get("format") != SESSION_FORMAT:
             raise SessionError(f"{name} is not a CLIPXPlore session file")
         version = data.get("version")
-        if not isinstance(version, int) or version < 1:
+        if not isinstance(version, int) or isinstance(version, bool) or version < 1:
             raise SessionError(f"{name} has no valid version number; it may be damaged")
         if version > SESSION_VERSION:
             raise SessionError(
                 f"{name} was saved by a newer CLIPXPlore (session version {version}); update the app to open it"
             )
         try:
+            png = data.get("sketch_png")
+            if png is not None and not isinstance(png, str):
+                raise SessionError(f"{name} has a damaged sketch image")
+            sketch = decode_png(png, name) if png else None
+            category = data["category"]
+            if not isinstance(category, str):
+                raise SessionError(f"{name} has a damaged category ({_short(category)})")
             source = data["source"]
             if not isinstance(source, dict) or source.get("kind") not in ("shape", "mesh"):
                 raise SessionError(f"{name} does not say which shape was explored")
-            if source["kind"] == "shape" and not isinstance(source.get("shape"), dict):
-                raise SessionError(f"{name} has a damaged shape record")
-            if source["kind"] == "mesh" and not isinstance(source.get("path"), str):
-                raise SessionError(f"{name} has no mesh file path")
-            mode = str(data.get("mode", "attribute"))
+            if source["kind"] == "shape":
+                _check_shape_record(source.get("shape"), category, name)
+            else:
+                mesh_path, up = source.get("path"), source.get("up", "y")
+                if not isinstance(mesh_path, str) or not mesh_path.strip() or "\0" in mesh_path:
+                    raise SessionError(f"{name} has no valid mesh file path")
+                if up not in UP_AXES:
+                    raise SessionError(f"{name} names an unknown up axis {_short(up)}")
+            mode = data.get("mode", "attribute")
             if mode not in MODES:
-                raise SessionError(f"{name} names an unknown mode {mode!r}")
-            attributes = {str(k): float(v) for k, v in dict(data.get("attributes") or {}).items()}
+                raise SessionError(f"{name} names an unknown mode {_short(mode)}")
+            raw_attributes = data.get("attributes") or {}
+            if not isinstance(raw_attributes, dict):
+                raise SessionError(f"{name} has damaged attribute strengths")
+            attributes = {str(k): _number(v, f"the strength of {str(k)[:40]!r}", name) for k, v in raw_attributes.items()}
+            texts = {}
+            for key in ("text_target", "text_source"):
+                texts[key] = data.get(key, "")
+                if not isinstance(texts[key], str):
+                    raise SessionError(f"{name} has a damaged {key.replace('_', ' ')} (not text)")
+                if len(texts[key]) > MAX_TEXT_CHARS:
+                    raise SessionError(
+                        f"{name} has a {len(texts[key]):,}-character {key.replace('_', ' ')}; "
+                        f"the prompt fields hold at most {MAX_TEXT_CHARS:,}"
+                    )
+            n_candidates = _integer(data.get("n_candidates", 8), "the number of candidates", name, 1, MAX_CANDIDATES)
             picked = data.get("picked_candidate")
-            png = data.get("sketch_png")
             return SessionState(
-                category=str(data["category"]),
+                category=category,
                 source=dict(source),
                 mode=mode,
                 attributes=attributes,
-                text_target=str(data.get("text_target", "")),
-                text_source=str(data.get("text_source", "")),
-                alpha=float(data.get("alpha", 0.0)),
-                picked_candidate=None if picked is None else int(picked),
-                n_candidates=int(data.get("n_candidates", 8)),
-                sketch=decode_png(png, name) if png else None,
+                text_target=texts["text_target"],
+                text_source=texts["text_source"],
+                alpha=_number(data.get("alpha", 0.0), "α", name),
+                picked_candidate=None if picked is None else _integer(picked, "the picked candidate", name, 0, MAX_CANDIDATES - 1),
+                n_candidates=n_candidates,
+                sketch=sketch,
             )
         except SessionError:
             raise
-        except (KeyError, TypeError, ValueError) as exc:
-            raise SessionError(f"{name} has a missing or bad field ({exc}); it may be damaged") from None
+        except (KeyError, TypeError, ValueError, OverflowError) as exc:
+            raise SessionError(f"{name} has a missing or bad field ({_short(exc)}); it may be damaged") from None
+
+
+MAX_CANDIDATES = 64
+MAX_TEXT_CHARS = 32767  # what the window's prompt fields (QLineEdit) hold
+MAX_SKETCH_PX = 4096  # a sketch image's side; the canvas works at a few hundred pixels
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def _short(value: Any, n: int = 60) -> str:
+    text = repr(value) if not isinstance(value, BaseException) else str(value)
+    return text if len(text) <= n else text[: n - 1] + "…"
+
+
+def _number(value: Any, what: str, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise SessionError(f"{name} has a damaged value for {what} ({_short(value)}); it may be damaged")
+    try:
+        x = float(value)
+    except OverflowError:
+        x = float("inf")
+    if not math.isfinite(x):
+        raise SessionError(f"{name} has a value for {what} that is not a finite number ({_short(value)})")
+    return x
+
+
+def _integer(value: Any, what: str, name: str, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise SessionError(f"{name} has a bad value for {what} ({_short(value)}; expected a whole number {lo}–{hi})")
+    return int(value)
+
+
+def _check_shape_record(record: Any, category: str, name: str) -> None:
+    """A procedural shape's record must be what its seed rebuilds (its parameters follow from the seed)."""
+    from core.errors import ClipXploreError
+    from core.shapes import generate
+    from core.shapes.world import Shape
+
+    if not isinstance(record, dict):
+        raise SessionError(f"{name} has a damaged shape record")
+    try:
+        shape = Shape.from_json(record)
+        seed = record.get("seed")
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise SessionError(f"{name} has a damaged shape record (seed {_short(seed)})")
+        rebuilt = generate(shape.category, seed, dict(shape.attributes))
+    except SessionError:
+        raise
+    except (ClipXploreError, KeyError, TypeError, ValueError, OverflowError) as exc:
+        raise SessionError(f"{name} has a damaged shape record ({_short(exc)})") from None
+    if shape.category != category:
+        raise SessionError(f"{name} says it explores a {category} but holds a {_short(shape.category)} shape")
+    if rebuilt.to_json() != record:  # exact: the saved record is Shape.to_json()
+        raise SessionError(f"{name} has a shape record that its seed does not rebuild: it was changed or damaged")
 
 
 def encode_png(image: np.ndarray) -> str:
@@ -115,11 +194,20 @@ def encode_png(image: np.ndarray) -> str:
 
 def decode_png(text: str, name: str = "the session") -> np.ndarray:
     try:
-        raw = np.frombuffer(base64.b64decode(text, validate=True), dtype=np.uint8)
+        raw = base64.b64decode(text, validate=True)
     except (ValueError, TypeError):
         raise SessionError(f"{name} has a damaged sketch image") from None
-    image = cv2.imdecode(raw, cv2.IMREAD_GRAYSCALE) if raw.size else None
-    if image is None or image.ndim != 2:
+    # PNG only, and its size read from the header before anything is decoded (no image bombs)
+    if raw[:8] != _PNG_SIGNATURE or len(raw) < 33 or raw[12:16] != b"IHDR":
+        raise SessionError(f"{name} has a damaged sketch image (not a PNG)")
+    width, height = int.from_bytes(raw[16:20], "big"), int.from_bytes(raw[20:24], "big")
+    if not (0 < width <= MAX_SKETCH_PX and 0 < height <= MAX_SKETCH_PX):
+        raise SessionError(f"{name} has a sketch image of {width}×{height} px; at most {MAX_SKETCH_PX} px a side is read")
+    try:
+        image = cv2.imdecode(np.frombuffer(raw, dtype=np.uint8), cv2.IMREAD_GRAYSCALE)
+    except cv2.error:
+        image = None
+    if image is None or image.ndim != 2 or image.dtype != np.uint8:
         raise SessionError(f"{name} has a damaged sketch image")
     return image
 
@@ -135,11 +223,17 @@ def load_session(path: str | os.PathLike) -> SessionState:
     path = Path(path)
     if not path.is_file():
         raise SessionError(f"session file not found: {path}")
-    if path.stat().st_size > MAX_SESSION_BYTES:
-        raise SessionError(f"{path.name} is too large to be a session file")
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError):
+        if path.stat().st_size > MAX_SESSION_BYTES:
+            raise SessionError(f"{path.name} is too large to be a session file")
+        text = path.read_bytes().decode("utf-8")
+    except OSError as exc:
+        raise SessionError(f"{path.name} cannot be read ({exc.strerror or exc}); check the file and folder") from None
+    except UnicodeDecodeError:
+        raise SessionError(f"{path.name} is not a CLIPXPlore session file (it is not text)") from None
+    try:
+        data = json.loads(text)
+    except (ValueError, RecursionError):  # JSONDecodeError, too many digits, nested too deep
         raise SessionError(f"{path.name} is not a CLIPXPlore session file (it is not JSON)") from None
     return SessionState.from_json(data, name=path.name)
 
