@@ -1,7 +1,6 @@
 """The headless ``clipxplore`` sub-commands (``clipxplore`` alone opens the app).
 
-Sub-commands arrive with their issues: ``dataset`` now; ``build``, ``explore`` and
-``bench`` later. Errors the user can fix print one clear line and exit with status 2.
+Sub-commands: ``dataset``, ``build``, ``explore`` and ``bench``. Errors the user can fix print one clear line and exit with status 2.
 """
 
 from __future__ import annotations
@@ -84,6 +83,19 @@ def _parser() -> argparse.ArgumentParser:
     ex.add_argument("--out", required=True, type=Path, help="output folder")
     ex.add_argument("--json", action="store_true", help="print the summary as JSON")
     ex.set_defaults(func=_cmd_explore)
+    bench = sub.add_parser(
+        "bench", help="benchmark every exploration mode against the paper's baselines (bench.json + report.md)",
+        description="Held-out cases per category (add a part the shape lacks, remove one it has), judged exactly "
+        "against the generator's toggle(S, A); baselines, the model analysis and speed. --quick takes under a minute.",
+    )
+    bench.add_argument("--out", required=True, type=Path, help="output folder (bench.json, report.md, PNG figures)")
+    bench.add_argument("--quick", action="store_true", help="two categories, two cases each, small baseline sample")
+    bench.add_argument("--categories", nargs="+", default=None, metavar="C", help="categories (default: all four; quick: chair table)")
+    bench.add_argument("--cases", type=int, default=None, help="cases per category (default 26; quick 2)")
+    bench.add_argument("--speed-repeats", type=int, default=None, help="shapes for the speed section (0 skips it)")
+    bench.add_argument("--seed", type=int, default=0)
+    bench.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    bench.set_defaults(func=_cmd_bench)
     return parser
 
 
@@ -113,6 +125,29 @@ def _cmd_explore(args: argparse.Namespace) -> int:
         print(json.dumps(summary, indent=2))
     else:
         print(f"wrote {len(summary['files'])} files to {args.out} (α = {summary['alpha']:.3f}, {summary['direction']['label']})")
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from core.bench import BenchConfig, write_report
+    from core.bench.run import run_bench
+    from core.shapes import CATEGORIES
+
+    over = {k: v for k, v in (("cases", args.cases), ("speed_repeats", args.speed_repeats)) if v is not None}
+    if args.categories:
+        unknown = [c for c in args.categories if c not in CATEGORIES]
+        if unknown:
+            raise ClipXploreError(f"unknown categories {', '.join(unknown)}: choose from {', '.join(CATEGORIES)}")
+        over["categories"] = tuple(args.categories)
+    if over.get("cases", 1) < 1:
+        raise ClipXploreError("--cases must be at least 1")
+    cfg = BenchConfig.quick_run(seed=args.seed, **over) if args.quick else BenchConfig(seed=args.seed, **over)
+    bench, extras = run_bench(cfg)
+    out = write_report(bench, extras, args.out, figures=not args.no_figures)
+    for cat, t in bench["targets"].items():
+        got = {mode: {k: round(v["value"], 3) for k, v in t[mode].items() if k != "ahead_of_baselines"} for mode in t}
+        print(f"{cat}: {json.dumps(got)}")
+    print(f"wrote {out / 'bench.json'} and {out / 'report.md'} in {bench['seconds']:.0f} s")
     return 0
 
 

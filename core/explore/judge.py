@@ -3,8 +3,13 @@
 For a source shape S and an attribute A, the generator knows the edited shape
 T = toggle(S, A) and the box of space the edit changes (``part_region``). A result R
 *shows the edit* when, inside that box, it agrees better with T than with S (IoU of
-occupancy at 64³). The judge's own accuracy is measured on shape-space reconstructions:
-D_S(E_S(T)) must be judged as T and D_S(E_S(S)) as S.
+occupancy at 64³). *Preservation* asks the same of every other attribute B, with T as
+the reference: R keeps B when, in B's box, it agrees better with T than with
+toggle(T, B). (T, not S: where the generator's rules make A and B exclusive, e.g. a
+swivel base and stretchers, the true edit changes B too, and so may the result.)
+
+The judge's own accuracy is measured on shape-space reconstructions: D_S(E_S(T)) must be
+judged edited and D_S(E_S(S)) not.
 """
 
 from __future__ import annotations
@@ -12,41 +17,99 @@ from __future__ import annotations
 import numpy as np
 
 from core.errors import ShapeError
-from core.shape_space.metrics import iou, region_mask
-from core.shapes import Shape, part_region, sdf_grid, toggle
+from core.shape_space.metrics import region_mask
+from core.shapes import Shape, attributes, part_region, sdf_grid, toggle
 
 JUDGE_RESOLUTION = 65  # 64 cells per axis
 REGION_MARGIN = 0.03  # grow the part's box a little: decoded parts sit a voxel or two off
 
 
-def region_scores(result_grid: np.ndarray, source: Shape, attribute: str) -> tuple[float, float]:
-    """(IoU with S, IoU with toggle(S, A)) inside the part region of A."""
-    target = toggle(source, attribute)
-    lo, hi = part_region(source, attribute, margin=REGION_MARGIN)
-    mask = region_mask(lo, hi, JUDGE_RESOLUTION)
-    return (iou(result_grid, sdf_grid(source, JUDGE_RESOLUTION), mask),
-            iou(result_grid, sdf_grid(target, JUDGE_RESOLUTION), mask))
+def _iou(a: np.ndarray, b: np.ndarray) -> float:
+    union = np.count_nonzero(a | b)
+    return float(np.count_nonzero(a & b) / union) if union else 1.0
+
+
+class _Toggles:
+    """A shape's occupancy at 64³ and, on demand, that of each of its one-attribute toggles."""
+
+    def __init__(self, shape: Shape):
+        self.shape = shape
+        self.inside = sdf_grid(shape, JUDGE_RESOLUTION) < 0
+        self._toggled: dict[str, tuple[np.ndarray, np.ndarray] | None] = {}
+
+    def toggled(self, attribute: str) -> tuple[np.ndarray, np.ndarray] | None:
+        """(occupancy of toggle(shape, B), region mask of B), or None when toggling B changes no voxel."""
+        if attribute not in self._toggled:
+            try:
+                lo, hi = part_region(self.shape, attribute, margin=REGION_MARGIN)
+            except ShapeError:
+                self._toggled[attribute] = None
+            else:
+                other = sdf_grid(toggle(self.shape, attribute), JUDGE_RESOLUTION) < 0
+                mask = region_mask(lo, hi, JUDGE_RESOLUTION)
+                # an edit thinner than a voxel (or undone by the generator's rules) is invisible at 64³
+                visible = bool(np.any((other ^ self.inside) & mask))
+                self._toggled[attribute] = (other, mask) if visible else None
+        return self._toggled[attribute]
+
+    def region_scores(self, result: np.ndarray, attribute: str) -> tuple[float, float]:
+        """(IoU with the shape, IoU with its toggle) inside the part region of ``attribute``."""
+        t = self.toggled(attribute)
+        if t is None:
+            raise ShapeError(f"toggling {attribute} changes no voxel of this {self.shape.category} at 64³")
+        other, mask = t
+        r = result & mask
+        return _iou(r, self.inside & mask), _iou(r, other & mask)
+
+
+class CaseJudge:
+    """The judge of results of one edit: add or remove ``attribute`` on ``source``."""
+
+    def __init__(self, source: Shape, attribute: str):
+        self.attribute = attribute
+        self.source = _Toggles(source)
+        if self.source.toggled(attribute) is None:
+            raise ShapeError(f"toggling {attribute} changes no voxel of this {source.category} at 64³: not an edit to judge")
+        self.target = _Toggles(toggle(source, attribute))
+        self.others = [b for b in attributes(source.category) if b != attribute]
+
+    @staticmethod
+    def _inside(result: np.ndarray) -> np.ndarray:
+        r = np.asarray(result)
+        if r.shape != (JUDGE_RESOLUTION,) * 3:
+            raise ValueError(f"the judge takes {JUDGE_RESOLUTION}³ SDF grids, got shape {r.shape}")
+        return r if r.dtype == bool else r < 0
+
+    def region_scores(self, result: np.ndarray) -> tuple[float, float]:
+        """(IoU with S, IoU with toggle(S, A)) inside the part region of A."""
+        return self.source.region_scores(self._inside(result), self.attribute)
+
+    def shows_edit(self, result: np.ndarray) -> bool:
+        """True when the result looks like toggle(S, A) rather than S where A lives."""
+        with_s, with_t = self.region_scores(result)
+        return with_t > with_s
+
+    def gt_iou(self, result: np.ndarray) -> float:
+        """Volumetric IoU of the result with the ground-truth edit toggle(S, A) at 64³."""
+        return _iou(self._inside(result), self.target.inside)
+
+    def preservation(self, result: np.ndarray) -> float:
+        """Fraction of the other attributes the result keeps as toggle(S, A) has them."""
+        r = self._inside(result)
+        kept = []
+        for b in self.others:
+            if self.target.toggled(b) is None:
+                continue
+            with_t, with_flipped = self.target.region_scores(r, b)
+            kept.append(with_t >= with_flipped)
+        return float(np.mean(kept)) if kept else 1.0
+
+    def judge(self, result: np.ndarray) -> dict:
+        """success, preservation and gt_iou of a result (a JUDGE_RESOLUTION³ SDF grid)."""
+        r = self._inside(result)
+        return {"success": bool(self.shows_edit(r)), "preservation": self.preservation(r), "gt_iou": self.gt_iou(r)}
 
 
 def shows_edit(result_grid: np.ndarray, source: Shape, attribute: str) -> bool:
     """True when the result looks like toggle(S, A) rather than S where A lives."""
-    with_s, with_t = region_scores(result_grid, source, attribute)
-    return with_t > with_s
-
-
-def gt_iou(result_grid: np.ndarray, source: Shape, attribute: str) -> float:
-    """Volumetric IoU of the result with the ground-truth edit toggle(S, A) at 64³."""
-    return iou(result_grid, sdf_grid(toggle(source, attribute), JUDGE_RESOLUTION))
-
-
-def preservation(result_grid: np.ndarray, source: Shape, attribute: str, others: list[str]) -> float:
-    """Fraction of the other attributes the result keeps as S has them (by the same judge)."""
-    kept = []
-    for b in others:
-        if b == attribute:
-            continue
-        try:
-            kept.append(not shows_edit(result_grid, source, b))
-        except ShapeError:  # an attribute whose toggle changes nothing on S is not judged
-            continue
-    return float(np.mean(kept)) if kept else 1.0
+    return CaseJudge(source, attribute).shows_edit(result_grid)

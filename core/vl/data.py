@@ -188,18 +188,29 @@ def data_root(cfg: VLDataConfig) -> Path:
     return cache_root() / "vl" / f"data-{cfg.key()}"
 
 
+def _training_shapes(cfg: VLDataConfig, category: str):
+    ds = build_dataset(category, cfg.dataset_n, seed=cfg.dataset_seed)
+    anchors = ds.shapes("train")[: cfg.train_per_category]
+    rng = np.random.default_rng([cfg.seed, CATEGORIES.index(category), 11])
+    pairs = _pairs(anchors, rng)
+    n = len(anchors)
+    shapes = anchors + [p for p, _ in pairs]
+    partner = list(range(n, 2 * n)) + list(range(n))
+    toggled = [k for _, k in pairs] * 2
+    return shapes, partner, toggled, rng
+
+
+def training_shapes(cfg: VLDataConfig, category: str) -> tuple[list[Shape], np.ndarray]:
+    """The training set's shapes and their attribute labels (one row per shape), without sketches."""
+    shapes = _training_shapes(cfg, category)[0]
+    return shapes, np.stack([_labels(s)[0] for s in shapes])[:, : len(attributes(category))]
+
+
 def training_set(cfg: VLDataConfig, category: str, workers: int = 2) -> SketchSet:
     """Anchors (first training shapes of the shape-space dataset) and their toggled partners."""
 
     def make() -> SketchSet:
-        ds = build_dataset(category, cfg.dataset_n, seed=cfg.dataset_seed)
-        anchors = ds.shapes("train")[: cfg.train_per_category]
-        rng = np.random.default_rng([cfg.seed, CATEGORIES.index(category), 11])
-        pairs = _pairs(anchors, rng)
-        n = len(anchors)
-        shapes = anchors + [p for p, _ in pairs]
-        partner = list(range(n, 2 * n)) + list(range(n))
-        toggled = [k for _, k in pairs] * 2
+        shapes, partner, toggled, rng = _training_shapes(cfg, category)
         seeds = [int(x) for x in rng.integers(0, 2**31, len(shapes))]
         clean, hand = render_set(shapes, seeds, cfg, workers, desc=f"{category} training sketches")
         return _assemble(shapes, partner, toggled, clean, hand, cfg.captions_per_shape)

@@ -1,0 +1,381 @@
+"""``clipxplore bench``: every mode against its baselines on held-out cases, judged exactly.
+
+A case is a held-out test shape S and an attribute A to add (S lacks it) or remove (S has
+it); the ground truth is toggle(S, A). From one start (co-optimization) per case:
+
+- attribute: ours, c̃ + α·Δ_A (SVM in the VL space) → F → D_S, against the paper's
+  baseline, a linear SVM in the shape space traced from z̄ (:mod:`core.bench.baselines`);
+- text: ours, c̃ + α·(E_T(T') − E_T(T)), against F(E_T(T')) (the CLIP-Forge-like route, no
+  exploration) and against ours from c instead of c̃ (no co-optimization);
+- sketch: ours with the paper's automatic α, against F(E_I(I')) (reconstruction from the
+  edited sketch alone) and against ours without co-optimization.
+
+Every method is judged at its default α and at its best α among ``alphas`` candidates
+along the trajectory (the candidate a user would pick: best success × preservation, in
+sketch mode best gt_iou, by the exact judge). See docs/bench/README.md for the reading.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import platform
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from core.bench.baselines import ShapeSpaceSVM, shape_space_svm
+from core.bench.measures import FrechetReference, cosine
+from core.explore.evaluate import Case, cases
+from core.explore.explorer import ExploreConfig, Explorer, load_explorer
+from core.explore.judge import JUDGE_RESOLUTION, CaseJudge
+from core.shapes import CATEGORIES, toggle
+from core.shapes.dataset import build_dataset
+from core.shapes.mesh import grid_to_mesh
+from core.sketch import EmptySketchWarning, render_sketch
+from core.vl.prompts import attribute_prompt_pair
+
+VERSION = 1
+MODES = ("attribute", "text", "sketch")
+METHODS = {
+    "attribute": ("ours", "svm_shape_space"),
+    "text": ("ours", "mapper_direct", "no_coopt"),
+    "sketch": ("ours", "edited_sketch_recon", "no_coopt"),
+}
+TARGETS = {"attribute": {"success": 0.85, "preservation": 0.85, "gt_iou": 0.75}, "text": {"success": 0.75}, "sketch": {"gt_iou": 0.80}}
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    categories: tuple[str, ...] = CATEGORIES
+    cases: int = 26  # per category, half additions and half removals, cycling over attributes
+    alphas: int = 4  # candidates along each trajectory for the best-α figures
+    auto_n: int = 16  # candidates the automatic α chooses from (the app's default)
+    svm_per_class: int | None = None  # shape-space baseline sample (None: the bundle's, 1,200)
+    svm_limit: int | None = None  # first training shapes the baseline may use (None: all)
+    fd_reference: int = 200  # dataset sketches for the Fréchet reference
+    speed_category: str = "chair"
+    speed_repeats: int = 5
+    co_opt_iterations: int | None = None  # None: the engine's (the paper's 2,000)
+    quick: bool = False
+    seed: int = 0
+
+    @classmethod
+    def quick_run(cls, **kw) -> BenchConfig:
+        """Under a minute on 2 cores: two categories, two cases each, smaller baseline and reference."""
+        base = {"categories": ("chair", "table"), "cases": 2, "svm_per_class": 200, "svm_limit": 600, "fd_reference": 32,
+                    "speed_repeats": 1, "quick": True}
+        return cls(**{**base, **kw})
+
+
+@dataclass
+class _Judged:
+    alpha: float | None
+    grid: np.ndarray
+    scores: dict = field(default_factory=dict)
+
+
+def _score(mode: str, s: dict) -> tuple:
+    return (s["gt_iou"],) if mode == "sketch" else (s["success"] * s["preservation"], s["gt_iou"])
+
+
+class _CaseRun:
+    """One case: the start, a decode cache and the judge."""
+
+    def __init__(self, ex: Explorer, case: Case):
+        self.ex, self.case = ex, case
+        self.judge = CaseJudge(case.shape, case.attribute)
+        self._grids: dict[bytes, np.ndarray] = {}
+        t0 = time.perf_counter()
+        self.start = ex.start(case.shape)
+        self.start_s = time.perf_counter() - t0
+
+    def grid(self, z: np.ndarray) -> np.ndarray:
+        key = np.asarray(z, np.float32).tobytes()
+        if key not in self._grids:
+            self._grids[key] = self.ex.space.decode_grid(z, JUDGE_RESOLUTION)
+        return self._grids[key]
+
+    def judged(self, z: np.ndarray, alpha: float | None) -> _Judged:
+        g = self.grid(z)
+        return _Judged(alpha, g, self.judge.judge(g))
+
+    def trajectory(self, mode: str, z_of_alpha, default_alpha: float, alphas) -> dict:
+        """Judge z(α) at the default α and along the candidates; keep the default and the best."""
+        points = sorted({float(default_alpha), *(float(a) for a in alphas)})
+        judged = {a: self.judged(z_of_alpha(a), a) for a in points}
+        best = max(points, key=lambda a: (_score(mode, judged[a].scores), -abs(a - default_alpha)))
+        return {"default": judged[float(default_alpha)], "best": judged[best],
+                "curve": [{"alpha": a, **judged[a].scores} for a in points]}
+
+    def single(self, z: np.ndarray) -> dict:
+        j = self.judged(z, None)
+        return {"default": j, "best": j, "curve": []}
+
+
+def _sketch_code(ex: Explorer, grid: np.ndarray) -> np.ndarray | None:
+    """E_I of the rendered sketch of a result grid; None when the result is empty."""
+    mesh = grid_to_mesh(grid)
+    if len(mesh.faces) == 0:
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", EmptySketchWarning)
+        sketch = ex.render_sketch(mesh)
+    if int((sketch < 128).sum()) < 4:
+        return None
+    return ex.vl.encode_images(sketch)[0]
+
+
+def run_case(ex: Explorer, svm: ShapeSpaceSVM, case: Case, cfg: BenchConfig) -> dict:
+    """All modes and methods on one case; per method the default-α and best-α judgements."""
+    run = _CaseRun(ex, case)
+    st, a = run.start, case.attribute
+    sign = 1.0 if case.add else -1.0
+    F = ex.map
+    out: dict = {"seed": case.shape.seed, "attribute": a, "add": case.add, "start_s": run.start_s, "iterations": st.iterations}
+    results: dict = {}
+
+    d = ex.attribute_direction({a: sign})
+    grid_a = ex.candidate_alphas("attribute", cfg.alphas)
+    dz = svm.direction(a, sign)
+    results["attribute"] = {
+        "ours": run.trajectory("attribute", lambda al: F(ex.code_at(st, d, al)), ex.default_alpha("attribute"), grid_a),
+        "svm_shape_space": run.trajectory("attribute", lambda al: st.shape_code + al * dz, ex.default_alpha("attribute"), grid_a),
+    }
+
+    pos, neg = attribute_prompt_pair(ex.category, a)
+    src, dst = (neg, pos) if case.add else (pos, neg)
+    d = ex.text_direction(dst, src)
+    grid_t = ex.candidate_alphas("text", cfg.alphas)
+    target_text = ex.vl.encode_texts([dst])[0]
+    results["text"] = {
+        "ours": run.trajectory("text", lambda al: F(st.clip_code_opt + al * d.vector), ex.default_alpha("text"), grid_t),
+        "mapper_direct": run.single(F(target_text)),
+        "no_coopt": run.trajectory("text", lambda al: F(st.clip_code + al * d.vector), ex.default_alpha("text"), grid_t),
+    }
+
+    edited = render_sketch(toggle(case.shape, a), size=ex.cfg.sketch_size, category=ex.category)
+    target_sketch = ex.vl.encode_images(edited)[0]
+    d = ex.sketch_direction(st, edited)
+    grid_s = ex.candidate_alphas("sketch", cfg.alphas)
+    t0 = time.perf_counter()
+    auto = ex.auto_alpha(st, d, edited, n=cfg.auto_n)
+    out["auto_alpha_s"] = time.perf_counter() - t0
+    st_raw = dataclasses.replace(st, clip_code_opt=st.clip_code)
+    auto_raw = ex.auto_alpha(st_raw, d, edited, n=cfg.auto_n)
+    results["sketch"] = {
+        "ours": run.trajectory("sketch", lambda al: F(st.clip_code_opt + al * d.vector), auto.alpha, grid_s),
+        "edited_sketch_recon": run.single(F(target_sketch)),
+        "no_coopt": run.trajectory("sketch", lambda al: F(st.clip_code + al * d.vector), auto_raw.alpha, grid_s),
+    }
+
+    # CLIP similarity and the embeddings the Fréchet distance needs (default and best α)
+    targets = {"attribute": None, "text": target_text, "sketch": target_sketch}
+    for mode, methods in results.items():
+        for r in methods.values():
+            for which in ("default", "best"):
+                j: _Judged = r[which]
+                if "embedding" not in j.scores:
+                    emb = _sketch_code(ex, j.grid)
+                    j.scores["embedding"] = emb
+                    if targets[mode] is not None:
+                        j.scores["clip_s"] = 0.0 if emb is None else cosine(emb, targets[mode])
+
+    # the model analysis: reconstruction from c, from c̃, and of the shape space alone
+    out["recon"] = {"shape_space_iou": _iou_with(run, st.shape_code),
+                    "mapper_iou": _iou_with(run, F(st.clip_code)), "coopt_iou": _iou_with(run, F(st.clip_code_opt))}
+    # the judge on reconstructions: D_S(E_S(S)) is not edited, D_S(E_S(toggle(S, A))) is
+    z_t = ex.space.encode_grids(_input_grid(ex, toggle(case.shape, a))[None])[0]
+    out["judge"] = [not run.judge.shows_edit(run.grid(st.shape_code)), bool(run.judge.shows_edit(run.grid(z_t)))]
+    out["results"] = results
+    out["shape"] = case.shape
+    return out
+
+
+def _input_grid(ex: Explorer, shape) -> np.ndarray:
+    from core.shapes import sdf_grid
+
+    return sdf_grid(shape, ex.space.config.input_resolution)
+
+
+def _iou_with(run: _CaseRun, z: np.ndarray) -> float:
+    g, s = run.grid(z) < 0, run.judge.source.inside
+    union = np.count_nonzero(g | s)
+    return float(np.count_nonzero(g & s) / union) if union else 1.0
+
+
+def _mean(xs) -> float:
+    xs = [float(x) for x in xs]
+    return float(np.mean(xs)) if xs else float("nan")
+
+
+def _summary(mode: str, judged: list[dict], reference: FrechetReference) -> dict:
+    s = {"n": len(judged), "success": _mean(j["success"] for j in judged), "preservation": _mean(j["preservation"] for j in judged),
+         "gt_iou": _mean(j["gt_iou"] for j in judged)}
+    s["success_x_preservation"] = _mean(j["success"] * j["preservation"] for j in judged)
+    if mode != "attribute":
+        s["clip_s"] = _mean(j["clip_s"] for j in judged)
+    embs = [j["embedding"] for j in judged if j["embedding"] is not None]
+    s["fd"] = reference.distance(np.stack(embs)) if len(embs) >= 2 else float("nan")
+    s["empty_results"] = len(judged) - len(embs)
+    return s
+
+
+def summarise_category(rows: list[dict], reference: FrechetReference) -> dict:
+    out: dict = {}
+    for mode in MODES:
+        out[mode] = {}
+        for method in METHODS[mode]:
+            default = [r["results"][mode][method]["default"].scores for r in rows]
+            best = [r["results"][mode][method]["best"].scores for r in rows]
+            m = _summary(mode, default, reference)
+            m["best_alpha"] = _summary(mode, best, reference)
+            m["by_direction"] = {
+                k: _summary(mode, [r["results"][mode][method]["default"].scores for r in rows if r["add"] == add], reference)
+                for k, add in (("add", True), ("remove", False)) if any(r["add"] == add for r in rows)}
+            alphas = [r["results"][mode][method]["default"].alpha for r in rows]
+            m["alpha"] = None if alphas[0] is None else _mean(alphas)
+            out[mode][method] = m
+    out["recon"] = {k: _mean(r["recon"][k] for r in rows) for k in ("shape_space_iou", "mapper_iou", "coopt_iou")}
+    out["judge_accuracy"] = _mean(x for r in rows for x in r["judge"])
+    out["curves"] = {mode: {method: _curve(rows, mode, method) for method in METHODS[mode]
+                            if rows[0]["results"][mode][method]["curve"]} for mode in MODES}
+    return out
+
+
+def _curve(rows: list[dict], mode: str, method: str) -> list[dict]:
+    """Mean score against α over the candidate grid (the default α, which varies by case in sketch mode, left out)."""
+    by_alpha: dict[float, list[dict]] = {}
+    for r in rows:
+        default = r["results"][mode][method]["default"].alpha
+        for p in r["results"][mode][method]["curve"]:
+            if p["alpha"] != default or mode != "sketch":
+                by_alpha.setdefault(round(p["alpha"], 4), []).append(p)
+    return [{"alpha": a, "n": len(ps), **{k: _mean(p[k] for p in ps) for k in ("success", "preservation", "gt_iou")},
+             "success_x_preservation": _mean(p["success"] * p["preservation"] for p in ps)} for a, ps in sorted(by_alpha.items())]
+
+
+def fd_reference(ex: Explorer, n: int, seed: int = 0) -> FrechetReference:
+    """Embeddings of ``n`` held-out dataset sketches (the test split's last shapes, apart from the cases' first ones)."""
+    test = build_dataset(ex.category, 5000, seed=seed).shapes("test")[-n:]
+    sketches = np.stack([render_sketch(s, size=ex.cfg.sketch_size, category=ex.category) for s in test])
+    return FrechetReference(np.concatenate([ex.vl.encode_images(sketches[i : i + 64]) for i in range(0, len(sketches), 64)]))
+
+
+def targets_met(categories: dict) -> dict:
+    """The issue's targets per category, and whether ours leads every baseline of its mode."""
+    out = {}
+    for cat, res in categories.items():
+        t = {}
+        for mode, bars in TARGETS.items():
+            ours = res[mode]["ours"]
+            t[mode] = {k: {"target": v, "value": ours[k], "met": bool(ours[k] >= v)} for k, v in bars.items()}
+            key = "gt_iou" if mode == "sketch" else "success_x_preservation"
+            t[mode]["ahead_of_baselines"] = {
+                m: {"ours": ours[key], "baseline": res[mode][m][key], "ahead": bool(ours[key] > res[mode][m][key])}
+                for m in METHODS[mode] if m != "ours"}
+        out[cat] = t
+    return out
+
+
+def speed(ex: Explorer, repeats: int) -> dict:
+    """Medians (ms) for start, one preview, 8 final candidates and automatic α over 16, split by stage."""
+    shapes = ex.demo_shapes(max(repeats, 1))[:repeats]
+    t: dict[str, list[float]] = {}
+
+    def add(k, v):
+        t.setdefault(k, []).append(1000.0 * v)
+
+    for s in shapes:
+        t0 = time.perf_counter()
+        st = ex.start(s)
+        add("start", time.perf_counter() - t0)
+        for k in ("render_s", "encode_s", "co_optimize_s"):
+            add("start_" + k[:-2], st.timings[k])
+        d = ex.attribute_direction(ex.attributes[0])
+        for i, a in enumerate(np.linspace(0.05, 1.0, 7)):  # a new α each time: no cache hits
+            code = ex.code_at(st, d, float(a) + 1e-3 * (len(t.get("preview", [])) + i))
+            t0 = time.perf_counter()
+            z = ex.map(code)
+            t1 = time.perf_counter()
+            grid = ex.space.decode_grid(z, "preview")
+            t2 = time.perf_counter()
+            grid_to_mesh(grid)
+            t3 = time.perf_counter()
+            add("preview", t3 - t0)
+            add("preview_map", t1 - t0)
+            add("preview_decode", t2 - t1)
+            add("preview_marching_cubes", t3 - t2)
+        t0 = time.perf_counter()
+        ex.candidates(st, ex.attribute_direction({ex.attributes[1]: 1.0}), 8, "final")
+        add("candidates_8", time.perf_counter() - t0)
+        edited = render_sketch(toggle(s, ex.attributes[2]), size=ex.cfg.sketch_size, category=ex.category)
+        t0 = time.perf_counter()
+        ex.auto_alpha(st, ex.sketch_direction(st, edited), edited, n=16)
+        add("auto_alpha", time.perf_counter() - t0)
+    return {k: round(float(np.median(v)), 1) for k, v in t.items()}
+
+
+def machine() -> dict:
+    import os
+
+    try:
+        load = [round(x, 2) for x in os.getloadavg()]
+    except OSError:
+        load = None
+    return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
+            "torch_threads": torch.get_num_threads(), "torch": torch.__version__, "load_average": load}
+
+
+def run_bench(cfg: BenchConfig = BenchConfig(), progress: bool = True, log=print) -> tuple[dict, dict]:
+    """The benchmark: (bench.json content, extras for the report: example grids per category)."""
+    t_all = time.perf_counter()
+    explore_cfg = ExploreConfig() if cfg.co_opt_iterations is None else ExploreConfig(co_opt_iterations=cfg.co_opt_iterations)
+    n_add = math.ceil(cfg.cases / 2)
+    plan = {c: cases(c, n_add, cfg.cases - n_add, seed=cfg.seed) for c in cfg.categories}
+    bar = tqdm(total=sum(len(v) for v in plan.values()), desc="bench cases", unit="case", disable=not progress)
+    categories, extras, rows_out = {}, {}, {}
+    for cat in cfg.categories:
+        t_cat = time.perf_counter()
+        ex = load_explorer(cat, cfg=explore_cfg)
+        svm = shape_space_svm(ex, cfg.svm_per_class, cfg.svm_limit, progress=False)
+        reference = fd_reference(ex, cfg.fd_reference, cfg.seed)
+        rows = []
+        for case in plan[cat]:
+            bar.set_postfix_str(f"{cat} {'+' if case.add else '−'}{case.attribute}")
+            rows.append(run_case(ex, svm, case, cfg))
+            bar.update(1)
+        res = summarise_category(rows, reference)
+        res["svm_shape_space_info"] = svm.info
+        res["seconds"] = round(time.perf_counter() - t_cat, 1)
+        categories[cat] = res
+        extras[cat] = _example(rows)
+        rows_out[cat] = [_row_json(r) for r in rows]
+    bar.close()
+    speed_ms = {}
+    if cfg.speed_repeats:
+        log(f"speed: {cfg.speed_repeats} shapes of {cfg.speed_category}")
+        speed_ms = speed(load_explorer(cfg.speed_category, cfg=explore_cfg), cfg.speed_repeats)
+    bench = {
+        "version": VERSION, "quick": cfg.quick, "config": dataclasses.asdict(cfg), "categories": categories,
+        "targets": targets_met(categories), "speed_ms": speed_ms, "speed_category": cfg.speed_category,
+        "machine": machine(), "seconds": round(time.perf_counter() - t_all, 1), "cases": rows_out,
+    }
+    return bench, extras
+
+
+def _row_json(r: dict) -> dict:
+    res = {mode: {m: {w: {"alpha": v[w].alpha, **{k: x for k, x in v[w].scores.items() if k != "embedding"}} for w in ("default", "best")}
+                  for m, v in methods.items()} for mode, methods in r["results"].items()}
+    return {**{k: v for k, v in r.items() if k not in ("results", "shape")}, "results": res}
+
+
+def _example(rows: list[dict]) -> dict:
+    """The first addition case's shapes (result grids at 64³) for the report's example strips."""
+    r = next((r for r in rows if r["add"]), rows[0])
+    return {"shape": r["shape"], "attribute": r["attribute"], "add": r["add"],
+            "grids": {mode: {m: v["default"].grid for m, v in methods.items()} for mode, methods in r["results"].items()}}
