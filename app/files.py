@@ -1,12 +1,44 @@
-"""Atomic file writes: write beside the target, then ``os.replace``, so a crash never leaves half a file."""
+"""Atomic file writes: write beside the target, then ``os.replace``, so a crash never leaves half a file.
+
+The temporary file is ``.<stem>.<pid>.<random>.part<suffix>`` beside the target. A process
+killed mid-write cannot remove its own; the next write to the same target removes the
+ones whose process is gone.
+"""
 
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
+import re
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process
+        return True
+    return True
+
+
+def remove_stale_parts(path: str | os.PathLike) -> list[Path]:
+    """Remove the temporary files that writers of ``path`` killed mid-write left beside it."""
+    path = Path(path)
+    own = re.compile(rf"{re.escape(f'.{path.stem}.')}(\d+)\.[A-Za-z0-9_]+{re.escape(f'.part{path.suffix}')}")
+    removed = []
+    for name in glob.glob(glob.escape(str(path.parent / f".{path.stem}.")) + f"*.part{glob.escape(path.suffix)}"):
+        part = Path(name)
+        match = own.fullmatch(part.name)
+        if match and not _process_alive(int(match.group(1))):
+            with contextlib.suppress(OSError):
+                part.unlink()
+                removed.append(part)
+    return removed
 
 
 @contextlib.contextmanager
@@ -15,7 +47,8 @@ def atomic_target(path: str | os.PathLike) -> Iterator[Path]:
     from the extension still work); on success it replaces ``path``, on failure it is removed."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".part{path.suffix}", dir=path.parent)
+    remove_stale_parts(path)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.{os.getpid()}.", suffix=f".part{path.suffix}", dir=path.parent)
     os.close(fd)
     tmp = Path(tmp_name)
     try:
