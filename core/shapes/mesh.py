@@ -38,9 +38,11 @@ class MeshSDFConfig:
     surface_samples_per_voxel: float = 6.0  # surface points per voxel face area, for distances
     close_gaps_voxels: int = 1  # dilation that closes small holes before the flood fill
     truncation: float | None = 0.1
-    # parts thinner than this (in voxels) are thickened to it where no grid point falls
-    # inside them: a seat panel or a rod thinner than the grid spacing would vanish
+    # a part (connected piece of the mesh) that the grid holds poorly, i.e. whose inside
+    # grid points are fewer than ``thin_part_ratio`` of those within min_thickness_voxels / 2
+    # of its surface, is thickened to about min_thickness_voxels (None: never)
     min_thickness_voxels: float | None = 1.2
+    thin_part_ratio: float = 0.25
 
 
 def grid_to_mesh(grid: np.ndarray, level: float = 0.0) -> trimesh.Trimesh:
@@ -233,12 +235,16 @@ def _surface_voxels(res: int, samples: np.ndarray) -> np.ndarray:
     return occ
 
 
-def _sample_surface(mesh: trimesh.Trimesh, spacing: float, density: float, face_normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Deterministic dense surface points with their face normals.
+def _sample_surface(mesh: trimesh.Trimesh, spacing: float, density: float, face_normals: np.ndarray,
+                    face_labels: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Deterministic dense surface points with their face normals and part labels.
 
     Area-proportional samples carry their face's normal; points along the edges (so thin
-    slivers and needles still mark their voxels) carry a zero normal.
+    slivers and needles still mark their voxels) carry a zero normal. Every point carries
+    the label (``face_labels``) of a face it lies on.
     """
+    if face_labels is None:
+        face_labels = np.zeros(len(mesh.faces), np.int64)
     area = float(mesh.area)
     count = int(min(max(density * area / spacing**2, 1000), 4_000_000))
     rng = np.random.default_rng(0)
@@ -251,26 +257,35 @@ def _sample_surface(mesh: trimesh.Trimesh, spacing: float, density: float, face_
         t = mesh.triangles[face_idx]
         pts = t[:, 0] + r1[:, None] * (t[:, 1] - t[:, 0]) + r2[:, None] * (t[:, 2] - t[:, 0])
         normals = face_normals[face_idx]
+        labels = face_labels[face_idx]
     else:
         pts = normals = np.zeros((0, 3))
+        labels = np.zeros(0, np.int64)
     edges = mesh.vertices[mesh.edges_unique]
     lengths = np.linalg.norm(edges[:, 1] - edges[:, 0], axis=1)
     steps = np.clip(np.ceil(lengths / (0.5 * spacing)).astype(int), 1, 64)
     rep = np.repeat(np.arange(len(edges)), steps)
     frac = (np.arange(len(rep)) - np.repeat(np.cumsum(steps) - steps, steps)) / np.repeat(steps, steps)
     edge_pts = edges[rep, 0] + frac[:, None] * (edges[rep, 1] - edges[rep, 0])
+    edge_face = np.zeros(len(edges), np.int64)
+    edge_face[mesh.edges_unique_inverse] = mesh.edges_face
     all_pts = np.concatenate([pts, edge_pts]).astype(np.float64)
     all_normals = np.concatenate([normals, np.zeros_like(edge_pts)])
-    return all_pts, all_normals
+    all_labels = np.concatenate([labels, face_labels[edge_face[rep]]])
+    return all_pts, all_normals, all_labels
 
 
-def _outward_normals(mesh: trimesh.Trimesh) -> np.ndarray:
-    """Face normals made consistent per connected part and pointing outwards.
+def _outward_normals(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
+    """Face normals made consistent per connected part and pointing outwards, and each
+    face's part (connected component) label.
 
     Real files mix parts with flipped windings; each part's winding is made consistent,
-    then the part is flipped if its signed volume is negative.
+    then the part is flipped if its signed volume is negative. Vertices at the same place
+    are merged first (OBJ files split them along texture seams, which would cut every
+    part into open patches); the faces keep their order.
     """
     fixed = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+    fixed.merge_vertices()
     if len(fixed.faces) <= MAX_WINDING_FIX_FACES:
         trimesh.repair.fix_winding(fixed)
     normals = fixed.face_normals.copy()
@@ -279,7 +294,7 @@ def _outward_normals(mesh: trimesh.Trimesh) -> np.ndarray:
     signed = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2]))
     volume = np.bincount(labels, weights=signed)
     normals[volume[labels] < 0] *= -1
-    return normals
+    return normals, labels
 
 
 def _flood_fill_inside(surface: np.ndarray, close_gaps: int) -> np.ndarray:
@@ -294,18 +309,23 @@ def _flood_fill_inside(surface: np.ndarray, close_gaps: int) -> np.ndarray:
     return inside
 
 
-def _thicken_thin_parts(sdf: np.ndarray, inside: np.ndarray, dist: np.ndarray, near_voxels: float, radius: float) -> None:
-    """Offset the surface by ``radius`` where it has no inside grid point within two voxels.
+def _thicken_thin_parts(sdf: np.ndarray, near: tuple, part: np.ndarray, radius: float, ratio: float) -> None:
+    """Give the parts the grid holds poorly a thickness of ``2 * radius``, in place.
 
-    A closed part thinner than the grid spacing (an IKEA seat panel, a thin rod, a sheet)
-    has no grid point inside it, so its sampled SDF is positive everywhere and marching
-    cubes drops it. There, ``dist - radius`` makes it a solid about ``2 * radius`` thick;
-    near parts that do hold grid points the SDF is left exact.
+    A seat panel or a rod thinner than the grid spacing has few or no grid points inside
+    it, so marching cubes drops it or riddles it with holes. For each part (the nearest
+    surface point's connected piece of the mesh), the near grid points inside it are
+    counted against those that a shell of ``radius`` around its surface would add; where
+    they are fewer than ``ratio`` of them, the part becomes the union with that shell.
+    A part that is a voxel thick or more keeps its exact SDF.
     """
-    res = sdf.shape[0]
-    supported = ndimage.binary_dilation(inside, iterations=2)
-    thin = ~supported & (dist < near_voxels / (res - 1))
-    sdf[thin] = dist[thin] - radius
+    values = sdf[near]
+    exact = np.bincount(part, weights=values < 0)
+    shell = np.bincount(part, weights=values - radius < 0)
+    thin = exact < ratio * np.maximum(shell, 1)
+    sel = thin[part]
+    values[sel] = np.minimum(values[sel], np.abs(values[sel]) - radius)
+    sdf[near] = values
 
 
 def mesh_to_sdf_grid(mesh: trimesh.Trimesh, config: MeshSDFConfig | None = None) -> np.ndarray:
@@ -321,7 +341,8 @@ def mesh_to_sdf_grid(mesh: trimesh.Trimesh, config: MeshSDFConfig | None = None)
     cfg = config or MeshSDFConfig()
     res, step = int(cfg.resolution), int(cfg.sign_oversample)
     fine = (res - 1) * step + 1  # every coarse grid point is a fine one
-    samples, normals = _sample_surface(mesh, 1.0 / (fine - 1), cfg.surface_samples_per_voxel, _outward_normals(mesh))
+    face_normals, face_labels = _outward_normals(mesh)
+    samples, normals, labels = _sample_surface(mesh, 1.0 / (fine - 1), cfg.surface_samples_per_voxel, face_normals, face_labels)
     surface = _surface_voxels(fine, samples)
     inside = _flood_fill_inside(surface, cfg.close_gaps_voxels)[::step, ::step, ::step]
     shell = ndimage.binary_dilation(surface)[::step, ::step, ::step]
@@ -354,7 +375,7 @@ def mesh_to_sdf_grid(mesh: trimesh.Trimesh, config: MeshSDFConfig | None = None)
         sign_inside[tuple(n[in_shell] for n in near)] = True
     sdf = np.where(sign_inside, -dist, dist).astype(np.float32)
     if cfg.min_thickness_voxels:
-        _thicken_thin_parts(sdf, sign_inside, dist, near_voxels, 0.5 * cfg.min_thickness_voxels / (res - 1))
+        _thicken_thin_parts(sdf, near, labels[nearest], 0.5 * cfg.min_thickness_voxels / (res - 1), cfg.thin_part_ratio)
     if cfg.truncation is not None:
         np.clip(sdf, -cfg.truncation, cfg.truncation, out=sdf)
     return sdf
