@@ -6,10 +6,11 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 
 # System packages: a virtual X server for the 3D viewport in headless runs, and the
-# xcb/GL libraries Qt's xcb platform plugin and VTK load at run time.
+# xcb/GL libraries Qt's xcb platform plugin and VTK load at run time; libxtst6 lets the
+# crash-recovery test send X input to the app it runs as a separate process.
 apt_pkgs=(xvfb xauth libxcb-icccm4 libxcb-keysyms1 libxcb-image0 libxcb-render-util0
           libxcb-xinerama0 libxcb-cursor0 libxkbcommon-x11-0 libgl1 libegl1 libglib2.0-0
-          libfontconfig1 libdbus-1-3)
+          libfontconfig1 libdbus-1-3 libxtst6)
 missing=()
 for p in "${apt_pkgs[@]}"; do
     dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
