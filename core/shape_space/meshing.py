@@ -4,6 +4,15 @@ Grids are nested: a level of R points per axis refines to 2R - 1, so every coars
 a fine node. Fine nodes of cells the surface cannot cross (all corners farther from it than
 ``band`` cell diagonals, no sign change) take the trilinear upsampling of the coarse level
 instead of a decoder call; that is what keeps a 65³ preview within a slider's frame time.
+
+Every point queried is a node of a regular grid, so for the shape space's own decoder
+(:class:`core.shape_space.model.ShapeDecoder`) the per-point work that depends on one
+coordinate only is done once per axis (:class:`_GridQuery`): the trilinear weights into
+the feature volume and the input layer's share of the Fourier encoding. The result is
+the same function as ``decoder.query`` (equal to float rounding, ~1e-7; tests/shape_space
+checks it); any other decoder is queried through its ``query``. Points go through in
+chunks of ``chunk``: small enough that a chunk's activations stay in the core's cache
+(one 131k-point call was 1.5x slower than the same points in 8k chunks).
 """
 
 from __future__ import annotations
@@ -26,22 +35,93 @@ class MeshingConfig:
     preview: int = 65  # 64 cells per axis: "64³" near the surface
     final: int = 129  # 128 cells per axis
     band: float = 1.0  # refine cells whose corners come within this many cell diagonals
-    chunk: int = 131072  # decoder points per call
+    chunk: int = 8192  # decoder points per call
 
 
 def _axis(res: int) -> torch.Tensor:
     return torch.linspace(-0.5, 0.5, res)
 
 
-def _query(decoder, volume: torch.Tensor, pts: torch.Tensor, chunk: int) -> torch.Tensor:
-    out = [decoder.query(volume, pts[None, i : i + chunk])[0] for i in range(0, len(pts), chunk)]
-    return torch.cat(out) if out else torch.zeros(0)
+def _fine_axis(res: int) -> torch.Tensor:
+    """The coordinates of a refined level's nodes (as :func:`_refine` has always placed them)."""
+    return torch.arange(res, dtype=torch.float32) / (res - 1) - 0.5
+
+
+class _GridQuery:
+    """D_S(z) at nodes (i, j, k) of a grid with per-axis coordinates ``coords``, for a ShapeDecoder.
+
+    ``decoder.query`` feeds its MLP ``[trilinear(volume, p), p, sin(p f), cos(p f)]``. The
+    trilinear corner indices and weights and the first layer's product with the point's
+    own terms (p, sin, cos: each depends on one axis) are computed once per axis value;
+    per point that leaves two weighted row sums (``embedding_bag``) and the MLP's rest.
+    """
+
+    def __init__(self, decoder, volume: torch.Tensor, coords: torch.Tensor):
+        channels, side = volume.shape[1], volume.shape[2]
+        first = decoder.mlp[0]
+        octaves = decoder.freqs.numel()
+        weight = first.weight
+        u = (coords + 0.5) * (side - 1)  # grid_sample's align_corners=True source index
+        self.i0 = u.floor().clamp(0, side - 2).long()
+        self.w = u - self.i0
+        angles = coords[:, None] * decoder.freqs[None, :]
+        sin, cos = torch.sin(angles), torch.cos(angles)
+        rows = []
+        for a in range(3):
+            s0 = channels + 3 + a * octaves
+            c0 = channels + 3 + 3 * octaves + a * octaves
+            rows.append(coords[:, None] * weight[:, channels + a][None, :] + sin @ weight[:, s0 : s0 + octaves].T + cos @ weight[:, c0 : c0 + octaves].T)
+        self.table = torch.cat(rows, 0)  # (3 * res, width): axis a's rows at a * res
+        self.res = len(coords)
+        self.side = side
+        self.features = volume[0].reshape(channels, -1).T.contiguous()  # (V³, C), node [x, y, z] at (x V + y) V + z
+        self.w_feat = weight[:, :channels].T
+        self.bias = first.bias
+        self.rest = decoder.mlp[1:]
+        v = side
+        self.offsets = torch.tensor([dx * v * v + dy * v + dz for dx in (0, 1) for dy in (0, 1) for dz in (0, 1)])
+
+    @staticmethod
+    def fits(decoder, volume: torch.Tensor) -> bool:
+        """Whether ``decoder`` is built like ShapeDecoder (else it is queried through ``query``)."""
+        mlp, freqs = getattr(decoder, "mlp", None), getattr(decoder, "freqs", None)
+        if mlp is None or freqs is None or volume.dim() != 5 or volume.shape[0] != 1:
+            return False
+        first = mlp[0]
+        return isinstance(first, torch.nn.Linear) and first.in_features == volume.shape[1] + 3 + 6 * freqs.numel() and min(volume.shape[2:]) >= 2 and len(set(volume.shape[2:])) == 1
+
+    def __call__(self, ijk: torch.Tensor) -> torch.Tensor:
+        """SDF at (N, 3) integer nodes -> (N,)."""
+        i, j, k = ijk.unbind(1)
+        i0, w, v = self.i0, self.w, self.side
+        base = (i0[i] * v + i0[j]) * v + i0[k]
+        wx, wy, wz = w[i], w[j], w[k]
+        ax = torch.stack([1 - wx, wx], 1)
+        ay = torch.stack([1 - wy, wy], 1)
+        az = torch.stack([1 - wz, wz], 1)
+        weights = (ax[:, :, None, None] * ay[:, None, :, None] * az[:, None, None, :]).reshape(-1, 8)
+        feats = F.embedding_bag(base[:, None] + self.offsets[None], self.features, mode="sum", per_sample_weights=weights)
+        r = self.res
+        own = F.embedding_bag(torch.stack([i, j + r, k + 2 * r], 1), self.table, mode="sum")
+        h = torch.addmm(own.add_(self.bias), feats, self.w_feat)
+        return self.rest(h).squeeze(-1)
+
+
+def _query_nodes(decoder, volume: torch.Tensor, ijk: torch.Tensor, coords: torch.Tensor, chunk: int) -> torch.Tensor:
+    """D_S at integer grid nodes ``ijk`` (N, 3) of a grid whose axes take the values ``coords``."""
+    if len(ijk) == 0:
+        return torch.zeros(0)
+    if _GridQuery.fits(decoder, volume):
+        query = _GridQuery(decoder, volume, coords)
+        return torch.cat([query(ijk[s : s + chunk]) for s in range(0, len(ijk), chunk)])
+    pts = coords[ijk]
+    return torch.cat([decoder.query(volume, pts[None, s : s + chunk])[0] for s in range(0, len(pts), chunk)])
 
 
 def _full(decoder, volume, res: int, chunk: int) -> torch.Tensor:
-    ax = _axis(res)
-    pts = torch.stack(torch.meshgrid(ax, ax, ax, indexing="ij"), -1).reshape(-1, 3)
-    return _query(decoder, volume, pts, chunk).reshape(res, res, res)
+    r = torch.arange(res)
+    ijk = torch.stack(torch.meshgrid(r, r, r, indexing="ij"), -1).reshape(-1, 3)
+    return _query_nodes(decoder, volume, ijk, _axis(res), chunk).reshape(res, res, res)
 
 
 def _refine(decoder, volume, coarse: torch.Tensor, band: float, chunk: int) -> tuple[torch.Tensor, int]:
@@ -52,18 +132,19 @@ def _refine(decoder, volume, coarse: torch.Tensor, band: float, chunk: int) -> t
     corners = torch.stack([coarse[a : rc - 1 + a, b : rc - 1 + b, c : rc - 1 + c] for a in (0, 1) for b in (0, 1) for c in (0, 1)])
     crossing = (corners.min(0).values < 0) & (corners.max(0).values > 0)
     active = crossing | (corners.abs().min(0).values < band * diag)
-    cells = torch.nonzero(active)
-    if len(cells) == 0:
+    if not bool(active.any()):
         return fine, 0
-    offsets = torch.stack(torch.meshgrid(*(torch.arange(3),) * 3, indexing="ij"), -1).reshape(-1, 3)
-    idx = (2 * cells[:, None, :] + offsets[None]).reshape(-1, 3)
-    flat = torch.unique(idx[:, 0] * rf * rf + idx[:, 1] * rf + idx[:, 2])
+    # the fine nodes of the active cells: cell (a, b, c) owns nodes 2a..2a+2 per axis
+    nodes = torch.zeros((rf, rf, rf), dtype=torch.bool)
+    n = rc - 1
+    for a in range(3):
+        for b in range(3):
+            for c in range(3):
+                nodes[a : a + 2 * n : 2, b : b + 2 * n : 2, c : c + 2 * n : 2] |= active
+    flat = torch.nonzero(nodes.view(-1)).squeeze(1)  # ascending, as the node ids were before
     ijk = torch.stack([flat // (rf * rf), (flat // rf) % rf, flat % rf], -1)
-    pts = ijk.to(torch.float32) / (rf - 1) - 0.5
-    fine.view(-1)[flat] = _query(decoder, volume, pts, chunk)
+    fine.view(-1)[flat] = _query_nodes(decoder, volume, ijk, _fine_axis(rf), chunk)
     return fine, len(flat)
-
-
 @torch.inference_mode()
 def decode_grid(decoder, z: torch.Tensor, resolution: int, config: MeshingConfig = MeshingConfig()) -> tuple[np.ndarray, dict]:
     """D_S(z) on a ``resolution``-point grid over the unit cube, coarse to fine.

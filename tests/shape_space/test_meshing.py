@@ -1,0 +1,117 @@
+"""Coarse-to-fine meshing: the grid query for ShapeDecoder is D_S itself, refinement picks
+the nodes it always picked, and the shipped decoder's preview mesh is what a plain
+``decoder.query`` over the same nodes gives."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+import torch.nn.functional as F
+
+from core.shape_space import SHAPE_SPACE_DIR, ShapeSpace, ShapeSpaceConfig, decode_grid, meshing
+from core.shapes.mesh import grid_to_mesh
+
+TINY = ShapeSpaceConfig(
+    code_dim=32, input_resolution=16, encoder_channels=(8, 16, 16), volume_channels=(32, 16),
+    feature_channels=8, fourier_octaves=3, mlp_width=32,
+)
+
+
+@pytest.fixture(scope="module")
+def tiny_decoder():
+    torch.manual_seed(3)
+    net = ShapeSpace(TINY).eval()
+    with torch.no_grad():  # a field that crosses zero inside the cube: a bias towards a sphere
+        net.decoder.mlp[-1].bias.fill_(-0.05)
+    return net.decoder
+
+
+class PlainQuery:
+    """The same decoder, seen only through ``volume`` and ``query`` (the generic path)."""
+
+    def __init__(self, decoder) -> None:
+        self._decoder = decoder
+        self.calls: list[int] = []
+
+    def volume(self, z):
+        return self._decoder.volume(z)
+
+    def query(self, volume, points):
+        self.calls.append(points.shape[1])
+        return self._decoder.query(volume, points)
+
+
+@pytest.mark.parametrize("res", [9, 33, 65])
+def test_the_grid_query_is_the_decoders_query(tiny_decoder, res):
+    z = torch.randn(1, TINY.code_dim, generator=torch.Generator().manual_seed(res))
+    with torch.inference_mode():
+        volume = tiny_decoder.volume(z)
+        assert meshing._GridQuery.fits(tiny_decoder, volume)
+        coords = meshing._fine_axis(res)
+        ijk = torch.randint(0, res, (3000, 3), generator=torch.Generator().manual_seed(1))
+        ijk[:8] = torch.tensor([[0, 0, 0], [res - 1] * 3, [0, res - 1, 0], [res - 1, 0, res - 1], [1, 2, 3], [res - 2] * 3, [0, 0, res - 1], [res // 2] * 3])
+        fast = meshing._GridQuery(tiny_decoder, volume, coords)(ijk)
+        plain = tiny_decoder.query(volume, coords[ijk][None])[0]
+    assert fast.shape == plain.shape
+    np.testing.assert_allclose(fast.numpy(), plain.numpy(), atol=2e-6, rtol=0)
+
+
+def test_a_decoder_without_the_shape_space_layout_is_queried_plainly(tiny_decoder):
+    plain = PlainQuery(tiny_decoder)
+    z = torch.randn(1, TINY.code_dim, generator=torch.Generator().manual_seed(0))
+    with torch.inference_mode():
+        assert not meshing._GridQuery.fits(plain, plain.volume(z))
+        grid, stats = decode_grid(plain, z, 33, meshing.MeshingConfig(chunk=5000))
+        direct, _ = decode_grid(tiny_decoder, z, 33)
+    assert plain.calls == [5000] * 7 + [33**3 - 35000]  # in chunks of config.chunk
+    np.testing.assert_allclose(grid, direct, atol=2e-6, rtol=0)
+    assert stats == {"evaluated": 33**3, "levels": [33]}
+
+
+def _refine_with_unique(decoder, volume, coarse, band):
+    """The refinement step as it was first written (torch.unique over each active cell's
+    27 nodes): the reference for which nodes get a decoder value."""
+    rc = coarse.shape[0]
+    rf = 2 * rc - 1
+    fine = F.interpolate(coarse[None, None], size=(rf, rf, rf), mode="trilinear", align_corners=True)[0, 0]
+    diag = np.sqrt(3.0) / (rc - 1)
+    corners = torch.stack([coarse[a : rc - 1 + a, b : rc - 1 + b, c : rc - 1 + c] for a in (0, 1) for b in (0, 1) for c in (0, 1)])
+    crossing = (corners.min(0).values < 0) & (corners.max(0).values > 0)
+    active = crossing | (corners.abs().min(0).values < band * diag)
+    cells = torch.nonzero(active)
+    offsets = torch.stack(torch.meshgrid(*(torch.arange(3),) * 3, indexing="ij"), -1).reshape(-1, 3)
+    idx = (2 * cells[:, None, :] + offsets[None]).reshape(-1, 3)
+    flat = torch.unique(idx[:, 0] * rf * rf + idx[:, 1] * rf + idx[:, 2])
+    ijk = torch.stack([flat // (rf * rf), (flat // rf) % rf, flat % rf], -1)
+    pts = ijk.to(torch.float32) / (rf - 1) - 0.5
+    fine.view(-1)[flat] = decoder.query(volume, pts[None])[0]
+    return fine, len(flat)
+
+
+def test_refinement_evaluates_the_same_nodes_as_before(tiny_decoder):
+    plain = PlainQuery(tiny_decoder)
+    z = torch.randn(1, TINY.code_dim, generator=torch.Generator().manual_seed(5))
+    with torch.inference_mode():
+        volume = plain.volume(z)
+        coarse = meshing._full(plain, volume, 17, 4096)
+        new, n_new = meshing._refine(plain, volume, coarse, 1.0, 4096)
+        old, n_old = _refine_with_unique(plain, volume, coarse, 1.0)
+    assert 0 < n_new == n_old < 33**3
+    assert torch.equal(new, old)
+
+
+@pytest.mark.skipif(not (SHAPE_SPACE_DIR / "chair" / "manifest.json").is_file(), reason="the chair shape space is not built")
+def test_the_shipped_decoders_preview_mesh_is_unchanged_by_the_grid_query():
+    from core.shape_space.space import load_shape_space
+    from core.shapes import generate
+
+    space = load_shape_space("chair")
+    z = torch.as_tensor(space.encode_shape(generate("chair", 11))).reshape(1, -1)
+    fast_grid, fast_stats = decode_grid(space.net.decoder, z, 65)
+    plain_grid, plain_stats = decode_grid(PlainQuery(space.net.decoder), z, 65)
+    assert fast_stats == plain_stats
+    np.testing.assert_allclose(fast_grid, plain_grid, atol=1e-5, rtol=0)
+    a, b = grid_to_mesh(fast_grid), grid_to_mesh(plain_grid)
+    assert len(a.faces) == len(b.faces) > 1000
+    np.testing.assert_allclose(a.vertices, b.vertices, atol=1e-5)
