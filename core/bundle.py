@@ -10,19 +10,23 @@ is called anywhere).
 from __future__ import annotations
 
 import json
+import math
+import threading
+import warnings
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Mapping
 
 import torch
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
+from torch.overrides import TorchFunctionMode
 
 from core.digest import sha256_file
 from core.errors import ClipXploreError
 
 MANIFEST = "manifest.json"
 BUNDLE_FORMAT = 1
-FORBIDDEN_SUFFIXES = (".pt", ".pth", ".pkl", ".pickle", ".bin", ".ckpt", ".joblib", ".npy")
+FORBIDDEN_SUFFIXES = (".pt", ".pth", ".pkl", ".pickle", ".bin", ".ckpt", ".joblib", ".npy", ".npz", ".dill")
 
 
 class BundleError(ClipXploreError):
@@ -58,8 +62,8 @@ def read_manifest(folder: str | Path, kind: str | None = None) -> dict:
         raise BundleError(f"no model bundle at {folder}: {MANIFEST} is missing (reinstall the app or rebuild the model)")
     try:
         manifest = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise BundleError(f"the manifest of {folder} is not valid JSON ({exc}); rebuild the model") from None
+    except (OSError, ValueError, RecursionError) as exc:  # not UTF-8, not JSON, numbers or nesting past limits
+        raise BundleError(f"the manifest of {folder} is not valid JSON ({str(exc)[:120]}); rebuild the model") from None
     if not isinstance(manifest, dict) or manifest.get("bundle_format") != BUNDLE_FORMAT:
         raise BundleError(f"{folder} is not a bundle of format {BUNDLE_FORMAT}; rebuild the model with this version")
     if kind is not None and manifest.get("kind") != kind:
@@ -71,7 +75,7 @@ def load_bundle(folder: str | Path, kind: str | None = None) -> tuple[dict, dict
     """The manifest and the verified tensors of a bundle, or a :class:`BundleError`."""
     folder = Path(folder)
     manifest = read_manifest(folder, kind)
-    stray = sorted(p.name for p in folder.iterdir() if p.suffix.lower() in FORBIDDEN_SUFFIXES)
+    stray = sorted(p.name for p in folder.iterdir() if set(map(str.lower, p.suffixes)) & set(FORBIDDEN_SUFFIXES))
     if stray:
         raise BundleError(f"{folder} holds files that are not safetensors ({', '.join(stray)}); refusing to load it")
     files = manifest.get("files")
@@ -82,6 +86,11 @@ def load_bundle(folder: str | Path, kind: str | None = None) -> tuple[dict, dict
         path = folder / name
         if Path(name).name != name or not name.endswith(".safetensors"):
             raise BundleError(f"the manifest of {folder} names an unexpected file {name!r}")
+        expected = meta.get("tensors") if isinstance(meta, dict) else None
+        if not isinstance(expected, dict) or not all(
+            isinstance(w, dict) and isinstance(w.get("dtype"), str) and isinstance(w.get("shape"), list) for w in expected.values()
+        ):
+            raise BundleError(f"the manifest of {folder} has a damaged entry for {name}; rebuild the model")
         if not path.is_file():
             raise BundleError(f"{name} is missing from {folder}; reinstall the app or rebuild the model")
         digest = sha256_file(path)
@@ -91,7 +100,6 @@ def load_bundle(folder: str | Path, kind: str | None = None) -> tuple[dict, dict
             tensors = load_file(str(path))
         except (SafetensorError, OSError, ValueError) as exc:
             raise BundleError(f"cannot read {name} in {folder}: {exc}") from None
-        expected = meta.get("tensors", {})
         if set(tensors) != set(expected):
             raise BundleError(f"{name} in {folder} holds other tensors than its manifest lists")
         for key, t in tensors.items():
@@ -100,3 +108,90 @@ def load_bundle(folder: str | Path, kind: str | None = None) -> tuple[dict, dict
                 raise BundleError(f"tensor {key} in {name} has shape {list(t.shape)} {t.dtype}, the manifest says {want['shape']} {want['dtype']}")
         out[Path(name).stem] = tensors
     return manifest, out
+
+
+MAX_PROBE_TENSORS = 2_000  # parameters and buffers a configuration may declare (the shipped models have < 100)
+MAX_PROBE_RANGE = 1_000_000  # elements of an arange/linspace buffer computed for real while probing
+_probe = threading.local()
+
+
+class _TooLarge(Exception):
+    pass
+
+
+def _count_tensor(module, name, tensor):  # a registration hook, active while this thread probes
+    left = getattr(_probe, "left", None)
+    if left is not None:
+        _probe.left = left - 1
+        if left <= 0:
+            raise _TooLarge
+
+
+def _range_size(func, args, kwargs) -> float:
+    """Elements an arange/range/linspace/logspace/randperm call would make (0 if unknown)."""
+    try:
+        if func in (torch.linspace, torch.logspace):
+            return float(kwargs.get("steps", args[2] if len(args) > 2 else 0))
+        if func is torch.randperm:
+            return float(args[0])
+        nums = [float(a) for a in args[:3]]
+        start, end, step = (0.0, nums[0], 1.0) if len(nums) == 1 else (nums[0], nums[1], nums[2] if len(nums) > 2 else 1.0)
+        return abs((end - start) / step) if step else math.inf
+    except (TypeError, ValueError, IndexError, OverflowError, RuntimeError):
+        return 0.0
+
+
+class _MetaParameters(TorchFunctionMode):
+    """Parameters and buffers made by empty/zeros/ones/full/rand* go to the meta device (no
+    memory); small index buffers (arange, linspace) are computed on the CPU, large ones refused.
+    Unlike ``torch.device("meta")`` this never decomposes arange, which imports torch._dynamo."""
+
+    TO_META = frozenset({torch.empty, torch.empty_strided, torch.zeros, torch.ones, torch.full, torch.rand, torch.randn, torch.eye})
+    RANGES = frozenset({torch.arange, torch.range, torch.linspace, torch.logspace, torch.randperm})
+
+    def __torch_function__(self, func, types, args=(), kwargs=None):
+        kwargs = kwargs or {}
+        if func in self.TO_META and kwargs.get("device") is None:
+            kwargs["device"] = "meta"
+        elif func in self.RANGES and _range_size(func, args, kwargs) > MAX_PROBE_RANGE:
+            raise _TooLarge
+        return func(*args, **kwargs)
+
+
+def build_module(factory: Callable[[], torch.nn.Module], state: Mapping[str, torch.Tensor], where: str) -> torch.nn.Module:
+    """``factory()`` with ``state`` loaded, built only when the configuration it reads from a
+    manifest describes exactly the parameters in the verified weight files.
+
+    The manifest is not covered by any checksum, so its configuration may say anything: the
+    module is first built with its parameters on the meta device (no memory behind them, at
+    most ``MAX_PROBE_TENSORS`` of them), their names and shapes compared with ``state``, and
+    only then built for real.
+    """
+    from torch.nn.modules import module as nn_module
+
+    hooks = [nn_module.register_module_parameter_registration_hook(_count_tensor),
+             nn_module.register_module_buffer_registration_hook(_count_tensor)]
+    _probe.left = MAX_PROBE_TENSORS
+    try:
+        with warnings.catch_warnings(), _MetaParameters():
+            warnings.simplefilter("ignore")
+            probe = factory()
+        want = {k: tuple(v.shape) for k, v in probe.state_dict().items()}
+    except _TooLarge:
+        raise BundleError(f"the configuration in the manifest of {where} describes a model far larger than any shipped; it is damaged") from None
+    except (ArithmeticError, AttributeError, KeyError, TypeError, ValueError, RuntimeError) as exc:
+        raise BundleError(f"the configuration in the manifest of {where} is damaged ({type(exc).__name__}: {str(exc)[:120]})") from None
+    finally:
+        _probe.left = None
+        for h in hooks:
+            h.remove()
+    got = {k: tuple(v.shape) for k, v in state.items()}
+    if want != got:
+        diff = sorted(set(want.items()) ^ set(got.items()))[:3]
+        raise BundleError(
+            f"the weights in {where} do not fit the architecture its manifest describes "
+            f"(first differences: {', '.join(f'{k} {list(v)}' for k, v in diff)}); rebuild the model"
+        )
+    module = factory()
+    module.load_state_dict(dict(state))
+    return module

@@ -10,11 +10,13 @@ on OpenAI CLIP live in the user's data folder, never beside the embedded ones.
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
 from core.bundle import BundleError, load_bundle, read_manifest
 from core.shape_space.space import SHAPE_SPACE_DIR
+from core.shapes import attributes, generate
 from core.vl.base import VLBackend
 
 KIND = "explorer"
@@ -50,6 +52,20 @@ def load_explorer_bundle(category: str, vl: VLBackend, folder: Path | None = Non
             + ("" if vl.spec == "embedded" else f" --vl {vl.spec}") + "`"
         )
     manifest, tensors = load_bundle(folder, KIND)
+    try:
+        _check_manifest(manifest, tensors, category, vl, folder, shape_space_root)
+    except (AttributeError, KeyError, TypeError, ValueError, OverflowError) as exc:
+        raise BundleError(f"the manifest of {folder} is damaged ({type(exc).__name__}: {str(exc)[:100]}); rebuild the bundle") from None
+    return manifest, tensors
+
+
+def _check_manifest(manifest: dict, tensors: dict, category: str, vl: VLBackend, folder: Path,
+                    shape_space_root: Path | None) -> None:
+    if manifest.get("version") != VERSION:
+        raise BundleError(
+            f"the bundle at {folder} is version {manifest.get('version')!r}, this app reads {VERSION}: "
+            f"rebuild it with `clipxplore build --category {category}`"
+        )
     if manifest.get("category") != category:
         raise BundleError(f"the bundle at {folder} is for {manifest.get('category')!r}, not {category!r}")
     built = manifest.get("vl", {})
@@ -73,4 +89,18 @@ def load_explorer_bundle(category: str, vl: VLBackend, folder: Path | None = Non
     for stem in ("mapper", "directions", "codes"):
         if stem not in tensors:
             raise BundleError(f"the bundle at {folder} lacks {stem}.safetensors; rebuild it")
-    return manifest, tensors
+    # what the engine reads later: directions named by the category's attributes, one normal
+    # and gap each; demo shapes that their seeds rebuild; calibrated alphas that are numbers
+    names = manifest.get("directions")
+    normals, gaps = tensors["directions"]["normals"], tensors["directions"]["gaps"]
+    if not isinstance(names, list) or not set(names) <= set(attributes(category)) or len(set(names)) != len(names) \
+            or tuple(normals.shape) != (len(names), vl.dim) or tuple(gaps.shape) != (len(names),):
+        raise BundleError(f"the bundle at {folder} has directions that do not match its attributes; rebuild it")
+    if tuple(tensors["codes"]["train_sample"].shape[1:]) != (vl.dim,):
+        raise BundleError(f"the bundle at {folder} has training codes of the wrong size; rebuild it")
+    for record in manifest.get("demo_shapes", []):
+        if generate(category, record["seed"], record["attributes"]).to_json() != record:
+            raise BundleError(f"the bundle at {folder} has a demo shape that its seed does not rebuild; rebuild it")
+    for mode, calibrated in manifest.get("alphas", {}).items():
+        if not math.isfinite(float(calibrated["alpha"])):
+            raise BundleError(f"the bundle at {folder} has a calibrated α for {mode} that is not a number; rebuild it")

@@ -20,6 +20,7 @@ import numpy as np
 import torch
 import trimesh
 
+from core.bundle import BundleError, build_module
 from core.errors import ExploreCancelled, ExploreError, VLError
 from core.explore.bundle import load_explorer_bundle
 from core.mapper.model import CLIP2Shape, InputGradient, MapperConfig
@@ -386,6 +387,9 @@ def load_explorer(category: str, vl: str | VLBackend = "embedded", folder=None, 
         raise ExploreError(f"unknown category {category!r}: choose one of {', '.join(CATEGORIES)}")
     backend = load_vl(vl) if isinstance(vl, str) else vl
     manifest, tensors = load_explorer_bundle(category, backend, folder)
-    mapper = CLIP2Shape(MapperConfig(**manifest["mapper"]["config"]))
-    mapper.load_state_dict({k: v.float() for k, v in tensors["mapper"].items()})
+    try:
+        mapper_cfg = MapperConfig(**manifest["mapper"]["config"])
+    except (KeyError, TypeError) as exc:
+        raise BundleError(f"the manifest of the {category} bundle has a damaged mapper configuration ({exc})") from None
+    mapper = build_module(lambda: CLIP2Shape(mapper_cfg), {k: v.float() for k, v in tensors["mapper"].items()}, f"the {category} bundle")
     return Explorer(category, backend, load_shape_space(category), mapper, manifest, tensors, cfg)

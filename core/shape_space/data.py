@@ -85,7 +85,7 @@ def make_samples(
 ) -> ShapeSamples:
     """Training samples of ``shapes``, cached in ``cache`` (an .npz path) when given."""
     if cache is not None and cache.exists():
-        with np.load(cache) as data:
+        with np.load(cache, allow_pickle=False) as data:
             if len(data["grids"]) == len(shapes) and data["points"].shape[1] == sampling.points_per_shape:
                 return ShapeSamples(data["grids"], data["points"], data["sdf"])
     from tqdm import tqdm

@@ -8,7 +8,7 @@ import numpy as np
 import torch
 import trimesh
 
-from core.bundle import BundleError, load_bundle, save_bundle
+from core.bundle import BundleError, build_module, load_bundle, save_bundle
 from core.shape_space.meshing import MeshingConfig, decode_grid, extract_mesh
 from core.shape_space.model import ShapeSpace, ShapeSpaceConfig
 from core.shape_space.train import KIND, VERSION
@@ -85,9 +85,8 @@ def load_shape_space(category_or_folder: str | Path, root: Path | None = None) -
         raise BundleError(f"{folder} holds shape space version {manifest.get('version')}, this app reads {VERSION}; rebuild it")
     try:
         cfg = ShapeSpaceConfig.from_json(manifest["config"])
-        net = ShapeSpace(cfg)
-        net.encoder.load_state_dict({k: v.float() for k, v in tensors["encoder"].items()})
-        net.decoder.load_state_dict({k: v.float() for k, v in tensors["decoder"].items()})
-    except (KeyError, TypeError, RuntimeError) as exc:
+        state = {f"{part}.{k}": v.float() for part in ("encoder", "decoder") for k, v in tensors[part].items()}
+        net = build_module(lambda: ShapeSpace(cfg), state, str(folder))
+    except (KeyError, TypeError, ValueError, RuntimeError) as exc:
         raise BundleError(f"the weights in {folder} do not fit the architecture its manifest describes: {str(exc)[:200]}") from None
     return ShapeSpaceModel(net, manifest)

@@ -109,7 +109,7 @@ class Dataset:
         shapes = self.shapes(split)
         cache = None if self.path is None else self.path / f"grids-{split}-{resolution}.npy"
         if cache is not None and cache.exists():
-            grids = np.load(cache, mmap_mode="r")
+            grids = np.load(cache, mmap_mode="r", allow_pickle=False)
             if grids.shape == (len(shapes), resolution, resolution, resolution):
                 return grids
         grids = compute_grids(shapes, resolution, workers=workers, progress=progress)

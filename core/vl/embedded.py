@@ -16,7 +16,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from core.bundle import BundleError, load_bundle, save_bundle
+from core.bundle import BundleError, build_module, load_bundle, save_bundle
 from core.errors import VLError
 from core.vl.base import VLBackend
 from core.vl.sketch_tower import SketchTower, SketchTowerConfig, to_ink
@@ -139,15 +139,19 @@ def load_embedded(folder: Path | None = None) -> EmbeddedBackend:
         manifest, tensors = load_bundle(folder, KIND)
     except BundleError as exc:
         raise VLError(f"the embedded vision-language model cannot be used: {exc}") from None
-    if manifest.get("text_encoder", {}).get("sha256") != PINNED_SHA256:
+    if manifest.get("version") != VERSION:
+        raise VLError(f"the vision-language model at {folder} is version {manifest.get('version')!r}, this app reads {VERSION}; reinstall it")
+    encoder = manifest.get("text_encoder")
+    if not isinstance(encoder, dict) or encoder.get("sha256") != PINNED_SHA256:
         raise VLError(f"the vision-language model at {folder} was trained on another text encoder; rebuild it")
-    cfg = EmbeddedConfig.from_json(manifest["config"])
-    model = EmbeddedVL(cfg)
-    state = {k: v.float() if v.dtype == torch.float16 else v for k, v in tensors["model"].items()}
     try:
-        model.load_state_dict(state)
-    except RuntimeError as exc:
-        raise VLError(f"the vision-language model at {folder} does not match its configuration ({exc})") from None
+        cfg = EmbeddedConfig.from_json(manifest["config"])
+        state = {k: v.float() if v.dtype == torch.float16 else v for k, v in tensors["model"].items()}
+        model = build_module(lambda: EmbeddedVL(cfg), state, str(folder))
+    except BundleError as exc:
+        raise VLError(f"the embedded vision-language model cannot be used: {exc}") from None
+    except (AttributeError, KeyError, TypeError, ValueError, OverflowError, RuntimeError) as exc:
+        raise VLError(f"the vision-language model at {folder} does not match its configuration ({type(exc).__name__}: {str(exc)[:160]})") from None
     h = hashlib.sha256()
     for name in sorted(manifest["files"]):
         h.update(manifest["files"][name]["sha256"].encode())

@@ -8,7 +8,7 @@ so that the whole folder runs in well under a minute on two cores.
 
 from __future__ import annotations
 
-import signal
+import faulthandler
 import time
 import tracemalloc
 from collections import Counter
@@ -41,25 +41,25 @@ class Hung(AssertionError):
     """A call ran past its time cap."""
 
 
+HARD_STOP_FACTOR = 6  # a call still running after this many caps (and 60 s) ends the test process
+
+
 @contextmanager
 def time_cap(seconds: float, what: str = "the call"):
-    """Fail (instead of hanging the suite) when the body runs longer than ``seconds``.
+    """Fail the case when the body runs longer than ``seconds``.
 
-    SIGALRM interrupts Python code; a loop inside C code is caught when it returns, and the
-    elapsed-time check below still fails the case.
+    The body is never interrupted (an exception raised into a lazy import would leave
+    half-initialised modules behind for the rest of the session). A body that hangs for
+    good is stopped by faulthandler: after ``HARD_STOP_FACTOR`` caps (at least 60 s) it
+    prints every thread's stack and ends the process, so a hang fails CI with the place
+    it hung instead of stalling it.
     """
-
-    def _alarm(signum, frame):
-        raise Hung(f"{what} ran past its {seconds:g} s cap")
-
-    previous = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    faulthandler.dump_traceback_later(max(60.0, HARD_STOP_FACTOR * seconds), exit=True)
     start = time.perf_counter()
     try:
         yield
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
+        faulthandler.cancel_dump_traceback_later()
     elapsed = time.perf_counter() - start
     if elapsed > seconds:
         raise Hung(f"{what} took {elapsed:.2f} s, more than its {seconds:g} s cap")
@@ -77,8 +77,6 @@ def bounded(fn: Callable[[], Any], seconds: float, max_bytes: int, what: str) ->
         with time_cap(seconds, what):
             try:
                 result = fn()
-            except Hung:
-                raise
             except Exception as exc:  # noqa: BLE001 (the caller judges the type)
                 error = exc
         peak = tracemalloc.get_traced_memory()[1]
