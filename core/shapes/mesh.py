@@ -196,6 +196,9 @@ def normalise_mesh(mesh: trimesh.Trimesh, up: str = "y", max_faces: int = MAX_FA
     """Check a mesh and fit it into the unit cube (see :func:`load_mesh`)."""
     faces = np.asarray(mesh.faces)
     verts = np.asarray(mesh.vertices, dtype=np.float64)
+    if verts.ndim != 2 or verts.shape[1] != 3 or faces.ndim != 2 or faces.shape[1] != 3 \
+            or (len(faces) and not np.issubdtype(faces.dtype, np.integer)):
+        raise MeshLoadError(f"{name} has malformed vertex or face rows (not x y z / three corners): repair the file")
     if len(faces) == 0:
         raise MeshLoadError(f"{name} has no faces: export the object as a surface mesh")
     if len(faces) > max_faces:

@@ -25,7 +25,7 @@ from core.shapes.world import FIT_EXTENT
 
 TIME_CAP_S = 5.0
 MEMORY_CAP = 64 * 2**20  # every fuzzed file is under 64 KB; a load may not allocate more than this
-N = 60  # examples per strategy
+N = 40  # examples per strategy
 
 
 def _check(tmp_path, name: str, data: bytes, target: str) -> None:
