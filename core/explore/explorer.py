@@ -30,7 +30,7 @@ from core.shapes.mesh import MeshSDFConfig, mesh_to_sdf_grid
 from core.sketch import render_sketch
 from core.threads import torch_threads
 from core.vl import load as load_vl
-from core.vl.base import VLBackend, check_sketches
+from core.vl.base import VLBackend, check_sketches, clean_text
 from core.vl.prompts import attribute_prompt_pair, category_prompt, describe_attributes
 
 MODES = ("attribute", "text", "sketch")
@@ -302,7 +302,9 @@ class Explorer:
         if source is None:
             start = start or self._last_start
             source = start.description if start is not None else category_prompt(self.category)
-        t_src, t_dst = (" ".join(str(x).split()) for x in (source, target))
+        if not isinstance(target, str) or not isinstance(source, str):
+            raise ExploreError("the descriptions must be text")
+        t_src, t_dst = clean_text(source), clean_text(target)
         if not t_dst:
             raise ExploreError("type a target description first, e.g. \"a chair with armrests\"")
         if t_src.lower() == t_dst.lower():
@@ -320,7 +322,8 @@ class Explorer:
     def sketch_direction(self, start: StartResult, edited_sketch: np.ndarray) -> Direction:
         """E_I(I') − E_I(I) for the rendered sketch I and the user's edit I'."""
         try:
-            check_sketches(edited_sketch)
+            if len(check_sketches(edited_sketch)) != 1:
+                raise VLError("give one edited sketch, not a stack of them")
             c_edit = self.vl.encode_images(edited_sketch)[0]
         except VLError as exc:
             raise ExploreError(f"the edited sketch cannot be used: {exc}") from None

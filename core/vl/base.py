@@ -7,6 +7,8 @@ backend treats bad input the same way.
 
 from __future__ import annotations
 
+import re
+import unicodedata
 import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Iterable, Sequence
@@ -18,6 +20,8 @@ from core.errors import VLError
 MAX_PROMPT_CHARS = 2000  # longer prompts are cut before tokenising (tokens are cut again later)
 INK_LEVEL = 128  # a pixel darker than this is ink
 MIN_INK_PIXELS = 4  # fewer inked pixels than this: the sketch is empty
+MAX_INK_FRACTION = 0.75  # more ink than this: not dark lines on white paper (all black, inverted)
+MAX_SKETCH_PX = 4096  # a sketch's side; larger images are refused before any conversion
 
 
 class PromptTruncatedWarning(UserWarning):
@@ -84,7 +88,10 @@ def check_sketches(sketches) -> list[np.ndarray]:
     if sketches is None:
         raise VLError("no sketch given")
     if isinstance(sketches, np.ndarray) or hasattr(sketches, "numpy"):
-        arr = np.asarray(sketches.numpy() if hasattr(sketches, "numpy") and not isinstance(sketches, np.ndarray) else sketches)
+        try:
+            arr = np.asarray(sketches.numpy() if hasattr(sketches, "numpy") and not isinstance(sketches, np.ndarray) else sketches)
+        except (RuntimeError, TypeError, ValueError) as exc:  # a tensor that needs grad or is on a GPU
+            raise VLError(f"the sketch cannot be read as an image array ({str(exc)[:80]})") from None
         if arr.ndim == 2:
             items: Iterable = [arr]
         elif arr.ndim == 3 and arr.shape[-1] in (3, 4):
@@ -94,10 +101,16 @@ def check_sketches(sketches) -> list[np.ndarray]:
         else:
             raise VLError(f"a sketch stack must be (H, W) or (N, H, W) grey images, got shape {arr.shape}")
     else:
-        items = list(sketches)
+        try:
+            items = list(sketches)
+        except TypeError:
+            raise VLError(f"a sketch is a (H, W) grey image array, not a {type(sketches).__name__}") from None
     out = []
     for i, img in enumerate(items):
-        img = np.asarray(img)
+        try:
+            img = np.asarray(img)
+        except (ValueError, TypeError):  # ragged nested lists
+            raise VLError(f"sketch {i} is not an image array (rows of different lengths?)") from None
         if img.ndim == 3 and img.shape[-1] in (3, 4):
             raise VLError(f"sketch {i} is a colour image of shape {img.shape}; sketches are grey (H, W) arrays")
         if img.ndim != 2:
@@ -105,6 +118,8 @@ def check_sketches(sketches) -> list[np.ndarray]:
         h, w = img.shape
         if h != w or h < 32:
             raise VLError(f"sketch {i} is {h}×{w} px; sketches must be square and at least 32 px")
+        if h > MAX_SKETCH_PX:
+            raise VLError(f"sketch {i} is {h}×{w} px; sketches may be at most {MAX_SKETCH_PX} px a side")
         if img.dtype == np.uint8:
             f = img.astype(np.float32) / 255.0
         elif img.dtype == bool:
@@ -118,8 +133,14 @@ def check_sketches(sketches) -> list[np.ndarray]:
             f = np.clip(f, 0.0, 1.0)
         else:
             raise VLError(f"sketch {i} has dtype {img.dtype}; give uint8 (paper 255, ink 0) or float in [0, 1]")
-        if int((f < INK_LEVEL / 255.0).sum()) < MIN_INK_PIXELS:
+        inked = int((f < INK_LEVEL / 255.0).sum())
+        if inked < MIN_INK_PIXELS:
             raise VLError(f"sketch {i} is empty (no strokes): draw something first")
+        if inked > MAX_INK_FRACTION * f.size:
+            raise VLError(
+                f"sketch {i} is almost all ink ({inked / f.size:.0%} of its pixels are dark): "
+                "a sketch is dark lines on white paper; is it inverted?"
+            )
         out.append(f)
     if not out:
         raise VLError("no sketch given")
@@ -127,16 +148,19 @@ def check_sketches(sketches) -> list[np.ndarray]:
 
 
 def check_texts(texts: str | Sequence[str]) -> list[str]:
-    """Validate texts: strings, not blank; very long ones are cut with a warning."""
+    """Validate texts: strings, not blank once cleaned (:func:`clean_text`); very long ones
+    are cut with a warning."""
     if isinstance(texts, str):
         texts = [texts]
     if texts is None:
         raise VLError("no text given")
+    if isinstance(texts, (bytes, bytearray)) or not isinstance(texts, Iterable):
+        raise VLError(f"a description is text, not a {type(texts).__name__}")
     out = []
     for i, t in enumerate(list(texts)):
         if not isinstance(t, str):
             raise VLError(f"text {i} is a {type(t).__name__}, not a string")
-        t = " ".join(t.split())
+        t = clean_text(t)
         if not t:
             raise VLError("a description is empty: type a few words, e.g. \"a chair with armrests\"")
         if len(t) > MAX_PROMPT_CHARS:
@@ -149,6 +173,23 @@ def check_texts(texts: str | Sequence[str]) -> list[str]:
     if not out:
         raise VLError("no text given")
     return out
+
+
+_ANSI = re.compile(r"\x1b\[[0-9;?]*[ -/]*[@-~]|\x1b[@-_]")  # terminal colour and cursor codes
+_KEEP_FORMAT = frozenset("\u200c\u200d")  # zero-width (non-)joiners shape Persian, Indic scripts and emoji
+
+
+def clean_text(text: str) -> str:
+    """A prompt as the encoders read it: terminal escape codes removed; control, bidi and
+    other invisible format characters and lone surrogates turned into spaces; runs of
+    whitespace collapsed and the ends stripped. Any script (and emoji) is kept as typed."""
+    if not text.isprintable():
+        text = _ANSI.sub(" ", text)
+        text = "".join(
+            " " if (cat := unicodedata.category(ch)) in ("Cc", "Cs") or (cat == "Cf" and ch not in _KEEP_FORMAT) else ch
+            for ch in text
+        )
+    return " ".join(text.split())
 
 
 def l2_normalise(x: np.ndarray) -> np.ndarray:
