@@ -294,7 +294,7 @@ def _manifest_fuzz(copies, vl, monkeypatch, name, manifest):
     return result, error
 
 
-@fuzz(N)
+@fuzz(N - 10)  # each accepted edit builds a whole Explorer
 @given(manifest=manifest_edits("explorer"))
 def test_explorer_manifest_edited_by_machine(copies, vl, monkeypatch, manifest):
     _manifest_fuzz(copies, vl, monkeypatch, "explorer", manifest)

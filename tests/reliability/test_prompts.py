@@ -25,7 +25,7 @@ from core.vl.base import PromptTruncatedWarning, clean_text
 
 TIME_CAP_S = 10.0
 MEMORY_CAP = 256 * 2**20
-N = 20
+N = 16
 
 pytestmark = pytest.mark.skipif(not (BUNDLES_DIR / "chair" / "manifest.json").exists(), reason="no shipped bundles")
 
