@@ -39,7 +39,7 @@ def _cache_path(ex: Explorer, cfg: VLDataConfig, limit: int | None) -> Path:
     return cache_root() / "bench" / f"shape-codes-{ex.category}-{hashlib.sha256(key.encode()).hexdigest()[:12]}.npy"
 
 
-def training_shape_codes(ex: Explorer, limit: int | None = None, progress: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def training_shape_codes(ex: Explorer, limit: int | None = None, progress: bool = False, workers: int = 2) -> tuple[np.ndarray, np.ndarray]:
     """(z̄ of the bundle's training shapes, their labels); codes cached under $CLIPXPLORE_CACHE/bench."""
     cfg = VLDataConfig(**BundleBuildConfig().data.__dict__)
     shapes, labels = training_shapes(cfg, ex.category)
@@ -50,7 +50,7 @@ def training_shape_codes(ex: Explorer, limit: int | None = None, progress: bool 
         z = np.load(path, allow_pickle=False)
         if len(z) == len(shapes):
             return z, labels
-    grids = compute_grids(shapes, ex.space.config.input_resolution, workers=2 if len(shapes) >= 256 else 1, progress=progress)
+    grids = compute_grids(shapes, ex.space.config.input_resolution, workers=workers if len(shapes) >= 256 else 1, progress=progress)
     z = shape_codes(ex.space, grids).astype(np.float32)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.stem + ".tmp.npy")
@@ -59,10 +59,11 @@ def training_shape_codes(ex: Explorer, limit: int | None = None, progress: bool 
     return z, labels
 
 
-def shape_space_svm(ex: Explorer, per_class: int | None = None, limit: int | None = None, progress: bool = False) -> ShapeSpaceSVM:
+def shape_space_svm(ex: Explorer, per_class: int | None = None, limit: int | None = None, progress: bool = False,
+                    workers: int = 2) -> ShapeSpaceSVM:
     """The baseline's directions, trained like the bundle's (``BundleBuildConfig``'s sample size, C, seed)."""
     build = BundleBuildConfig()
-    z, labels = training_shape_codes(ex, limit, progress)
+    z, labels = training_shape_codes(ex, limit, progress, workers)
     names = attributes(ex.category)
     normals, gaps, _, info = svm_directions(z, labels, names, per_class or build.svm_per_class, build.svm_c, build.seed)
     return ShapeSpaceSVM(names, normals, gaps, info)

@@ -37,6 +37,7 @@ from core.shapes import CATEGORIES, toggle
 from core.shapes.dataset import build_dataset
 from core.shapes.mesh import grid_to_mesh
 from core.sketch import EmptySketchWarning, render_sketch
+from core.threads import torch_threads
 from core.vl.prompts import attribute_prompt_pair
 
 VERSION = 1
@@ -61,6 +62,8 @@ class BenchConfig:
     speed_category: str = "chair"
     speed_repeats: int = 5
     co_opt_iterations: int | None = None  # None: the engine's (the paper's 2,000)
+    workers: int = 2  # processes the categories are spread over
+    threads: int = 1  # torch threads per process for the cases (the speed section uses the default)
     quick: bool = False
     seed: int = 0
 
@@ -331,34 +334,66 @@ def machine() -> dict:
             "torch_threads": torch.get_num_threads(), "torch": torch.__version__, "load_average": load}
 
 
+def _run_category(cat: str, cfg: BenchConfig, case_list: list[Case], done=None) -> tuple[str, dict, dict, list[dict]]:
+    """One category's cases on ``cfg.threads`` torch threads; ``done`` (a queue) hears of each case."""
+    t_cat = time.perf_counter()
+    with torch_threads(cfg.threads):
+        explore_cfg = ExploreConfig() if cfg.co_opt_iterations is None else ExploreConfig(co_opt_iterations=cfg.co_opt_iterations)
+        ex = load_explorer(cat, cfg=explore_cfg)
+        svm = shape_space_svm(ex, cfg.svm_per_class, cfg.svm_limit, workers=1 if done is not None else 2)
+        reference = fd_reference(ex, cfg.fd_reference, cfg.seed)
+        rows = []
+        for case in case_list:
+            rows.append(run_case(ex, svm, case, cfg))
+            if done is not None:
+                done.put(cat)
+        res = summarise_category(rows, reference)
+    res["svm_shape_space_info"] = svm.info
+    res["seconds"] = round(time.perf_counter() - t_cat, 1)
+    return cat, res, _example(rows), [_row_json(r) for r in rows]
+
+
+def _run_parallel(cfg: BenchConfig, plan: dict, bar) -> list[tuple]:
+    """Categories spread over ``cfg.workers`` processes (spawned; one torch thread each)."""
+    import queue as queue_mod
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import Manager, get_context
+
+    with Manager() as manager, ProcessPoolExecutor(cfg.workers, mp_context=get_context("spawn")) as pool:
+        done = manager.Queue()
+        futures = [pool.submit(_run_category, cat, cfg, plan[cat], done) for cat in cfg.categories]
+        while not all(f.done() for f in futures):
+            try:
+                bar.set_postfix_str(done.get(timeout=0.5))
+                bar.update(1)
+            except queue_mod.Empty:
+                pass
+        return [f.result() for f in futures]
+
+
 def run_bench(cfg: BenchConfig = BenchConfig(), progress: bool = True, log=print) -> tuple[dict, dict]:
     """The benchmark: (bench.json content, extras for the report: example grids per category)."""
     t_all = time.perf_counter()
-    explore_cfg = ExploreConfig() if cfg.co_opt_iterations is None else ExploreConfig(co_opt_iterations=cfg.co_opt_iterations)
     n_add = math.ceil(cfg.cases / 2)
     plan = {c: cases(c, n_add, cfg.cases - n_add, seed=cfg.seed) for c in cfg.categories}
     bar = tqdm(total=sum(len(v) for v in plan.values()), desc="bench cases", unit="case", disable=not progress)
-    categories, extras, rows_out = {}, {}, {}
-    for cat in cfg.categories:
-        t_cat = time.perf_counter()
-        ex = load_explorer(cat, cfg=explore_cfg)
-        svm = shape_space_svm(ex, cfg.svm_per_class, cfg.svm_limit, progress=False)
-        reference = fd_reference(ex, cfg.fd_reference, cfg.seed)
-        rows = []
-        for case in plan[cat]:
-            bar.set_postfix_str(f"{cat} {'+' if case.add else '−'}{case.attribute}")
-            rows.append(run_case(ex, svm, case, cfg))
-            bar.update(1)
-        res = summarise_category(rows, reference)
-        res["svm_shape_space_info"] = svm.info
-        res["seconds"] = round(time.perf_counter() - t_cat, 1)
-        categories[cat] = res
-        extras[cat] = _example(rows)
-        rows_out[cat] = [_row_json(r) for r in rows]
+    if cfg.workers > 1 and len(cfg.categories) > 1:
+        results = _run_parallel(cfg, plan, bar)
+    else:
+        results = []
+        for cat in cfg.categories:
+            bar.set_postfix_str(cat)
+            results.append(_run_category(cat, cfg, plan[cat]))
+            bar.update(len(plan[cat]))
+    bar.n = bar.total
     bar.close()
+    categories = {cat: res for cat, res, _, _ in results}
+    extras = {cat: ex for cat, _, ex, _ in results}
+    rows_out = {cat: rows for cat, _, _, rows in results}
     speed_ms = {}
     if cfg.speed_repeats:
         log(f"speed: {cfg.speed_repeats} shapes of {cfg.speed_category}")
+        explore_cfg = ExploreConfig() if cfg.co_opt_iterations is None else ExploreConfig(co_opt_iterations=cfg.co_opt_iterations)
         speed_ms = speed(load_explorer(cfg.speed_category, cfg=explore_cfg), cfg.speed_repeats)
     bench = {
         "version": VERSION, "quick": cfg.quick, "config": dataclasses.asdict(cfg), "categories": categories,
