@@ -26,6 +26,7 @@ MESH_FORMATS = ("obj", "ply", "stl", "off", "glb")
 MAX_FACES = 2_000_000
 MAX_FILE_BYTES = 512 * 1024 * 1024
 UP_AXES = ("y", "z", "x", "-y", "-z", "-x")
+UP_CHOICES = ("auto", *UP_AXES)  # "auto": guess_up_axis picks one
 MAX_WINDING_FIX_FACES = 400_000  # beyond this, trust the file's windings per part
 
 
@@ -98,8 +99,8 @@ def load_mesh(path: str | os.PathLike, up: str = "y", max_faces: int = MAX_FACES
     (zero-extent) mesh, or more than ``max_faces`` faces.
     """
     path = Path(path)
-    if up not in UP_AXES:
-        raise MeshLoadError(f"unknown up axis {up!r}: choose one of {', '.join(UP_AXES)}")
+    if up not in UP_CHOICES:
+        raise MeshLoadError(f"unknown up axis {up!r}: choose one of {', '.join(UP_CHOICES)}")
     if not path.is_file():
         raise MeshLoadError(f"mesh file not found: {path}")
     fmt = path.suffix.lower().lstrip(".")
@@ -215,6 +216,8 @@ def normalise_mesh(mesh: trimesh.Trimesh, up: str = "y", max_faces: int = MAX_FA
         raise MeshLoadError(f"{name} has vertex coordinates too large to handle: rescale it")
     if not extent > 0:
         raise MeshLoadError(f"{name} is degenerate (all its faces lie on a point or a line)")
+    if up == "auto":
+        up = guess_up_axis(trimesh.Trimesh(verts, faces, process=False))
     rot = _up_rotation(up)
     verts = (verts - (lo / 2 + hi / 2)) @ rot.T  # halves first: lo + hi may overflow
     lo, hi = verts[np.unique(faces)].min(axis=0), verts[np.unique(faces)].max(axis=0)
@@ -226,7 +229,80 @@ def normalise_mesh(mesh: trimesh.Trimesh, up: str = "y", max_faces: int = MAX_FA
         raise MeshLoadError(f"{name} is degenerate (all its faces lie on a point or a line)")
     out = trimesh.Trimesh(verts.astype(np.float64), faces, process=False)
     out.remove_unreferenced_vertices()
+    out.metadata["up"] = up  # the file's up axis, as given or as guessed
     return out
+
+
+@dataclass(frozen=True)
+class UpGuessConfig:
+    """How :func:`guess_up_axis` scores the six ways a file can stand.
+
+    Furniture and vehicles stand on legs, a base or wheels: seen from the floor, the
+    points within ``support_slab`` of the lowest plane span a wide footprint (their
+    convex hull against the bounding box's) while touching little of it (legs and tyres,
+    not a table top or a chair's back lying flat). Their big surfaces are seats, tops
+    and roofs, so more area lies high than low and more faces are horizontal. Files are
+    mostly +Y or +Z up, so those two get a small head start.
+    """
+
+    samples: int = 20_000
+    support_slab: float = 0.01  # of the longest side
+    contact_cell: float = 0.01  # footprint raster cell, of the longest side
+    top_weight: float = 0.6  # × (area-weighted mean height − ½), height in [0, 1]
+    horizontal_weight: float = 0.25  # × share of the area facing along the axis
+    convention_weight: float = 0.15
+    conventional: tuple[str, ...] = ("y", "z")
+
+
+def up_axis_scores(mesh: trimesh.Trimesh, config: UpGuessConfig | None = None) -> dict[str, float]:
+    """Score of each candidate up axis (``UP_AXES``) of a mesh in its file's frame; higher is likelier."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    cfg = config or UpGuessConfig()
+    rng = np.random.default_rng(0)
+    areas = mesh.area_faces
+    if not areas.sum() > 0:
+        return {axis: 0.0 for axis in UP_AXES}
+    n = cfg.samples
+    face_idx = rng.choice(len(areas), size=n, p=areas / areas.sum())
+    r1, r2 = rng.random(n), rng.random(n)
+    flip = r1 + r2 > 1
+    r1[flip], r2[flip] = 1 - r1[flip], 1 - r2[flip]
+    tri = mesh.triangles[face_idx]
+    pts = tri[:, 0] + r1[:, None] * (tri[:, 1] - tri[:, 0]) + r2[:, None] * (tri[:, 2] - tri[:, 0])
+    normals = mesh.face_normals[face_idx]
+    verts = np.asarray(mesh.vertices)[np.unique(mesh.faces)]
+    if len(verts) > n:
+        verts = verts[rng.choice(len(verts), size=n, replace=False)]
+    every = np.concatenate([pts, verts])  # vertices: the tips of legs and the bottoms of tyres
+    longest = float(np.ptp(every, axis=0).max())
+    scores = {}
+    for axis in UP_AXES:
+        k, sign = "xyz".index(axis[-1]), (-1.0 if axis.startswith("-") else 1.0)
+        others = [i for i in range(3) if i != k]
+        height = sign * every[:, k]
+        low = height.min()
+        foot = every[height < low + cfg.support_slab * longest][:, others]
+        box = float(np.prod(np.ptp(every[:, others], axis=0)))
+        try:
+            hull = float(ConvexHull(foot).volume) if len(foot) >= 3 else 0.0
+        except (QhullError, ValueError):  # all on a line
+            hull = 0.0
+        cell = cfg.contact_cell * longest
+        touched = len(np.unique(np.floor(foot / cell).astype(np.int64), axis=0)) * cell**2
+        spread = hull / box if box > 0 else 0.0
+        sparse = 1.0 - min(touched / hull, 1.0) if hull > 0 else 0.0
+        top = (height[:n].mean() - low) / max(float(np.ptp(height)), 1e-12) - 0.5
+        horizontal = float(np.mean(np.abs(normals[:, k]) > 0.9))
+        scores[axis] = (spread * sparse + cfg.top_weight * top + cfg.horizontal_weight * horizontal
+                        + (cfg.convention_weight if axis in cfg.conventional else 0.0))
+    return scores
+
+
+def guess_up_axis(mesh: trimesh.Trimesh, config: UpGuessConfig | None = None) -> str:
+    """The likeliest up axis of a mesh in its file's frame (see :class:`UpGuessConfig`)."""
+    scores = up_axis_scores(mesh, config)
+    return max(UP_AXES, key=lambda axis: scores[axis])
 
 
 def _surface_voxels(res: int, samples: np.ndarray) -> np.ndarray:
