@@ -71,7 +71,8 @@ def _parser() -> argparse.ArgumentParser:
     )
     ex.add_argument("--category", required=True, help="chair, table, airplane or car")
     ex.add_argument("--shape", required=True, help="seed:123 for a procedural shape, or a mesh file (OBJ/PLY/STL/OFF/GLB)")
-    ex.add_argument("--up", default="y", help="up axis of a mesh file: x, y, z, -x, -y or -z (default y)")
+    ex.add_argument("--up", default="auto", metavar="AXIS",
+                    help="up axis of a mesh file: auto (guess it), x, y, z, -x, -y or -z (default auto)")
     group = ex.add_mutually_exclusive_group(required=True)
     group.add_argument("--attribute", nargs="+", metavar="A", help="attributes to toggle (+A adds, -A removes)")
     group.add_argument("--text", nargs="+", metavar="T", help="target description, or input and target descriptions")

@@ -23,7 +23,10 @@ import trimesh
 from core.bundle import BundleError, build_module
 from core.errors import ExploreCancelled, ExploreError, VLError
 from core.explore.bundle import load_explorer_bundle
+from core.explore.confidence import Calibration, Confidence, ConfidenceConfig, calibrate
+from core.explore.confidence import confidence as confidence_figure
 from core.mapper.model import CLIP2Shape, InputGradient, MapperConfig
+from core.shape_space.metrics import iou
 from core.shape_space.space import ShapeSpaceModel, load_shape_space
 from core.shapes import CATEGORIES, Shape, sdf_grid
 from core.shapes.mesh import MeshSDFConfig, mesh_to_sdf_grid
@@ -48,6 +51,11 @@ class ExploreConfig:
     default_alphas: tuple = (("attribute", 1.0), ("text", 1.0), ("sketch", 1.0))
     category_temperature: float = 0.02
     cache_size: int = 96
+    # a mesh is turned about its up axis by the quarter turn E_S rebuilds best (files face
+    # any way; the shape space knows shapes facing +z), if that beats no turn by this IoU
+    face_front: bool = True
+    face_front_margin: float = 0.02
+    confidence: ConfidenceConfig = field(default_factory=ConfidenceConfig)
 
 
 @dataclass
@@ -67,6 +75,9 @@ class StartResult:
     description: str  # T proposed for the text mode
     present: dict[str, bool]  # attributes: generator labels for Shapes, zero-shot guesses for meshes
     timings: dict = field(default_factory=dict)
+    turns: int = 0  # quarter turns about the up axis given to a mesh to face the shape space's front
+    fit: dict = field(default_factory=dict)  # reconstruction and encoder IoU with the input's grid, code distances
+    confidence: Confidence | None = None  # how far to trust this start (core.explore.confidence)
 
 
 @dataclass(frozen=True)
@@ -120,6 +131,7 @@ class Explorer:
         self._last_start: StartResult | None = None
         self._category_codes: np.ndarray | None = None
         self._pair_codes: np.ndarray | None = None
+        self._calibration: Calibration | None = None
 
     # --- facts --------------------------------------------------------------------------
     def alpha_range(self, mode: str) -> tuple[float, float]:
@@ -186,34 +198,66 @@ class Explorer:
         return mesh
 
     # --- start ---------------------------------------------------------------------------
-    def _shape_code(self, obj) -> tuple[np.ndarray, trimesh.Trimesh]:
+    def _input_grid(self, obj) -> tuple[np.ndarray, trimesh.Trimesh]:
+        """The input's SDF grid at the encoder's resolution, and the mesh shown for it."""
         r = self.space.config.input_resolution
         if isinstance(obj, Shape):
             from core.shapes.mesh import shape_mesh
 
-            return self.space.encode_grids(sdf_grid(obj, r)[None])[0], shape_mesh(obj, 128)
+            return sdf_grid(obj, r), shape_mesh(obj, 128)
         if isinstance(obj, trimesh.Trimesh):
             if len(obj.faces) == 0:
                 raise ExploreError("the mesh has no faces: there is nothing to explore")
-            grid = mesh_to_sdf_grid(obj, MeshSDFConfig(resolution=r))
-            return self.space.encode_grids(grid[None])[0], obj
+            return mesh_to_sdf_grid(obj, MeshSDFConfig(resolution=r)), obj
         raise ExploreError(f"start() takes a procedural Shape or a trimesh.Trimesh, got {type(obj).__name__}")
+
+    def face_front(self, mesh: trimesh.Trimesh, grid: np.ndarray) -> tuple[trimesh.Trimesh, np.ndarray, int, list[float]]:
+        """Turn a mesh about its up axis (y) by the quarter turn that E_S rebuilds best.
+
+        Mesh files face any way, the shape space knows shapes facing +z. The four turns
+        of the grid are exact (the grid is symmetric about the centre); each is encoded and
+        decoded at the encoder's resolution and compared with itself. No turn is kept unless
+        another beats it by ``face_front_margin`` IoU. Returns the turned mesh, its grid,
+        the number of quarter turns (counter-clockwise seen from above) and the four IoUs.
+        """
+        r = self.space.config.input_resolution
+        grids = np.stack([np.ascontiguousarray(np.rot90(grid, -k, axes=(0, 2))) for k in range(4)])
+        codes = self.space.encode_grids(grids)
+        scores = [iou(self.space.decode_grid(z, r), g) for z, g in zip(codes, grids)]
+        best = int(np.argmax(scores))
+        if best == 0 or scores[best] < scores[0] + self.cfg.face_front_margin:
+            return mesh, grid, 0, scores
+        turn = np.rint(trimesh.transformations.rotation_matrix(best * np.pi / 2, [0, 1, 0])[:3, :3])
+        turned = trimesh.Trimesh(np.asarray(mesh.vertices) @ turn.T, mesh.faces, process=False)
+        turned.metadata.update(mesh.metadata)
+        turned.metadata["turns"] = best
+        return turned, grids[best], best, scores
 
     def start(self, obj, progress: Callable[[int, int, float], None] | None = None,
               cancel: threading.Event | None = None) -> StartResult:
-        """Render I, c = E_I(I), z̄ = E_S(S), then co-optimize c -> c̃ with F frozen."""
+        """Render I, c = E_I(I), z̄ = E_S(S), then co-optimize c -> c̃ with F frozen.
+
+        A mesh is first turned to face the shape space's front (``face_front``); the result
+        carries how well the shape space holds the input and the confidence figure.
+        """
         if isinstance(obj, Shape) and obj.category != self.category:
             raise ExploreError(f"this is a {obj.category}, but the loaded model explores {self.category}s: switch category first")
         t0 = time.perf_counter()
         timings = {}
-        sketch = render_sketch(obj, size=self.cfg.sketch_size, category=self.category)
-        timings["render_s"] = time.perf_counter() - t0
+        grid, input_mesh = self._input_grid(obj)
+        turns, turn_scores = 0, []
+        if isinstance(obj, trimesh.Trimesh) and self.cfg.face_front:
+            input_mesh, grid, turns, turn_scores = self.face_front(obj, grid)
+        timings["grid_s"] = time.perf_counter() - t0
+        shown = input_mesh if isinstance(obj, trimesh.Trimesh) else obj
+        sketch = render_sketch(shown, size=self.cfg.sketch_size, category=self.category)
+        timings["render_s"] = time.perf_counter() - t0 - timings["grid_s"]
         try:
             c = self.vl.encode_images(sketch)[0]
         except VLError as exc:
             raise ExploreError(f"the input's sketch cannot be encoded ({exc}): is the mesh empty or outside the view?") from None
-        timings["encode_s"] = time.perf_counter() - t0 - timings["render_s"]
-        z_bar, input_mesh = self._shape_code(obj)
+        z_bar = self.space.encode_grids(grid[None])[0]
+        timings["encode_s"] = time.perf_counter() - t0 - timings["grid_s"] - timings["render_s"]
         if not (np.all(np.isfinite(c)) and np.all(np.isfinite(z_bar))):
             raise ExploreError("encoding the input gave NaN values: the shape may be degenerate")
         t1 = time.perf_counter()
@@ -221,14 +265,58 @@ class Explorer:
         timings["co_optimize_s"] = time.perf_counter() - t1
         present = dict(obj.attributes) if isinstance(obj, Shape) else self.read_attributes(c)
         recon = self.decode(c_opt, "preview")
+        t2 = time.perf_counter()
+        fit = self.fit(shown, z_bar, c, c_opt)
+        fit["turn_ious"] = [round(float(x), 4) for x in turn_scores]
+        conf = self.confidence(fit)
+        timings["confidence_s"] = time.perf_counter() - t2
         result = StartResult(
             source=obj, sketch=sketch, clip_code=c, clip_code_opt=c_opt, shape_code=z_bar,
             loss_curve=curve, iterations=len(curve), seconds=time.perf_counter() - t0,
             input_mesh=input_mesh, reconstruction=recon,
             description=describe_attributes(self.category, present), present=present, timings=timings,
+            turns=turns, fit=fit, confidence=conf,
         )
         self._last_start = result
         return result
+
+    # --- how well the input is held, and the confidence figure --------------------------------
+    def fit(self, obj, z_bar: np.ndarray, c: np.ndarray, c_opt: np.ndarray) -> dict:
+        """IoU at 64³ of D_S(F(c̃)) and of D_S(z̄) with the input's SDF grid (``obj``: the Shape,
+        or the mesh as turned), and the distances of c and c̃ to the nearest training code."""
+        r = self.cfg.confidence.fit_resolution
+        grid = sdf_grid(obj, r) if isinstance(obj, Shape) else mesh_to_sdf_grid(obj, MeshSDFConfig(resolution=r))
+        return {
+            "resolution": int(r),
+            "reconstruction_iou": iou(self.space.decode_grid(self.map(c_opt), r), grid),
+            "encoder_iou": iou(self.space.decode_grid(z_bar, r), grid),
+            "code_distance": self.code_distance(c_opt),
+            "sketch_code_distance": self.code_distance(c),
+        }
+
+    def confidence_calibration(self) -> Calibration:
+        """The bundle's held-out mean IoU (its manifest's metrics; measured on the demo shapes
+        if a bundle lacks it) and its training codes' nearest-neighbour distances."""
+        with self._lock:
+            if self._calibration is not None:
+                return self._calibration
+        typical = self.manifest.get("metrics", {}).get("iou_co_optimized")
+        if typical is None:
+            r = self.cfg.confidence.fit_resolution
+            shapes = self.demo_shapes(12)
+            if not shapes:
+                raise ExploreError(f"the {self.category} bundle has neither metrics nor held-out shapes to calibrate the confidence figure on")
+            codes = self.space.encode_grids(np.stack([sdf_grid(s, self.space.config.input_resolution) for s in shapes]))
+            typical = float(np.mean([iou(self.space.decode_grid(z, r), sdf_grid(s, r)) for z, s in zip(codes, shapes)]))
+        cal = calibrate(float(typical), self._train_codes, self.cfg.confidence)
+        with self._lock:
+            self._calibration = cal
+        return cal
+
+    def confidence(self, fit: dict) -> Confidence:
+        """The confidence figure (core.explore.confidence) of a start's ``fit``."""
+        return confidence_figure(self.category, fit["reconstruction_iou"], fit["encoder_iou"], fit["sketch_code_distance"],
+                                 self.confidence_calibration(), self.cfg.confidence)
 
     def co_optimize(self, c: np.ndarray, z_bar: np.ndarray, progress=None, cancel=None) -> tuple[np.ndarray, list[float]]:
         """c̃ = argmin ||F(c) - z̄||² from c (Adam, F frozen), stopping early once the loss stalls.

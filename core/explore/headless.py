@@ -20,7 +20,7 @@ from core.shapes import generate
 from core.shapes.mesh import export_mesh, load_mesh
 
 
-def parse_shape(spec: str, category: str, up: str = "y"):
+def parse_shape(spec: str, category: str, up: str = "auto"):
     """``seed:123`` (a procedural shape) or a mesh path."""
     if spec.startswith("seed:"):
         try:
@@ -70,7 +70,7 @@ def _write_mesh(mesh, folder: Path, stem: str) -> list[str]:
 
 def run_explore(category: str, shape: str, out: Path, *, attribute: list[str] | None = None, text: list[str] | None = None,
                 sketch: list[str] | None = None, alpha: float | None = None, candidates: int | None = None,
-                auto_alpha: bool = False, vl: str = "embedded", up: str = "y", resolution: str = "final") -> dict:
+                auto_alpha: bool = False, vl: str = "embedded", up: str = "auto", resolution: str = "final") -> dict:
     modes = [m for m, v in (("attribute", attribute), ("text", text), ("sketch", sketch)) if v]
     if len(modes) != 1:
         raise ExploreError("give exactly one of --attribute, --text or --sketch")
@@ -112,8 +112,11 @@ def run_explore(category: str, shape: str, out: Path, *, attribute: list[str] | 
         "co_optimization": {"iterations": start.iterations, "loss_first": start.loss_curve[0], "loss_last": start.loss_curve[-1],
                             "loss_curve": start.loss_curve[:: max(1, len(start.loss_curve) // 50)]},
         "present": start.present, "description": start.description,
-        "confidence": {"code_distance": ex.code_distance(start.clip_code_opt)},
+        "confidence": start.confidence.to_json(),
+        "fit": start.fit,
     }
+    if not shape.startswith("seed:"):
+        summary["orientation"] = {"up": obj.metadata.get("up", up), "up_asked": up, "quarter_turns": start.turns}
     t1 = time.perf_counter()
     if auto_alpha:
         auto = ex.auto_alpha(start, direction, edited, n=candidates or 16)
