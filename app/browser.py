@@ -20,9 +20,9 @@ from PySide6.QtWidgets import (
 )
 
 from core.shapes import CATEGORIES
-from core.shapes.mesh import MESH_FORMATS, UP_AXES
+from core.shapes.mesh import MESH_FORMATS, UP_CHOICES
 
-UP_AXIS_NAMES = {"y": "+Y (most files)", "z": "+Z (CAD, Blender)", "x": "+X", "-y": "−Y", "-z": "−Z", "-x": "−X"}
+UP_AXIS_NAMES = {"auto": "Auto (guess)", "y": "+Y (most files)", "z": "+Z (CAD, Blender)", "x": "+X", "-y": "−Y", "-z": "−Z", "-x": "−X"}
 
 
 @dataclass(frozen=True)
@@ -102,9 +102,12 @@ class ShapeBrowser(QWidget):
         mesh_form = QFormLayout()
         self.up_box = QComboBox()
         self.up_box.setObjectName("upAxisBox")
-        for axis in UP_AXES:
+        for axis in UP_CHOICES:
             self.up_box.addItem(UP_AXIS_NAMES.get(axis, axis), axis)
-        self.up_box.setToolTip("Which axis of the file points up")
+        self.up_box.setToolTip(
+            "Which axis of the file points up. Auto guesses it from where the shape stands "
+            "(legs, a base or wheels on the floor, seats and tops up); pick the axis if it guesses wrong."
+        )
         mesh_form.addRow("Up axis", self.up_box)
         layout.addWidget(self.open_button)
         layout.addLayout(mesh_form)

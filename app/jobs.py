@@ -128,6 +128,7 @@ def load_mesh_job(cache: ExplorerCache, path: Path, up: str, guess_with: str, ca
     from core.shapes.mesh import load_mesh
 
     mesh = load_mesh(path, up=up)
+    up = str(mesh.metadata.get("up", up))  # "auto" resolved: the session keeps the axis used
     if category is not None:
         return LoadedMesh(Path(path), up, mesh, {category: 1.0}, category)
     ex = cache.get(guess_with)

@@ -50,6 +50,7 @@ from PySide6.QtWidgets import (
 from app import jobs
 from app.browser import BrowserConfig, ShapeBrowser, mesh_file_filter
 from app.candidates import CandidateStrip, StripConfig
+from app.confidence import ConfidenceLabel
 from app.canvas import CanvasConfig, SketchCanvas
 from app.errors import ErrorReporter, UserError
 from app.export import (
@@ -272,6 +273,8 @@ class MainWindow(QMainWindow):
         self.cancel_button.setObjectName("cancelStart")
         self.cancel_button.setVisible(False)
         self.cancel_button.clicked.connect(self.cancel_start)
+        self.confidence_label = ConfidenceLabel()
+        bar.addPermanentWidget(self.confidence_label)
         bar.addPermanentWidget(self.busy_label)
         bar.addPermanentWidget(self.progress)
         bar.addPermanentWidget(self.cancel_button)
@@ -529,6 +532,7 @@ class MainWindow(QMainWindow):
         self.strip.clear()
         self._set_explore_enabled(False)
         self.reporter.clear()
+        self.confidence_label.set_confidence(None)
         cancel = threading.Event()
         self._cancel = cancel
         relay = ProgressRelay(self)
@@ -625,6 +629,7 @@ class MainWindow(QMainWindow):
     def _finish_start(self, started: jobs.Started) -> None:
         self.viewport.hold_render(False)
         self._set_explore_enabled(True)
+        self.confidence_label.set_confidence(getattr(started.start, "confidence", None), getattr(started.start, "input_mesh", None))
         seconds = float(getattr(started.start, "seconds", 0.0))
         self.statusBar().showMessage(
             f"Ready: {started.category} fitted in {seconds:.1f} s. Pick an attribute, type a target or edit the sketch.",

@@ -10,7 +10,7 @@ ORGANIZATION = "CLIPXPlore"
 APPLICATION = "CLIPXPlore"
 DEFAULT_CATEGORY = "chair"
 DEFAULT_VL_BACKEND = "embedded"  # or "openai-clip:PATH" (a local CLIP ViT-B/32 folder)
-DEFAULT_UP_AXIS = "y"
+DEFAULT_UP_AXIS = "auto"  # guess it (core.shapes.mesh.guess_up_axis)
 
 
 def valid_vl_backend(spec: str) -> bool:

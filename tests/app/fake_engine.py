@@ -26,6 +26,7 @@ import numpy as np
 import trimesh
 
 from core.errors import ClipXploreError
+from core.explore.confidence import Calibration, confidence
 from core.shapes import (
     CATEGORIES,
     Shape,
@@ -73,6 +74,11 @@ class FakeStartResult:
     description: str
     present: dict[str, bool]
     key: str = field(default="", repr=False)
+    confidence: object = None  # a core.explore.confidence.Confidence
+
+
+# what the fake's held-out shapes "give": procedural inputs fit like them, meshes worse
+FAKE_CALIBRATION = Calibration(iou_typical=0.8, distance_median=0.08, distance_edge=0.14, codes=1024)
 
 
 @dataclass(frozen=True)
@@ -236,6 +242,8 @@ class FakeExplorer:
             description=description,
             present=present,
             key=key,
+            confidence=confidence(self.category, *((0.82, 0.83, 0.08) if isinstance(obj, Shape) else (0.45, 0.47, 0.3)),
+                                  FAKE_CALIBRATION),
         )
 
     @_guarded("attribute_direction")
