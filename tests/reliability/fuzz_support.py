@@ -16,10 +16,34 @@ from collections.abc import Callable
 from contextlib import contextmanager
 from typing import Any
 
+import pytest
 from hypothesis import HealthCheck, settings
 
 CASES: Counter[str] = Counter()  # target -> number of cases run (printed at the end of the session)
 OUTCOMES: dict[str, Counter[str]] = {}  # target -> {"refused": n, "accepted": n}
+
+
+class _CaseSummary:
+    """Prints, at the end of the session, how many cases each target ran and how they ended."""
+
+    def pytest_terminal_summary(self, terminalreporter, exitstatus, config):
+        if not CASES:
+            return
+        tr = terminalreporter
+        tr.section("bad-input cases run")
+        for target in sorted(CASES):
+            ends = ", ".join(f"{k} {v}" for k, v in sorted(OUTCOMES.get(target, {}).items()))
+            tr.write_line(f"{target:52s} {CASES[target]:6d}  ({ends})")
+        tr.write_line(f"{'total':52s} {sum(CASES.values()):6d}")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def fuzz_case_summary(pytestconfig):
+    """Imported by each test module here (no conftest: ``from conftest import ...`` in
+    tests/ must keep finding the top-level one)."""
+    if not pytestconfig.pluginmanager.has_plugin("fuzz-case-summary"):
+        pytestconfig.pluginmanager.register(_CaseSummary(), "fuzz-case-summary")
+    return CASES
 
 
 def fuzz(max_examples: int) -> settings:

@@ -19,7 +19,7 @@ import shutil
 from pathlib import Path
 
 import pytest
-from fuzz_support import bounded, fuzz, record
+from fuzz_support import bounded, fuzz, fuzz_case_summary, record  # noqa: F401 (fuzz_case_summary is a fixture)
 from hypothesis import given
 from hypothesis import strategies as st
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from fuzz_support import bounded, fuzz, record
+from fuzz_support import bounded, fuzz, fuzz_case_summary, record  # noqa: F401 (fuzz_case_summary is a fixture)
 from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
