@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from PySide6.QtCore import QSize, Qt, Signal
-from PySide6.QtGui import QIcon, QImage, QPixmap
+from PySide6.QtGui import QColor, QIcon, QImage, QPixmap
 from PySide6.QtWidgets import (
     QComboBox,
     QFormLayout,
@@ -28,6 +28,9 @@ UP_AXIS_NAMES = {"auto": "Auto (guess)", "y": "+Y (most files)", "z": "+Z (CAD, 
 @dataclass(frozen=True)
 class BrowserConfig:
     thumb_size: int = 96  # pixels of a demo thumbnail
+    placeholder_colour: tuple[int, int, int] = (236, 236, 232)  # a tile whose picture is still being drawn
+    thumbs_per_job: int = 4  # thumbnails drawn per worker job (they appear in groups of this many)
+    thumbs_delay_ms: int = 150  # after the list appears; a click before then starts its shape first
 
 
 def mesh_file_filter() -> str:
@@ -68,6 +71,8 @@ class ShapeBrowser(QWidget):
         super().__init__(parent)
         self.config = config or BrowserConfig()
         self._shapes: list = []
+        self._thumbnailed: list[bool] = []
+        self._placeholder_icon: QIcon | None = None
         layout = QVBoxLayout(self)
         form = QFormLayout()
         self.category_box = QComboBox()
@@ -147,18 +152,45 @@ class ShapeBrowser(QWidget):
     def set_loading(self, category: str) -> None:
         self.list.clear()
         self._shapes = []
+        self._thumbnailed = []
         self.status.setText(f"Loading {category} shapes…")
 
-    def set_shapes(self, shapes: list, thumbnails: list[np.ndarray]) -> None:
+    def set_shapes(self, shapes: list, thumbnails: list[np.ndarray] = ()) -> None:
+        """List ``shapes`` with the pictures of the first ones; the others show a blank tile
+        until :meth:`set_thumbnails` brings theirs (every shape can be clicked at once)."""
         self.list.clear()
         self._shapes = list(shapes)
-        for i, (shape, thumb) in enumerate(zip(shapes, thumbnails)):
-            item = QListWidgetItem(QIcon(array_to_pixmap(thumb)), "")
+        self._thumbnailed = [False] * len(self._shapes)
+        placeholder = self._placeholder()
+        for i, shape in enumerate(self._shapes):
+            item = QListWidgetItem(placeholder, "")
             item.setData(Qt.ItemDataRole.UserRole, i)
             parts = [a.replace("_", " ") for a, on in getattr(shape, "attributes", {}).items() if on]
             item.setToolTip(f"{shape.category} #{shape.seed}" + (f": {', '.join(parts)}" if parts else ""))
             self.list.addItem(item)
+        self.set_thumbnails(0, list(thumbnails))
         self.status.setText(f"{len(shapes)} {self.category()} shapes: click one to explore it.")
+
+    def set_thumbnails(self, start: int, thumbnails: list[np.ndarray]) -> None:
+        """Give shapes ``start``, ``start + 1``, … their pictures."""
+        for i, thumb in enumerate(thumbnails, start):
+            item = self.list.item(i)
+            if item is None:
+                break
+            item.setIcon(QIcon(array_to_pixmap(thumb)))
+            self._thumbnailed[i] = True
+
+    def thumbnail_count(self) -> int:
+        """How many listed shapes have their picture (the rest show a blank tile)."""
+        return sum(self._thumbnailed)
+
+    def _placeholder(self) -> QIcon:
+        if self._placeholder_icon is None:
+            side = self.config.thumb_size
+            pixmap = QPixmap(side, side)
+            pixmap.fill(QColor(*self.config.placeholder_colour))
+            self._placeholder_icon = QIcon(pixmap)
+        return self._placeholder_icon
 
     def set_message(self, text: str) -> None:
         self.status.setText(text)

@@ -103,15 +103,29 @@ def engine_info(ex: Explorer) -> EngineInfo:
 class Demos:
     category: str
     shapes: list[Any]
-    thumbnails: list[np.ndarray]
+    thumbnails: list[np.ndarray]  # of the first shapes (all, or as many as asked for)
     info: EngineInfo
 
 
-def demos_job(cache: ExplorerCache, category: str, n: int, thumb_size: int) -> Demos:
+def demos_job(cache: ExplorerCache, category: str, n: int, thumb_size: int, first: int | None = None) -> Demos:
+    """The category's demo shapes (loading its explorer) and the thumbnails of the first
+    ``first`` of them (all when None; the window draws the rest with :func:`thumbnails_job`)."""
     ex = cache.get(category)
     shapes = list(ex.demo_shapes(n))
-    thumbs = [sketch_thumbnail(s, thumb_size) for s in shapes]
+    thumbs = [sketch_thumbnail(s, thumb_size) for s in (shapes if first is None else shapes[:first])]
     return Demos(category, shapes, thumbs, engine_info(ex))
+
+
+@dataclass(frozen=True)
+class Thumbnails:
+    category: str
+    start: int  # index of the first shape drawn
+    images: list[np.ndarray]
+
+
+def thumbnails_job(category: str, shapes: list[Any], start: int, size: int) -> Thumbnails:
+    """Sketch thumbnails of ``shapes`` (no explorer call)."""
+    return Thumbnails(category, start, [sketch_thumbnail(s, size) for s in shapes])
 
 
 @dataclass(frozen=True)
@@ -206,6 +220,15 @@ def direction_job(ex: Explorer, start: Any, spec: DirectionSpec, alpha: float, r
     d = make_direction(ex, start, spec)
     mesh = display_ready(ex.mesh_at(start, d, float(alpha), resolution=resolution))
     return Explored(spec, d, float(alpha), resolution, mesh)
+
+
+def warm_text_job(ex: Explorer) -> None:
+    """Load the text encoder ahead of the first text direction: the embedded backend loads
+    it on first use (about 2 s), so the window asks for it when the user opens text mode."""
+    tower = getattr(getattr(ex, "vl", None), "text_tower", None)
+    load = getattr(tower, "load", None)
+    if callable(load):
+        load()
 
 
 @dataclass(frozen=True)

@@ -143,6 +143,7 @@ class MainWindow(QMainWindow):
     startFinished = Signal(object)  # jobs.Started
     startFailed = Signal(object)  # Failure (or None when cancelled)
     demosShown = Signal(str)
+    thumbnailsShown = Signal(str)  # every demo shape of the category has its picture
     directionShown = Signal(object)  # the Direction
     meshShown = Signal(str, float)  # resolution, alpha
     candidatesShown = Signal(int)
@@ -166,6 +167,9 @@ class MainWindow(QMainWindow):
         self.queue = EngineQueue(self)  # engine calls, one at a time
         self.io = EngineQueue(self)  # file writes, so a slow disk never waits on the engine
         self._pending: dict[int, _Pending] = {}
+        self._demo_serial = 0  # bumps at every demo list shown: older thumbnails are dropped
+        self._starting = False  # a start is running: thumbnails wait, so the start has both cores
+        self._thumbs_waiting: tuple | None = None  # the thumbnail group to draw once the start is over
         for q in (self.queue, self.io):
             q.finished.connect(self._job_finished)
             q.failed.connect(self._job_failed)
@@ -450,7 +454,8 @@ class MainWindow(QMainWindow):
         cfg = self.config
         self._submit(
             "demos",
-            lambda: jobs.demos_job(self.cache, category, cfg.demo_count, cfg.browser.thumb_size),
+            # the first group of thumbnails comes with the list, the rest follow (_draw_thumbnails)
+            lambda: jobs.demos_job(self.cache, category, cfg.demo_count, cfg.browser.thumb_size, cfg.browser.thumbs_per_job),
             self._on_demos,
             f"Could not load the {category} model",
             track_input=False,
@@ -461,8 +466,44 @@ class MainWindow(QMainWindow):
         if demos.category != self.browser.category():
             return
         self.browser.set_shapes(demos.shapes, demos.thumbnails)
+        self._demo_serial += 1
         self.settings.last_category = demos.category
         self.demosShown.emit(demos.category)
+        serial, shapes, drawn = self._demo_serial, list(demos.shapes), len(demos.thumbnails)
+        if drawn < len(shapes):  # a click in the first moment goes before the rest
+            QTimer.singleShot(self.config.browser.thumbs_delay_ms, self, lambda: self._draw_thumbnails(demos.category, shapes, drawn, serial))
+        else:
+            self.thumbnailsShown.emit(demos.category)
+
+    def _draw_thumbnails(self, category: str, shapes: list, start: int, serial: int) -> None:
+        """Draw the next few demo thumbnails on the worker (one short job a group, between
+        engine calls); each group shows as it arrives and asks for the next, so the list is
+        usable (and clickable) before they are all drawn. While a start runs, until its result
+        is on screen, the next group waits: the start is what the user waits for, and drawing
+        beside the staged display would slow its steps (the GUI never blocks 50 ms)."""
+        if serial != self._demo_serial or self._closed:
+            return
+        if self._starting:
+            self._thumbs_waiting = (category, shapes, start, serial)
+            return
+        if start >= len(shapes):
+            self.thumbnailsShown.emit(category)
+            return
+        size, group = self.config.browser.thumb_size, shapes[start : start + max(1, self.config.browser.thumbs_per_job)]
+        self._submit(
+            "thumbnails",
+            lambda: jobs.thumbnails_job(category, group, start, size),
+            lambda result, _t: self._on_thumbnails(result, shapes, serial),
+            f"Could not draw the {category} thumbnails",
+            track_input=False,
+            dialog=False,
+        )
+
+    def _on_thumbnails(self, result: jobs.Thumbnails, shapes: list, serial: int) -> None:
+        if serial != self._demo_serial or result.category != self.browser.category():
+            return
+        self.browser.set_thumbnails(result.start, result.images)
+        self._draw_thumbnails(result.category, shapes, result.start + len(result.images), serial)
 
     def _demos_failed(self, category: str, failure: Failure) -> bool:
         self.browser.set_message(f"The {category} model is not available.")
@@ -535,6 +576,7 @@ class MainWindow(QMainWindow):
         self.confidence_label.set_confidence(None)
         cancel = threading.Event()
         self._cancel = cancel
+        self._starting = True
         relay = ProgressRelay(self)
         generation = self._generation
         relay.progressed.connect(lambda i, n, loss: self._progress(generation, i, n, loss))
@@ -568,8 +610,16 @@ class MainWindow(QMainWindow):
         self.progress.setVisible(False)
         self.cancel_button.setVisible(False)
 
+    def _start_over(self) -> None:
+        """The start has failed, or its result is on screen: waiting thumbnails go on."""
+        self._starting = False
+        waiting, self._thumbs_waiting = self._thumbs_waiting, None
+        if waiting is not None:
+            self._draw_thumbnails(*waiting)
+
     def _start_failed(self, failure: Failure, ticket: int) -> bool:
         self._end_progress(ticket)
+        self._start_over()
         self._pending_restore = None
         if isinstance(failure.error, jobs.Cancelled):
             self.statusBar().showMessage("Cancelled.", self.config.status_ms)
@@ -628,6 +678,7 @@ class MainWindow(QMainWindow):
 
     def _finish_start(self, started: jobs.Started) -> None:
         self.viewport.hold_render(False)
+        self._start_over()
         self._set_explore_enabled(True)
         self.confidence_label.set_confidence(getattr(started.start, "confidence", None), getattr(started.start, "input_mesh", None))
         seconds = float(getattr(started.start, "seconds", 0.0))
@@ -652,6 +703,9 @@ class MainWindow(QMainWindow):
 
     def _mode_changed(self, mode: str) -> None:
         self._apply_mode_range(mode, reset_alpha=True)
+        if mode == "text" and self._started is not None:
+            explorer = self._started.explorer  # the text encoder loads while the user types
+            self._submit("warm-text", lambda: jobs.warm_text_job(explorer), lambda _r, _t: None, "Could not load the text encoder", dialog=False)
         self._mode_inputs_changed(explicit=False)
 
     def _mode_inputs_changed(self, explicit: bool) -> None:

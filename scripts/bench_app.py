@@ -50,7 +50,7 @@ def _child(mode: str, t0: float, steps: int) -> dict:
     from app.settings import AppSettings
 
     out: dict = {"imports_s": time.time() - t0}
-    timings = _TimedFactory()
+    timings = _TimedFactory(t0)
 
     def spin_until(predicate, timeout: float = 300.0) -> None:
         end = time.perf_counter() + timeout
@@ -64,17 +64,30 @@ def _child(mode: str, t0: float, steps: int) -> dict:
         settings = QSettings(str(Path(tmp) / "settings.ini"), QSettings.Format.IniFormat)
         real = engine_factory(AppSettings(settings))
         w = MainWindow(timings.wrap(real), settings=settings, data_dir=Path(tmp) / "data", config=AppConfig(window_size=(1280, 800)))
+        thumbs_done: list[float] = []
+        progressive = hasattr(w, "thumbnailsShown")  # older windows drew every thumbnail before listing the demos
+        if progressive:
+            w.thumbnailsShown.connect(lambda _c: thumbs_done.append(time.time() - t0))
+        arrived: list[float] = []  # the start's result reaching the GUI thread
+        w.queue.finished.connect(lambda ch, _t, _r: arrived.append(time.time() - t0) if ch == "start" else None)
         w.show()
         app.processEvents()
         out["window_shown_s"] = time.time() - t0
         spin_until(lambda: w.browser.list.count() > 0)
         out["demos_shown_s"] = time.time() - t0
+        if not progressive:
+            thumbs_done.append(out["demos_shown_s"])
         started: list = []
         w.startFinished.connect(started.append)
         w.explore_shape(w.browser.shapes()[COLD_DEMO if mode == "cold" else SESSION_DEMO])
         spin_until(lambda: bool(started))
         spin_until(lambda: not w.viewport._render_queued)
         out["started_shown_s"] = time.time() - t0
+        out["start_arrived_s"] = arrived[0] if arrived else None
+        out["engine_load_began_s"], out["engine_loaded_s"] = timings.load_began, timings.load_ended
+        out["thumbnails_at_start_shown"] = w.browser.thumbnail_count() if progressive else w.browser.list.count()
+        spin_until(lambda: bool(thumbs_done))
+        out["thumbnails_shown_s"] = thumbs_done[0]
         out["start_engine_s"] = round(float(started[0].start.seconds), 3)
         out["start_iterations"] = int(started[0].start.iterations)
         out["start_phases_s"] = {k: round(float(v), 3) for k, v in (getattr(started[0].start, "timings", {}) or {}).items()}
@@ -90,9 +103,13 @@ def _child(mode: str, t0: float, steps: int) -> dict:
 
 
 class _TimedFactory:
-    """Wraps the real factory: the explorer's ``mesh_at`` calls are timed (worker thread)."""
+    """Wraps the real factory: when the engine load began and ended (seconds since the
+    process start), and the explorer's ``mesh_at`` calls timed (worker thread)."""
 
-    def __init__(self) -> None:
+    def __init__(self, t0: float) -> None:
+        self.t0 = t0
+        self.load_began: float | None = None
+        self.load_ended: float | None = None
         self.mesh_at_s: list[float] = []
 
     def wrap(self, factory):
@@ -112,7 +129,14 @@ class _TimedFactory:
                 finally:
                     bench.mesh_at_s.append(time.perf_counter() - t)
 
-        return lambda category: Timed(factory(category))
+        def load(category):
+            bench.load_began = time.time() - bench.t0
+            try:
+                return Timed(factory(category))
+            finally:
+                bench.load_ended = time.time() - bench.t0
+
+        return load
 
 
 def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until) -> dict:
@@ -213,6 +237,7 @@ def main() -> int:
     parser.add_argument("--steps", type=int, default=30, help="alpha steps of the slider run")
     parser.add_argument("--torch-threads", type=int, default=None, help="OMP_NUM_THREADS of the app processes")
     parser.add_argument("--json", type=Path, default=None, help="also write the results here")
+    parser.add_argument("--only", choices=("cold", "session"), default=None, help="run only the cold starts or only the session")
     parser.add_argument("--child", choices=("cold", "session"), help=argparse.SUPPRESS)
     parser.add_argument("--t0", type=float, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -232,13 +257,22 @@ def main() -> int:
     if args.torch_threads is not None:
         env["OMP_NUM_THREADS"] = str(args.torch_threads)
     load_before = _loadavg()
-    colds = [_run_child("cold", args.steps, env) for _ in range(args.cold_runs)]
-    session = _run_child("session", args.steps, env)
+    colds = [_run_child("cold", args.steps, env) for _ in range(args.cold_runs)] if args.only != "session" else []
+    session = _run_child("session", args.steps, env) if args.only != "cold" else {}
+    if not colds or not session:  # a partial run: the figures it has
+        partial = {"cold_start_runs_s": [round(c["started_shown_s"], 3) for c in colds], "colds": colds, "session": session,
+                   "loadavg_before": load_before, "loadavg_after": _loadavg()}
+        print(json.dumps(partial, indent=2))
+        if args.json:
+            args.json.write_text(json.dumps(partial, indent=2) + "\n")
+        return 0
     med = lambda key: round(statistics.median(c[key] for c in colds), 3)
     result = {
         "cold_start_s": med("started_shown_s"),
         "cold_start_runs_s": [round(c["started_shown_s"], 3) for c in colds],
-        "cold_phases_s": {k: med(k) for k in ("imports_s", "window_shown_s", "demos_shown_s", "started_shown_s")},
+        "cold_phases_s": {k: med(k) for k in ("imports_s", "window_shown_s", "engine_load_began_s", "engine_loaded_s", "demos_shown_s",
+                                              "start_arrived_s", "started_shown_s", "thumbnails_shown_s")},
+        "thumbnails_at_start_shown": [c["thumbnails_at_start_shown"] for c in colds],
         "start_engine_s": med("start_engine_s"),
         "start_iterations": colds[0]["start_iterations"],
         "start_phases_s": colds[0]["start_phases_s"],

@@ -1,0 +1,126 @@
+"""Start-up and drag behaviour: demo shapes are listed before their thumbnails are drawn,
+the thumbnails arrive in groups (and wait while a start runs and its result is shown), a
+drag asks for previews and its release for the final shape."""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+
+import numpy as np
+from app_harness import (  # noqa: F401  (make_window is a fixture)
+    SIGNAL_TIMEOUT_MS,
+    TEST_CONFIG,
+    drag_slider,
+    make_window,
+    needs_display,
+    settle,
+    start_demo,
+    wait_demos,
+)
+from fake_engine import fake_factory
+from PySide6.QtCore import Qt
+
+from app import jobs
+
+pytestmark = needs_display
+
+CONFIG = dataclasses.replace(TEST_CONFIG, demo_count=6)
+
+
+def _slow_thumbnails(monkeypatch, seconds: float):
+    """Make every thumbnail take ``seconds``, and record where and when each was drawn."""
+    drawn: list[tuple[str, float]] = []
+    real = jobs.sketch_thumbnail
+
+    def slow(shape, size):
+        time.sleep(seconds)
+        drawn.append((threading.current_thread().name, time.perf_counter()))
+        return real(shape, size)
+
+    monkeypatch.setattr(jobs, "sketch_thumbnail", slow)
+    return drawn
+
+
+def _is_placeholder(item, side: int) -> bool:
+    image = item.icon().pixmap(side, side).toImage()
+    colours = {image.pixel(x, y) for x in range(0, image.width(), 4) for y in range(0, image.height(), 4)}
+    return len(colours) == 1
+
+
+def test_demo_shapes_are_listed_at_once_and_their_thumbnails_follow(qtbot, make_window, monkeypatch):
+    drawn = _slow_thumbnails(monkeypatch, 0.15)
+    w = make_window(config=CONFIG)
+    wait_demos(qtbot, w)
+    side = CONFIG.browser.thumb_size
+    n = w.browser.list.count()
+    assert n == 6
+    assert w.browser.thumbnail_count() < n  # listed before every picture is drawn
+    assert _is_placeholder(w.browser.list.item(n - 1), side)
+    with qtbot.waitSignal(w.thumbnailsShown, timeout=SIGNAL_TIMEOUT_MS) as blocker:
+        pass
+    assert blocker.args == ["chair"]
+    assert w.browser.thumbnail_count() == n
+    assert not any(_is_placeholder(w.browser.list.item(i), side) for i in range(n))
+    assert len(drawn) == n
+    assert threading.main_thread().name not in {t for t, _ in drawn}  # drawn on the worker
+
+
+def test_a_demo_can_be_explored_before_its_thumbnail_is_drawn(qtbot, make_window, monkeypatch):
+    _slow_thumbnails(monkeypatch, 0.3)
+    w = make_window(config=CONFIG)
+    wait_demos(qtbot, w)
+    assert w.browser.thumbnail_count() < w.browser.list.count()
+    with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS):
+        qtbot.mouseClick(w.browser.list.viewport(), Qt.MouseButton.LeftButton, pos=w.browser.item_rect_center(5))
+    qtbot.waitSignal(w.thumbnailsShown, timeout=SIGNAL_TIMEOUT_MS).wait()
+    assert w.browser.thumbnail_count() == w.browser.list.count()
+
+
+def test_thumbnails_wait_until_a_started_shape_is_shown(qtbot, make_window, monkeypatch):
+    drawn = _slow_thumbnails(monkeypatch, 0.03)
+    config = dataclasses.replace(TEST_CONFIG, demo_count=12)
+    w = make_window(factory=fake_factory(start_delay=0.5), config=config)
+    wait_demos(qtbot, w)
+    listed, first = time.perf_counter(), config.browser.thumbs_per_job
+    assert w.browser.thumbnail_count() == first == len(drawn)  # the first group comes with the list
+    arrived: list[float] = []  # the start's result on the GUI thread: its staged display begins
+    w.queue.finished.connect(lambda ch, _t, _r: arrived.append(time.perf_counter()) if ch == "start" else None)
+    w.explore_shape(w.browser.shapes()[0])  # before the next group is asked for
+    qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS).wait()
+    shown = time.perf_counter()
+    assert w.browser.thumbnail_count() == first
+    qtbot.waitSignal(w.thumbnailsShown, timeout=SIGNAL_TIMEOUT_MS).wait()
+    # none was drawn while the start ran nor while its result was being put on screen
+    later = [t for _name, t in drawn if t > listed]
+    assert later and all(t > shown for t in later), [round(t - arrived[0], 3) for t in later]
+    assert len(drawn) == w.browser.list.count() == 12
+    assert threading.main_thread().name not in {name for name, _t in drawn}
+
+
+def test_switching_category_drops_the_old_categorys_thumbnails(qtbot, make_window, monkeypatch):
+    _slow_thumbnails(monkeypatch, 0.1)
+    w = make_window(config=CONFIG)
+    wait_demos(qtbot, w)
+    with qtbot.waitSignal(w.thumbnailsShown, timeout=SIGNAL_TIMEOUT_MS, check_params_cb=lambda c: c == "table") as blocker:
+        w.browser.set_category("table", notify=True)
+    assert blocker.args == ["table"]
+    assert all(s.category == "table" for s in w.browser.shapes())
+    assert w.browser.thumbnail_count() == w.browser.list.count() == 6
+
+
+def test_a_drag_shows_previews_and_its_release_the_final_shape(qtbot, make_window):
+    w = make_window()
+    start_demo(qtbot, w)
+    with qtbot.waitSignal(w.directionShown, timeout=SIGNAL_TIMEOUT_MS):
+        w.modes.checkbox(w.modes.attribute_names()[0]).click()
+    settle(qtbot, w)
+    shown: list[tuple[str, float]] = []
+    w.meshShown.connect(lambda res, a: shown.append((res, a)))
+    drag_slider(qtbot, w.slider, np.linspace(0.3, 0.8, 6), pause_ms=40)
+    settle(qtbot, w)
+    assert shown, "nothing was shown"
+    assert shown[-1][0] == "final" and abs(shown[-1][1] - w.slider.alpha()) < 1e-9
+    assert {res for res, _a in shown[:-1]} == {"preview"} and len(shown) >= 3
+    assert sum(1 for res, _a in shown if res == "final") == 1
