@@ -1,0 +1,119 @@
+"""Real meshes no one here made (../shared/realshapes): they load upright, give sane SDF
+grids, and one per category goes through the engine and every mode.
+
+The meshes are read where they are, never copied into the project; the tests skip when
+the folder is absent. The up axis truth (judged by eye, see the JSON's note) lives in
+realshapes_up.json beside this file.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from core.shapes.mesh import MeshSDFConfig, load_mesh, mesh_to_sdf_grid
+
+HERE = Path(__file__).resolve().parent
+TRUTH = json.loads((HERE / "realshapes_up.json").read_text())["files"]
+BUNDLES = HERE.parents[1] / "resources" / "bundles"
+# one file per category through the engine: a stool-like chair and a desk with a drawer
+# are as far from the procedural world as these files get; the armchair is Y up
+ENGINE_FILES = ("chair/kaolin__armchair.obj", "table/furniture__desk_mikael_1064.obj",
+                "car/gazebo_models__pickup.obj", "airplane/gazebo_models__cessna.obj")
+MIN_UP_RIGHT = 38  # of 40 (measured 39: the swivel chair has lost its base)
+
+
+def _files(realshapes: Path) -> list[str]:
+    found = sorted(f"{p.parent.name}/{p.name}" for p in realshapes.glob("*/*.obj"))
+    assert found, f"no meshes in {realshapes}"
+    return found
+
+
+def test_the_truth_covers_every_file(realshapes):
+    assert set(_files(realshapes)) == set(TRUTH)
+
+
+def test_every_file_loads_upright_with_the_automatic_up_axis(realshapes):
+    right, wrong = 0, []
+    for rel in _files(realshapes):
+        mesh = load_mesh(realshapes / rel, up="auto")
+        lo, hi = mesh.bounds
+        assert np.isclose((hi - lo).max(), 0.9) and np.allclose((hi + lo) / 2, 0, atol=1e-6), rel  # scale, centring
+        if mesh.metadata["up"] == TRUTH[rel]["up"]:
+            right += 1
+        else:
+            wrong.append((rel, mesh.metadata["up"]))
+    print(f"auto up axis right for {right}/{right + len(wrong)}; wrong: {wrong}")
+    assert right >= MIN_UP_RIGHT, wrong
+
+
+def test_the_up_axis_option_overrides_the_guess(realshapes):
+    rel = "chair/kaolin__armchair.obj"
+    as_z = load_mesh(realshapes / rel, up="z")
+    assert as_z.metadata["up"] == "z"
+    upright = load_mesh(realshapes / rel, up=TRUTH[rel]["up"])
+    assert not np.allclose(as_z.extents, upright.extents)
+
+
+def test_every_file_gives_a_valid_sdf_grid(realshapes):
+    """Finite, outside at the border, a plausible inside share, and no part of a seat or
+    a leg lost: the inside is at least what a shell one voxel thick around it would be."""
+    res = 32
+    for rel in _files(realshapes):
+        grid = mesh_to_sdf_grid(load_mesh(realshapes / rel, up=TRUTH[rel]["up"]), MeshSDFConfig(resolution=res))
+        assert grid.shape == (res, res, res) and np.all(np.isfinite(grid)), rel
+        for face in (grid[0], grid[-1], grid[:, 0], grid[:, -1], grid[:, :, 0], grid[:, :, -1]):
+            assert np.all(face > 0), rel
+        inside = float((grid < 0).mean())
+        assert 0.004 < inside < 0.5, (rel, inside)
+
+
+@pytest.fixture(scope="module")
+def explorers():
+    import torch
+
+    from core.explore import load_explorer
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    loaded = {}
+
+    def get(category):
+        if category not in loaded:
+            loaded[category] = load_explorer(category)
+        return loaded[category]
+
+    yield get
+    torch.set_num_threads(threads)
+
+
+@pytest.mark.parametrize("rel", ENGINE_FILES)
+def test_one_file_per_category_starts_and_explores_in_every_mode(realshapes, explorers, rel):
+    import sys
+
+    sys.path.insert(0, str(HERE.parents[1] / "scripts"))
+    from bench_realshapes import edited_sketch
+
+    from core.vl.prompts import attribute_prompt_pair
+
+    category = rel.split("/")[0]
+    if not (BUNDLES / category / "manifest.json").is_file():
+        pytest.skip(f"the {category} bundle is not built")
+    ex = explorers(category)
+    start = ex.start(load_mesh(realshapes / rel, up="auto"))
+    assert start.iterations >= ex.cfg.co_opt_patience and start.loss_curve[-1] < start.loss_curve[0]
+    assert len(start.reconstruction.faces) > 100
+    conf = start.confidence
+    assert 0.0 <= conf.value <= 1.0 and conf.level in ("high", "medium", "low") and conf.message
+    first = ex.attributes[0]
+    directions = [
+        ex.attribute_direction({first: -1.0 if start.present.get(first) else 1.0}),
+        ex.text_direction(attribute_prompt_pair(category, first)[0], start=start),
+        ex.sketch_direction(start, edited_sketch(start.sketch)),
+    ]
+    for d in directions:
+        mesh = ex.mesh_at(start, d, ex.default_alpha(d.mode), "preview")
+        assert len(mesh.faces) > 0, (rel, d.mode)
