@@ -1,0 +1,250 @@
+"""Long sessions: the engine through thousands of α changes, the window through a burst of
+slider moves and strokes, on the shipped bundles.
+
+Engine soak (scripts/soak_engine.py's ``run_soak``, the same code the standalone script
+runs): chair and table explorers, two demo shapes each, 2,000 α changes through
+``mesh_at`` and 200 mode switches (attribute, text and sketch directions in turn, over the
+four starts). Each block's first α is decoded at the preview resolution (65³), the others
+on a 33³ grid to keep the run short. No call fails, every decode cache stays within its
+bound, and the process's memory after warm-up (200 changes) and at the end differ by
+under 50 MB: anonymous resident memory after ``gc.collect()`` and ``malloc_trim(0)``
+(scripts/soak_engine.py says why; total RSS and the untrimmed figures are printed beside
+it). The memory curve is written as JSON under the test's tmp folder and printed.
+
+Window soak (pytest-qt, the real window on the real chair engine): 300 rapid slider moves
+(arrow keys, Page keys and direct values, a few ms apart) and 50 strokes on the canvas in
+the sketch mode with live updates, while a 10 ms timer measures the GUI thread's longest
+stall: under 100 ms, or under one frame of the 3D view plus 20 ms where the machine is
+so loaded that one frame alone takes longer (measured in the test). Then the view settles on the last α: the label shows it, the 3D view
+holds the engine's final-resolution mesh of the last sketch's direction at that α, the
+undo stack holds the 50 strokes, and no error was reported.
+
+Both are marked ``soak``; the default run (``.ci/run`` -> scripts/test.sh -> pytest) runs them.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "app"))  # the app tests' shared harness
+
+from app_harness import (  # noqa: F401  (make_window is a fixture)
+    StallMeter,
+    draw_stroke,
+    make_window,
+    needs_display,
+    recording_factory,
+    settle,
+    wait_demos,
+)
+from PySide6.QtCore import Qt
+
+REPO = Path(__file__).resolve().parents[2]
+BUNDLES = REPO / "resources" / "bundles"
+ALPHA_CHANGES = 2000
+MODE_SWITCHES = 200
+WARMUP = 200
+MAX_GROWTH_MB = 50.0
+MAX_BLOCK_MS = 100.0
+FRAME_MARGIN_MS = 20.0
+SLIDER_MOVES = 300
+STROKES = 50
+TIMEOUT_MS = 30_000
+DEMO_WITHOUT_ARMRESTS = 2
+
+pytestmark = [
+    pytest.mark.soak,
+    pytest.mark.skipif(
+        not all((BUNDLES / c / "manifest.json").is_file() for c in ("chair", "table")),
+        reason="the chair and table bundles (resources/bundles) are not built",
+    ),
+]
+
+
+def _soak_module():
+    spec = importlib.util.spec_from_file_location("soak_engine", REPO / "scripts" / "soak_engine.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def engines():
+    """The real chair and table explorers, loaded once (torch on one thread: the GUI thread
+    and the other tests share the machine's two cores)."""
+    import torch
+
+    from core.explore import load_explorer
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield {c: load_explorer(c) for c in ("chair", "table")}
+    torch.set_num_threads(threads)
+
+
+def _mb(value) -> str:
+    return "n/a" if value is None else f"{value:+.1f} MB"
+
+
+def test_engine_soak_memory_stays_flat(engines, tmp_path):
+    soak = _soak_module()
+    t0 = time.perf_counter()
+    record = soak.run_soak(engines, ALPHA_CHANGES, MODE_SWITCHES, warmup=WARMUP, record_every=100, low_resolution=33, seed=0)
+    elapsed = time.perf_counter() - t0
+    out = tmp_path / "reliability_soak.json"
+    out.write_text(json.dumps(record, indent=1))
+    key = "anon_mb" if "anon_mb" in record["curve"][-1] else "rss_mb"
+    curve = ", ".join(f"{p['step']}:{p[key]:.0f}/{p['rss_mb']:.0f}" for p in record["curve"])
+    print(
+        f"\nengine soak: {record['alpha_changes']} α changes, {record['mode_switches']} mode switches "
+        f"{record['switches_by_mode']} over {record['switches_by_category']}, {elapsed:.0f} s "
+        f"(set-up {record['setup_s']:.0f} s, soak {record['soak_s']:.0f} s)\n"
+        f"{record['measure']}: {record['warmup_mb']:.1f} MB after warm-up, {record['end_mb']:.1f} MB at the end, "
+        f"growth {record['growth_mb']:+.1f} MB; total RSS {record['rss_warmup_mb']:.1f} -> {record['rss_end_mb']:.1f} MB "
+        f"({_mb(record['rss_growth_mb'])}, file-backed {_mb(record['file_growth_mb'])}); C heap in use {_mb(record['heap_in_use_growth_mb'])}; "
+        f"before malloc_trim {_mb(record['untrimmed_growth_mb'])}; Python objects {record['python_objects_growth']:+d}\n"
+        f"curve (step:anonymous/total MB) {curve}\nwritten to {out}"
+    )
+    assert record["alpha_changes"] == ALPHA_CHANGES
+    assert record["mode_switches"] == MODE_SWITCHES
+    assert min(record["switches_by_mode"].values()) >= MODE_SWITCHES // 3
+    assert set(record["switches_by_category"]) == {"chair", "table"}
+    assert record["counts"]["preview"] == MODE_SWITCHES and record["counts"]["cache_hits"] == MODE_SWITCHES
+    assert len(record["curve"]) == ALPHA_CHANGES // 100 + 1
+    # the decode cache stays within its bound however many α were asked for
+    for category, cache in record["decode_cache"].items():
+        assert 0 < cache["entries"] <= cache["limit"], (category, cache)
+    assert record["growth_mb"] < MAX_GROWTH_MB, f"memory grew {record['growth_mb']:.1f} MB after warm-up: {curve}"
+
+
+def _slider_moves(rng: np.random.Generator, n: int):
+    """``n`` user moves of the slider: arrow and page keys, Home/End, and direct values."""
+    keys = [Qt.Key.Key_Right, Qt.Key.Key_Left, Qt.Key.Key_Up, Qt.Key.Key_Down, Qt.Key.Key_PageUp, Qt.Key.Key_PageDown]
+    for k in range(n):
+        if k % 3 == 2:
+            yield ("value", int(rng.integers(0, 1001)))
+        elif k % 50 == 49:
+            yield ("key", Qt.Key.Key_End if k % 100 == 49 else Qt.Key.Key_Home)
+        else:
+            yield ("key", keys[int(rng.integers(0, len(keys)))])
+
+
+def _stroke_points(k: int, rng: np.random.Generator) -> list[tuple[float, float]]:
+    """A short three-segment stroke in cell ``k`` of a 10 x 5 grid over the sketch."""
+    x0, y0 = 16 + 22 * (k % 10), 30 + 42 * (k // 10)
+    return [(x0 + float(dx), y0 + float(dy)) for dx, dy in zip((0, 8, 16, 10), rng.integers(0, 24, 4))]
+
+
+@needs_display
+def test_window_soak_rapid_slider_and_strokes(qtbot, make_window, engines):
+    from core.explore import load_explorer
+
+    w = make_window(factory=recording_factory(load_explorer, engines))
+    wait_demos(qtbot, w)
+    with qtbot.waitSignal(w.startFinished, timeout=TIMEOUT_MS):
+        qtbot.mouseClick(w.browser.list.viewport(), Qt.MouseButton.LeftButton, pos=w.browser.item_rect_center(DEMO_WITHOUT_ARMRESTS))
+    with qtbot.waitSignal(w.directionShown, timeout=TIMEOUT_MS):
+        w.modes.checkbox("armrests").click()
+    settle(qtbot, w, TIMEOUT_MS)
+    reports = []
+    w.reporter.reported.connect(reports.append)
+    slider = w.slider.slider
+    rng = np.random.default_rng(7)
+    moves = list(_slider_moves(rng, SLIDER_MOVES))
+    per_stroke = 2  # slider moves after each stroke in the sketch phase
+    first_phase = SLIDER_MOVES - per_stroke * STROKES
+    strokes_done = 0
+    t0 = time.perf_counter()
+
+    def move(kind, value) -> None:
+        if kind == "key":
+            slider.setFocus()
+            qtbot.keyClick(slider, value)
+        else:
+            slider.setValue(value)
+        qtbot.wait(int(rng.integers(2, 9)))  # rapid: a few ms apart, the worker far behind
+
+    with StallMeter() as meter:
+        for kind, value in moves[:first_phase]:  # attribute mode
+            move(kind, value)
+        w.modes.tabs.setCurrentIndex(2)  # sketch mode, live
+        qtbot.wait(5)
+        for k in range(STROKES):
+            draw_stroke(qtbot, w.canvas, _stroke_points(k, rng))
+            strokes_done += 1
+            # mostly faster than the live-sketch delay; every tenth stroke rests past it, so
+            # sketch directions are computed mid-burst too
+            qtbot.wait(w.canvas.config.live_delay_ms + 40 if k % 10 == 9 else int(rng.integers(5, 30)))
+            for kind, value in moves[first_phase + per_stroke * k : first_phase + per_stroke * (k + 1)]:
+                move(kind, value)
+        gestures_s = time.perf_counter() - t0
+        # let the live sketch timer fire, the direction and the final mesh come back
+        qtbot.wait(w.canvas.config.live_delay_ms + w.slider.config.final_delay_ms + 50)
+        qtbot.waitUntil(
+            lambda: w._spec is not None and w._spec.sketch is not None and np.array_equal(w._spec.sketch, w.canvas.sketch()),
+            timeout=TIMEOUT_MS,
+        )
+        settle(qtbot, w, TIMEOUT_MS)
+        qtbot.waitUntil(lambda: "preview" not in w.viewport.labels()[1], timeout=TIMEOUT_MS)
+        settle(qtbot, w, TIMEOUT_MS)
+    total_s = time.perf_counter() - t0
+    assert strokes_done == STROKES
+
+    # final state: the label and the view agree with the last slider value
+    alpha = w.slider.alpha()
+    assert w.slider.value_label.text() == f"α = {alpha:.2f}"
+    assert abs(w._current_alpha - alpha) < 1e-12
+    assert w.modes.mode() == "sketch" and w._direction is not None and w._direction.mode == "sketch"
+    # the direction is the last sketch's, and the view holds the engine's final mesh at that α
+    ex = engines["chair"]  # the unrecorded engine, called here only once the worker is idle
+    start = w._started.start
+    expected_direction = ex.sketch_direction(start, w.canvas.sketch())
+    assert np.array_equal(w._direction.vector, expected_direction.vector)
+    expected = ex.mesh_at(start, expected_direction, alpha, "final")
+    shown = w.viewport.mesh("result")
+    assert shown is w._current_mesh
+    assert len(shown.faces) > 0
+    assert np.array_equal(shown.faces, expected.faces) and np.allclose(shown.vertices, expected.vertices)
+    # every stroke is one undoable step, and nothing went wrong on the way
+    assert w.canvas.undo_stack.count() == STROKES and w.canvas.undo_stack.canUndo()
+    assert w.reporter.dialog is None and reports == []
+    assert w.session_state().alpha == round(alpha, 6)
+
+    # One frame of the 3D view with a new final mesh (upload, normals, silhouette, draw),
+    # measured now the worker is idle. Every long turn of the burst is one such frame: on
+    # an idle machine one takes a few tens of ms in software GL and the 100 ms bound
+    # holds; on a machine other jobs load it can itself take longer, and then the bound is
+    # that frame plus a margin (as test_app_real_engine.py does for its 50 ms), so the
+    # check still fails on anything more than one frame per turn.
+    frames = []
+    for k in range(5):
+        mesh = shown.copy() if k % 2 == 0 else shown
+        t1 = time.perf_counter()
+        w.viewport.show_mesh("result", mesh, outline=True)
+        w.viewport.render_now()
+        frames.append((time.perf_counter() - t1) * 1000.0)
+    frame_ms = statistics.median(frames)
+    bound = max(MAX_BLOCK_MS, frame_ms + FRAME_MARGIN_MS)
+    worst = sorted(meter.gaps, reverse=True)[:5]
+    print(
+        f"\nwindow soak: {SLIDER_MOVES} slider moves and {strokes_done} strokes in {gestures_s:.1f} s, settled after {total_s:.1f} s; "
+        f"longest GUI stall {meter.longest_ms:.0f} ms over {len(meter.gaps)} ticks (worst {[round(g) for g in worst]}, "
+        f"{sum(g > 50 for g in meter.gaps)} over 50 ms); one final-mesh frame {frame_ms:.0f} ms, bound {bound:.0f} ms; "
+        f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; "
+        f"engine calls: mesh_at {engines_calls(w, 'mesh_at')}, sketch_direction {engines_calls(w, 'sketch_direction')}"
+    )
+    # and through it all the GUI thread kept running
+    assert meter.longest_ms < bound, f"the GUI thread was blocked {meter.longest_ms:.0f} ms (one frame: {frame_ms:.0f} ms)"
+
+
+def engines_calls(w, method: str) -> int:
+    return w.factory.made["chair"].count(method)
