@@ -388,6 +388,31 @@ def _flood_fill_inside(surface: np.ndarray, close_gaps: int) -> np.ndarray:
     return inside
 
 
+def _normal_rules(part: np.ndarray, decided: np.ndarray, agrees: np.ndarray, part_faces: np.ndarray,
+                  min_points: int = 50, min_faces: int = 8) -> np.ndarray:
+    """How each near point's side is read from its nearest face's normal, part by part.
+
+    Where the flood fill decided the sign, a part's normals agree with it (``agrees``) or
+    not. A part whose normals agree at 90% or more is trusted (1), one that disagrees as
+    often faces inwards and is read flipped (-1), any other counts its shell as inside (0).
+    Parts with fewer than ``min_points`` decided points or ``min_faces`` faces (the loose
+    triangles of a soup, whose windings say nothing) follow the whole mesh's rule. (One
+    badly wound part, a car's windows, no longer makes the whole body blocky.)
+    """
+
+    def rule(share: np.ndarray) -> np.ndarray:
+        return np.where(share >= 0.9, 1, np.where(share <= 0.1, -1, 0))
+
+    overall = float(np.mean(agrees[decided])) if decided.any() else 0.0
+    counts = np.bincount(part[decided], minlength=part.max(initial=0) + 1)
+    hits = np.bincount(part[decided], weights=agrees[decided], minlength=len(counts))
+    faces = np.zeros(len(counts), np.int64)
+    faces[: min(len(part_faces), len(counts))] = part_faces[: len(counts)]
+    own = (counts >= min_points) & (faces >= min_faces)
+    per_part = np.where(own, rule(hits / np.maximum(counts, 1)), rule(np.array(overall)))
+    return per_part[part]
+
+
 def _thicken_thin_parts(sdf: np.ndarray, near: tuple, part: np.ndarray, radius: float, ratio: float) -> None:
     """Give the parts the grid holds poorly a thickness of ``2 * radius``, in place.
 
@@ -438,20 +463,18 @@ def mesh_to_sdf_grid(mesh: trimesh.Trimesh, config: MeshSDFConfig | None = None)
     # which side of the nearest face each near point is on, from that face's normal
     face_tree_idx = np.nonzero(np.any(normals != 0, axis=1))[0]
     side = np.zeros(len(pts))
+    side_part = np.zeros(len(pts), np.int64)
     if len(face_tree_idx):
         _, nf = cKDTree(samples[face_tree_idx]).query(pts, workers=-1)
         q = face_tree_idx[nf]
         side = np.einsum("ij,ij->i", pts - samples[q], normals[q])
+        side_part = labels[q]
     in_shell = shell[near]
     decided = ~in_shell & (np.abs(side) > 0)
-    agree = np.mean((side[decided] < 0) == inside[near][decided]) if decided.any() else 0.0
+    rule = _normal_rules(side_part, decided, (side < 0) == inside[near], np.bincount(face_labels))
+    shell_inside = np.where(rule > 0, side < 0, np.where(rule < 0, side > 0, True))
     sign_inside = inside.copy()
-    if agree >= 0.9:
-        sign_inside[tuple(n[in_shell] for n in near)] = side[in_shell] < 0
-    elif agree <= 0.1:  # consistently inward-facing normals
-        sign_inside[tuple(n[in_shell] for n in near)] = side[in_shell] > 0
-    else:
-        sign_inside[tuple(n[in_shell] for n in near)] = True
+    sign_inside[tuple(n[in_shell] for n in near)] = shell_inside[in_shell]
     sdf = np.where(sign_inside, -dist, dist).astype(np.float32)
     if cfg.min_thickness_voxels:
         _thicken_thin_parts(sdf, near, labels[nearest], 0.5 * cfg.min_thickness_voxels / (res - 1), cfg.thin_part_ratio)
