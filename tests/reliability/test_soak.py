@@ -48,6 +48,8 @@ from app_harness import (  # noqa: F401  (make_window is a fixture)
 )
 from PySide6.QtCore import Qt
 
+from app.jobs import display_ready
+
 REPO = Path(__file__).resolve().parents[2]
 BUNDLES = REPO / "resources" / "bundles"
 ALPHA_CHANGES = 2000
@@ -225,20 +227,22 @@ def test_window_soak_rapid_slider_and_strokes(qtbot, make_window, engines):
     # holds; on a machine other jobs load it can itself take longer, and then the bound is
     # that frame plus a margin (as test_app_real_engine.py does for its 50 ms), so the
     # check still fails on anything more than one frame per turn.
-    frames = []
+    frames, frame_cpu = [], []  # wall time; CPU time of the whole process (GUI thread and GL's threads)
     for k in range(5):
-        mesh = shown.copy() if k % 2 == 0 else shown
-        t1 = time.perf_counter()
+        mesh = display_ready(shown.copy()) if k % 2 == 0 else shown  # normals made beforehand, as the worker does
+        t1, c1 = time.perf_counter(), time.process_time()
         w.viewport.show_mesh("result", mesh, outline=True)
         w.viewport.render_now()
         frames.append((time.perf_counter() - t1) * 1000.0)
+        frame_cpu.append((time.process_time() - c1) * 1000.0)
     frame_ms = statistics.median(frames)
     bound = max(MAX_BLOCK_MS, frame_ms + FRAME_MARGIN_MS)
     worst = sorted(meter.gaps, reverse=True)[:5]
     print(
         f"\nwindow soak: {SLIDER_MOVES} slider moves and {strokes_done} strokes in {gestures_s:.1f} s, settled after {total_s:.1f} s; "
         f"longest GUI stall {meter.longest_ms:.0f} ms over {len(meter.gaps)} ticks (worst {[round(g) for g in worst]}, "
-        f"{sum(g > 50 for g in meter.gaps)} over 50 ms); one final-mesh frame {frame_ms:.0f} ms, bound {bound:.0f} ms; "
+        f"{sum(g > 50 for g in meter.gaps)} over 50 ms); one final-mesh frame {frame_ms:.0f} ms "
+        f"({statistics.median(frame_cpu):.0f} ms of CPU), bound {bound:.0f} ms; "
         f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; "
         f"engine calls: mesh_at {engines_calls(w, 'mesh_at')}, sketch_direction {engines_calls(w, 'sketch_direction')}"
     )
