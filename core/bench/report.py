@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from core.bench.measures import FD_COMPONENTS
-from core.bench.run import METHODS, MODES, TARGETS
+from core.bench.run import METHODS, MODES, PERTURB_VOXELS, TARGETS
 from core.shapes import toggle
 from core.shapes.mesh import grid_to_mesh, shape_mesh
 
@@ -134,7 +134,7 @@ def markdown(bench: dict, figures: dict[str, list[str]]) -> str:
         f"(load average at the end {bench['machine']['load_average']})."),
         "",
         ("Measures: **success** — the result looks like toggle(S, A) rather than S inside A's part region; "
-        "**preservation** — share of the other attributes kept as S has them (same test); **gt_iou** — IoU with "
+        "**preservation** — share of the other attributes kept as toggle(S, A) has them (same test, T as reference); **gt_iou** — IoU with "
         "toggle(S, A); **clip_s** — cosine of the result's sketch embedding with E_T(T') (text) or E_I(I') (sketch); "
         f"**fd** — Fréchet distance between Gaussian fits of VL sketch embeddings of the results and of "
         f"{cfg['fd_reference']} dataset sketches, in the reference's top {FD_COMPONENTS} principal axes (the paper's "
@@ -171,7 +171,9 @@ def markdown(bench: dict, figures: dict[str, list[str]]) -> str:
         rc = res["recon"]
         lines += [(f"Model analysis (reconstruction IoU with S): shape space alone D_S(E_S(S)) **{_fmt(rc['shape_space_iou'])}**, "
                   f"from c = E_I(I) **{_fmt(rc['mapper_iou'])}**, from c̃ (co-optimized) **{_fmt(rc['coopt_iou'])}**. "
-                  f"Judge accuracy on reconstructions D_S(E_S(S)) / D_S(E_S(toggle(S, A))): **{_fmt(res['judge_accuracy'])}**. "
+                  f"Judge accuracy on the cases' exact shapes S / toggle(S, A) under smooth SDF noise of {PERTURB_VOXELS} voxel: "
+                  f"**{_fmt(res['judge_accuracy'])}**; on their shape-space reconstructions D_S(E_S(S)) / D_S(E_S(toggle(S, A))): "
+                  f"**{_fmt(res['judge_accuracy_reconstructed'])}** (where the shape space loses or blurs the part, no method can show it). "
                   f"{res['seconds']:.0f} s."), ""]
         for name in figures.get(cat, []):
             lines += [f"![{name}]({name})", ""]

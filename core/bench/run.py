@@ -193,10 +193,36 @@ def run_case(ex: Explorer, svm: ShapeSpaceSVM, case: Case, cfg: BenchConfig) -> 
                     "mapper_iou": _iou_with(run, F(st.clip_code)), "coopt_iou": _iou_with(run, F(st.clip_code_opt))}
     # the judge on reconstructions: D_S(E_S(S)) is not edited, D_S(E_S(toggle(S, A))) is
     z_t = ex.space.encode_grids(_input_grid(ex, toggle(case.shape, a))[None])[0]
-    out["judge"] = [not run.judge.shows_edit(run.grid(st.shape_code)), bool(run.judge.shows_edit(run.grid(z_t)))]
+    out["judge"] = {
+        "reconstructed": [not run.judge.shows_edit(run.grid(st.shape_code)), bool(run.judge.shows_edit(run.grid(z_t)))],
+        "perturbed": _judge_perturbed(run.judge, case, cfg.seed),
+    }
     out["results"] = results
     out["shape"] = case.shape
     return out
+
+
+PERTURB_VOXELS = 0.75  # standard deviation of the smooth SDF noise, in voxels at 64³
+PERTURB_TRIALS = 3
+
+
+def _judge_perturbed(judge: CaseJudge, case: Case, seed: int) -> list[bool]:
+    """The judge on exact held-out shapes under decoder-like noise: S and toggle(S, A) with a
+    smooth random SDF offset (σ = PERTURB_VOXELS voxels, correlated over ~2 voxels) must be
+    judged not edited and edited."""
+    from scipy.ndimage import gaussian_filter
+
+    from core.shapes import sdf_grid
+
+    rng = np.random.default_rng([seed, int(case.shape.seed), 23])
+    right = []
+    for shape, edited in ((case.shape, False), (toggle(case.shape, case.attribute), True)):
+        base = sdf_grid(shape, JUDGE_RESOLUTION)
+        for _ in range(PERTURB_TRIALS):
+            noise = gaussian_filter(rng.normal(size=base.shape), 2.0)
+            noise *= PERTURB_VOXELS / (JUDGE_RESOLUTION - 1) / max(float(noise.std()), 1e-12)
+            right.append(bool(judge.shows_edit(base + noise.astype(np.float32))) == edited)
+    return right
 
 
 def _input_grid(ex: Explorer, shape) -> np.ndarray:
@@ -244,7 +270,8 @@ def summarise_category(rows: list[dict], reference: FrechetReference) -> dict:
             m["alpha"] = None if alphas[0] is None else _mean(alphas)
             out[mode][method] = m
     out["recon"] = {k: _mean(r["recon"][k] for r in rows) for k in ("shape_space_iou", "mapper_iou", "coopt_iou")}
-    out["judge_accuracy"] = _mean(x for r in rows for x in r["judge"])
+    out["judge_accuracy"] = _mean(x for r in rows for x in r["judge"]["perturbed"])
+    out["judge_accuracy_reconstructed"] = _mean(x for r in rows for x in r["judge"]["reconstructed"])
     out["curves"] = {mode: {method: _curve(rows, mode, method) for method in METHODS[mode]
                             if rows[0]["results"][mode][method]["curve"]} for mode in MODES}
     return out

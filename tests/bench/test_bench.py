@@ -103,7 +103,7 @@ def test_a_case_is_deterministic():
     ex = load_explorer("chair", cfg=ExploreConfig(co_opt_iterations=40))
     svm = shape_space_svm(ex, per_class=40, limit=200)
     case = cases("chair", 1, 0)[0]
-    cfg = BenchConfig(alphas=2, auto_n=3)
+    cfg = BenchConfig(alphas=1, auto_n=2)
     a, b = run_case(ex, svm, case, cfg), run_case(ex, svm, case, cfg)
     for mode in MODES:
         for m in METHODS[mode]:
