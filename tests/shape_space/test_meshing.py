@@ -62,8 +62,8 @@ def test_a_decoder_without_the_shape_space_layout_is_queried_plainly(tiny_decode
     z = torch.randn(1, TINY.code_dim, generator=torch.Generator().manual_seed(0))
     with torch.inference_mode():
         assert not meshing._GridQuery.fits(plain, plain.volume(z))
-        grid, stats = decode_grid(plain, z, 33, meshing.MeshingConfig(chunk=5000))
-        direct, _ = decode_grid(tiny_decoder, z, 33)
+        grid, stats = decode_grid(plain, z, 33, meshing.MeshingConfig(first=33, chunk=5000))
+        direct, _ = decode_grid(tiny_decoder, z, 33, meshing.MeshingConfig(first=33))
     assert plain.calls == [5000] * 7 + [33**3 - 35000]  # in chunks of config.chunk
     np.testing.assert_allclose(grid, direct, atol=2e-6, rtol=0)
     assert stats == {"evaluated": 33**3, "levels": [33]}
@@ -87,6 +87,32 @@ def _refine_with_unique(decoder, volume, coarse, band):
     pts = ijk.to(torch.float32) / (rf - 1) - 0.5
     fine.view(-1)[flat] = decoder.query(volume, pts[None])[0]
     return fine, len(flat)
+
+
+def test_a_coarser_first_level_gives_the_same_surface_for_fewer_points():
+    from core.shape_space.space import load_shape_space
+    from core.shapes import generate
+
+    if not (SHAPE_SPACE_DIR / "chair" / "manifest.json").is_file():
+        pytest.skip("the chair shape space is not built")
+    space = load_shape_space("chair")
+    for seed in (3, 17):
+        z = torch.as_tensor(space.encode_shape(generate("chair", seed))).reshape(1, -1)
+        g17, s17 = decode_grid(space.net.decoder, z, 65, meshing.MeshingConfig(first=17))
+        g33, s33 = decode_grid(space.net.decoder, z, 65, meshing.MeshingConfig(first=33))
+        assert s17["levels"] == [17, 33, 65] and s33["levels"] == [33, 65]
+        assert s17["evaluated"] < 0.9 * s33["evaluated"]
+        assert np.array_equal(g17 < 0, g33 < 0)
+        near = np.abs(g33) < 2.0 / 64  # within two fine cells of the surface: decoder values in both
+        np.testing.assert_array_equal(g17[near], g33[near])
+
+
+def test_smaller_resolutions_are_full_grids_and_others_are_refused(tiny_decoder):
+    z = torch.zeros(1, TINY.code_dim)
+    grid, stats = decode_grid(tiny_decoder, z, 32)
+    assert grid.shape == (32, 32, 32) and stats == {"evaluated": 32**3, "levels": [32]}
+    with pytest.raises(ValueError, match="33, 65, 129"):
+        decode_grid(tiny_decoder, z, 100)
 
 
 def test_refinement_evaluates_the_same_nodes_as_before(tiny_decoder):

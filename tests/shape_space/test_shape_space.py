@@ -69,7 +69,7 @@ def test_coarse_to_fine_grid_is_exact_near_the_surface_and_cheaper():
     near = np.abs(exact) < 1.0 / 128
     np.testing.assert_allclose(grid[near], exact[near], atol=1e-5)
     assert np.array_equal(grid < 0, exact < 0)
-    assert stats["levels"] == [33, 65, 129]
+    assert stats["levels"] == [17, 33, 65, 129]
     assert stats["evaluated"] < 0.25 * 129**3
     with pytest.raises(ValueError, match="doubling"):
         decode_grid(dec, torch.zeros(1, 4), 100)
