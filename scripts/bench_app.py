@@ -151,7 +151,9 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until) -> di
     rendered: list[float] = []
     rw.AddObserver("EndEvent", lambda *_a: rendered.append(time.perf_counter()))
     shown: list[tuple[str, float, float]] = []
+    preview_faces: list[int] = []
     w.meshShown.connect(lambda res, a: shown.append((res, a, time.perf_counter())))
+    w.meshShown.connect(lambda res, _a: preview_faces.append(len(w.viewport.mesh("result").faces)) if res == "preview" else None)
     slider = w.slider
     lo, hi = slider.range()
     # new positions only (the default alpha and its final mesh are cached already)
@@ -176,7 +178,7 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until) -> di
     finally:
         slider.slider.setSliderDown(False)
     spin_until(lambda: not w.queue.is_busy())
-    faces = len(w.viewport.mesh("result").faces)
+    faces = int(statistics.median(preview_faces))  # of the previews (the final mesh may have come since)
     return {
         "frame_ms": round(statistics.median(frames), 1),
         "frame_ms_p90": round(float(np.percentile(frames, 90)), 1),

@@ -57,7 +57,7 @@ class _GridQuery:
     per point that leaves two weighted row sums (``embedding_bag``) and the MLP's rest.
     """
 
-    def __init__(self, decoder, volume: torch.Tensor, coords: torch.Tensor):
+    def __init__(self, decoder, volume: torch.Tensor, coords: torch.Tensor, features: torch.Tensor | None = None):
         channels, side = volume.shape[1], volume.shape[2]
         first = decoder.mlp[0]
         octaves = decoder.freqs.numel()
@@ -77,7 +77,8 @@ class _GridQuery:
         self.table = torch.cat(rows, 0)  # (3 * res, width): axis a's rows at a * res
         self.res = len(coords)
         self.side = side
-        self.features = volume[0].reshape(channels, -1).T.contiguous()  # (V³, C), node [x, y, z] at (x V + y) V + z
+        # (V³, C), node [x, y, z] at (x V + y) V + z (the same for every level of one decode)
+        self.features = features if features is not None else volume_rows(volume)
         self.w_feat = weight[:, :channels].T
         self.bias = first.bias
         self.rest = decoder.mlp[1:]
@@ -109,31 +110,41 @@ class _GridQuery:
         return h.squeeze(-1)
 
 
-def _query_nodes(decoder, volume: torch.Tensor, ijk: torch.Tensor, coords: torch.Tensor, chunk: int) -> torch.Tensor:
-    """D_S at integer grid nodes ``ijk`` (N, 3) of a grid whose axes take the values ``coords``."""
+def volume_rows(volume: torch.Tensor) -> torch.Tensor:
+    """A (1, C, V, V, V) feature volume as (V³, C) rows, for :class:`_GridQuery`."""
+    return volume[0].reshape(volume.shape[1], -1).T.contiguous()
+
+
+def _query_nodes(decoder, volume: torch.Tensor, ijk: torch.Tensor, coords: torch.Tensor, chunk: int,
+                 rows: torch.Tensor | None = None) -> torch.Tensor:
+    """D_S at integer grid nodes ``ijk`` (N, 3) of a grid whose axes take the values ``coords``
+    (``rows``: the volume's :func:`volume_rows`, shared by the levels of one decode)."""
     if len(ijk) == 0:
         return torch.zeros(0)
     if _GridQuery.fits(decoder, volume):
-        query = _GridQuery(decoder, volume, coords)
+        query = _GridQuery(decoder, volume, coords, rows)
         return torch.cat([query(ijk[s : s + chunk]) for s in range(0, len(ijk), chunk)])
     pts = coords[ijk]
     return torch.cat([decoder.query(volume, pts[None, s : s + chunk])[0] for s in range(0, len(pts), chunk)])
 
 
-def _full(decoder, volume, res: int, chunk: int) -> torch.Tensor:
+def _full(decoder, volume, res: int, chunk: int, rows: torch.Tensor | None = None) -> torch.Tensor:
     r = torch.arange(res)
     ijk = torch.stack(torch.meshgrid(r, r, r, indexing="ij"), -1).reshape(-1, 3)
-    return _query_nodes(decoder, volume, ijk, _axis(res), chunk).reshape(res, res, res)
+    return _query_nodes(decoder, volume, ijk, _axis(res), chunk, rows).reshape(res, res, res)
 
 
-def _refine(decoder, volume, coarse: torch.Tensor, band: float, chunk: int) -> tuple[torch.Tensor, int]:
+def _refine(decoder, volume, coarse: torch.Tensor, band: float, chunk: int, rows: torch.Tensor | None = None) -> tuple[torch.Tensor, int]:
     rc = coarse.shape[0]
     rf = 2 * rc - 1
     fine = F.interpolate(coarse[None, None], size=(rf, rf, rf), mode="trilinear", align_corners=True)[0, 0]
     diag = np.sqrt(3.0) / (rc - 1)
-    corners = torch.stack([coarse[a : rc - 1 + a, b : rc - 1 + b, c : rc - 1 + c] for a in (0, 1) for b in (0, 1) for c in (0, 1)])
-    crossing = (corners.min(0).values < 0) & (corners.max(0).values > 0)
-    active = crossing | (corners.abs().min(0).values < band * diag)
+    # per cell, over its 8 corners: the largest value, the smallest, the smallest |value|
+    g = coarse[None, None]
+    high = F.max_pool3d(g, 2, stride=1)[0, 0]
+    low = -F.max_pool3d(-g, 2, stride=1)[0, 0]
+    nearest = -F.max_pool3d(-g.abs(), 2, stride=1)[0, 0]
+    active = ((low < 0) & (high > 0)) | (nearest < band * diag)
     if not bool(active.any()):
         return fine, 0
     # the fine nodes of the active cells: cell (a, b, c) owns nodes 2a..2a+2 per axis
@@ -145,7 +156,7 @@ def _refine(decoder, volume, coarse: torch.Tensor, band: float, chunk: int) -> t
                 nodes[a : a + 2 * n : 2, b : b + 2 * n : 2, c : c + 2 * n : 2] |= active
     flat = torch.nonzero(nodes.view(-1)).squeeze(1)  # ascending, as the node ids were before
     ijk = torch.stack([flat // (rf * rf), (flat // rf) % rf, flat % rf], -1)
-    fine.view(-1)[flat] = _query_nodes(decoder, volume, ijk, _fine_axis(rf), chunk)
+    fine.view(-1)[flat] = _query_nodes(decoder, volume, ijk, _fine_axis(rf), chunk, rows)
     return fine, len(flat)
 def _reaches(res: int, target: int) -> bool:
     """Whether refining ``res`` by doubling (R -> 2R - 1) lands on ``target``."""
@@ -166,14 +177,15 @@ def decode_grid(decoder, z: torch.Tensor, resolution: int, config: MeshingConfig
     """
     z = torch.as_tensor(z, dtype=torch.float32).reshape(1, -1)
     volume = decoder.volume(z)
+    rows = volume_rows(volume) if _GridQuery.fits(decoder, volume) else None
     if resolution < config.coarse:
-        grid = _full(decoder, volume, resolution, config.chunk)
+        grid = _full(decoder, volume, resolution, config.chunk, rows)
         return grid.numpy(), {"evaluated": resolution**3, "levels": [resolution]}
     res = config.first if 2 <= config.first <= config.coarse and _reaches(config.first, config.coarse) else config.coarse
-    grid = _full(decoder, volume, res, config.chunk)
+    grid = _full(decoder, volume, res, config.chunk, rows)
     stats = {"evaluated": res**3, "levels": [res]}
     while res < resolution:
-        grid, n = _refine(decoder, volume, grid, config.band, config.chunk)
+        grid, n = _refine(decoder, volume, grid, config.band, config.chunk, rows)
         res = 2 * res - 1
         stats["evaluated"] += n
         stats["levels"].append(res)
@@ -184,6 +196,26 @@ def decode_grid(decoder, z: torch.Tensor, resolution: int, config: MeshingConfig
 
 
 def extract_mesh(decoder, z, resolution: int, config: MeshingConfig = MeshingConfig()) -> trimesh.Trimesh:
-    """Mesh of D_S(z): coarse-to-fine grid, then scikit-image marching cubes."""
+    """Mesh of D_S(z): coarse-to-fine grid, then scikit-image marching cubes.
+
+    The mesh is :func:`core.shapes.mesh.grid_to_mesh`'s, and it carries vertex normals:
+    the SDF's gradient, which marching cubes computes anyway (outward; within a degree or
+    two of trimesh's angle-weighted face normals on decoded chairs). The viewport shades
+    with them, so a slider frame does not compute them again.
+    """
     grid, _ = decode_grid(decoder, z, resolution, config)
-    return grid_to_mesh(grid)
+    return grid_mesh_with_normals(grid)
+
+
+def grid_mesh_with_normals(grid: np.ndarray, level: float = 0.0) -> trimesh.Trimesh:
+    """:func:`core.shapes.mesh.grid_to_mesh` of ``grid`` with the SDF gradient as vertex normals."""
+    from skimage.measure import marching_cubes
+
+    grid = np.asarray(grid, dtype=np.float32)
+    if grid.ndim != 3 or min(grid.shape) < 2 or not (grid.min() < level < grid.max()):
+        return grid_to_mesh(grid, level)  # its errors and its empty mesh
+    spacing = tuple(1.0 / (n - 1) for n in grid.shape)
+    verts, faces, normals, _ = marching_cubes(grid, level, spacing=spacing)
+    mesh = trimesh.Trimesh(verts - 0.5, faces, process=False)
+    mesh.vertex_normals = -normals  # scikit-image's point down the gradient (into the shape)
+    return mesh

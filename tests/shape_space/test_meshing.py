@@ -141,3 +141,26 @@ def test_the_shipped_decoders_preview_mesh_is_unchanged_by_the_grid_query():
     a, b = grid_to_mesh(fast_grid), grid_to_mesh(plain_grid)
     assert len(a.faces) == len(b.faces) > 1000
     np.testing.assert_allclose(a.vertices, b.vertices, atol=1e-5)
+
+
+@pytest.mark.skipif(not (SHAPE_SPACE_DIR / "chair" / "manifest.json").is_file(), reason="the chair shape space is not built")
+def test_extracted_meshes_carry_outward_gradient_normals():
+    import trimesh
+
+    from core.shape_space.space import load_shape_space
+    from core.shapes import generate
+
+    space = load_shape_space("chair")
+    z = space.encode_shape(generate("chair", 4))
+    mesh = space.extract_mesh(z, "preview")
+    plain = grid_to_mesh(space.decode_grid(z, "preview"))
+    np.testing.assert_array_equal(mesh.vertices, plain.vertices)
+    np.testing.assert_array_equal(mesh.faces, plain.faces)
+    normals = np.asarray(mesh.vertex_normals)
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-5)
+    reference = trimesh.Trimesh(plain.vertices, plain.faces, process=False).vertex_normals  # angle-weighted face normals
+    dots = (normals * reference).sum(1)
+    assert dots.mean() > 0.98 and np.median(dots) > 0.99
+    empty = meshing.grid_mesh_with_normals(np.ones((5, 5, 5), np.float32))
+    assert len(empty.faces) == 0
+
