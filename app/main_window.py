@@ -665,7 +665,8 @@ class MainWindow(QMainWindow):
 
     def _show_start_input(self, started: jobs.Started) -> None:
         start = started.start
-        self.viewport.show_mesh("input", start.input_mesh, label=INPUT_CAPTION)
+        # a procedural shape's mesh is marching cubes of its SDF (closed, wound outward); a file's may not be
+        self.viewport.show_mesh("input", start.input_mesh, label=INPUT_CAPTION, closed=isinstance(started.obj, Shape))
         # framed for both shapes now, so the view does not jump when the result joins it
         self.viewport.reset_camera(coming={"result": start.reconstruction})
         self.viewport.render_now()

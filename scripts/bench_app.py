@@ -111,6 +111,7 @@ class _TimedFactory:
         self.load_began: float | None = None
         self.load_ended: float | None = None
         self.mesh_at_s: list[float] = []
+        self.mesh_at_cpu_s: list[float] = []  # the worker thread's CPU time in each call
 
     def wrap(self, factory):
         bench = self
@@ -123,11 +124,12 @@ class _TimedFactory:
                 return getattr(self._inner, name)
 
             def mesh_at(self, *args, **kwargs):
-                t = time.perf_counter()
+                t, c = time.perf_counter(), time.thread_time()
                 try:
                     return self._inner.mesh_at(*args, **kwargs)
                 finally:
                     bench.mesh_at_s.append(time.perf_counter() - t)
+                    bench.mesh_at_cpu_s.append(time.thread_time() - c)
 
         def load(category):
             bench.load_began = time.time() - bench.t0
@@ -159,7 +161,7 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until) -> di
     # new positions only (the default alpha and its final mesh are cached already)
     positions = [int(p) for p in np.linspace(0.08, 0.92, steps) * slider.config.steps]
     positions = [p + 1 if abs(slider.alpha() - (lo + (hi - lo) * p / slider.config.steps)) < 1e-6 else p for p in positions]
-    frames, gui, engine = [], [], []
+    frames, gui, engine, engine_cpu = [], [], [], []
     slider.slider.setSliderDown(True)  # as in a drag: previews only, the final mesh waits for the release
     try:
         for p in positions:
@@ -173,6 +175,7 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until) -> di
             frames.append((t1 - t0) * 1000.0)
             if len(timings.mesh_at_s) > n_engine:
                 engine.append(timings.mesh_at_s[-1] * 1000.0)
+                engine_cpu.append(timings.mesh_at_cpu_s[-1] * 1000.0)
             gui.append((t1 - t_shown) * 1000.0)
             app.processEvents()
     finally:
@@ -183,6 +186,7 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until) -> di
         "frame_ms": round(statistics.median(frames), 1),
         "frame_ms_p90": round(float(np.percentile(frames, 90)), 1),
         "frame_engine_mesh_at_ms": round(statistics.median(engine), 1) if engine else None,
+        "frame_engine_mesh_at_cpu_ms": round(statistics.median(engine_cpu), 1) if engine_cpu else None,
         "frame_gui_show_and_render_ms": round(statistics.median(gui), 1),
         "frame_steps": len(frames),
         "preview_faces": faces,

@@ -1,6 +1,7 @@
-"""Start-up and drag behaviour: demo shapes are listed before their thumbnails are drawn,
-the thumbnails arrive in groups (and wait while a start runs and its result is shown), a
-drag asks for previews and its release for the final shape."""
+"""What keeps start-up and dragging fast: demo shapes are listed before their thumbnails
+are drawn, the thumbnails arrive in groups (and wait while a start runs and its result is
+shown), a drag asks for previews and its release for the final shape, closed meshes are
+drawn with their back faces culled (and look the same)."""
 
 from __future__ import annotations
 
@@ -124,3 +125,29 @@ def test_a_drag_shows_previews_and_its_release_the_final_shape(qtbot, make_windo
     assert shown[-1][0] == "final" and abs(shown[-1][1] - w.slider.alpha()) < 1e-9
     assert {res for res, _a in shown[:-1]} == {"preview"} and len(shown) >= 3
     assert sum(1 for res, _a in shown if res == "final") == 1
+
+
+def test_closed_meshes_are_culled_and_look_the_same(qtbot, make_window):
+    from core.shapes import generate
+    from core.shapes.mesh import shape_mesh
+
+    w = make_window()
+    vp = w.viewport
+    closed = shape_mesh(generate("chair", 7), 64)  # marching cubes: closed, wound outward
+    vp.show_mesh("input", closed)  # the input slot: a file's mesh may be open or wound either way
+    vp.show_mesh("result", closed.copy(), outline=False)
+    vp.reset_camera()
+    surfaces = {name: vp._slots[name].surface.GetProperty() for name in ("input", "result")}
+    assert not surfaces["input"].GetBackfaceCulling() and surfaces["result"].GetBackfaceCulling()
+    culled_result = vp.screenshot()
+    vp.show_mesh("input", closed, closed=True)
+    assert surfaces["input"].GetBackfaceCulling()
+    both_culled = vp.screenshot()
+    for p in surfaces.values():
+        p.BackfaceCullingOff()
+    plain = vp.screenshot()
+    for picture in (culled_result, both_culled):
+        changed = (np.abs(picture.astype(int) - plain.astype(int)).sum(-1) > 0).mean()
+        assert changed < 1e-3, changed
+    assert (plain != plain[0, 0]).any(axis=-1).mean() > 0.02  # the shapes are on the picture
+
