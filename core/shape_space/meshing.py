@@ -65,8 +65,13 @@ class _GridQuery:
         u = (coords + 0.5) * (side - 1)  # grid_sample's align_corners=True source index
         i0 = u.floor().clamp(0, side - 2).long()
         w = u - i0
-        self.corner = (i0 * side * side, i0 * side, i0)  # each axis' share of the lower corner's row
-        self.pair = torch.stack([1 - w, w], 1)  # (res, 2): weights of the lower and upper node
+        res = len(coords)
+        pair = torch.stack([1 - w, w], 1)  # (res, 2): weights of the lower and upper node along an axis
+        # per node index i: x's share; per (j, k), numbered j * res + k: the y and z shares together
+        self.corner_x = i0 * side * side
+        self.corner_yz = (i0[:, None] * side + i0[None, :]).reshape(-1)
+        self.pair_x = pair
+        self.pair_yz = (pair[:, None, :, None] * pair[None, :, None, :]).reshape(res * res, 4)
         angles = coords[:, None] * decoder.freqs[None, :]
         sin, cos = torch.sin(angles), torch.cos(angles)
         rows = []
@@ -75,7 +80,7 @@ class _GridQuery:
             c0 = channels + 3 + 3 * octaves + a * octaves
             rows.append(coords[:, None] * weight[:, channels + a][None, :] + sin @ weight[:, s0 : s0 + octaves].T + cos @ weight[:, c0 : c0 + octaves].T)
         self.table = torch.cat(rows, 0)  # (3 * res, width): axis a's rows at a * res
-        self.res = len(coords)
+        self.res = res
         self.side = side
         # (V³, C), node [x, y, z] at (x V + y) V + z (the same for every level of one decode)
         self.features = features if features is not None else volume_rows(volume)
@@ -84,6 +89,7 @@ class _GridQuery:
         self.rest = decoder.mlp[1:]
         v = side
         self.offsets = torch.tensor([dx * v * v + dy * v + dz for dx in (0, 1) for dy in (0, 1) for dz in (0, 1)])
+        self.axis_rows = torch.tensor([0, res, 2 * res])  # where each axis' rows start in ``table``
 
     @staticmethod
     def fits(decoder, volume: torch.Tensor) -> bool:
@@ -96,14 +102,13 @@ class _GridQuery:
 
     def __call__(self, ijk: torch.Tensor) -> torch.Tensor:
         """SDF at (N, 3) integer nodes -> (N,)."""
-        i, j, k = ijk.unbind(1)
-        cx, cy, cz = self.corner
-        base = cx[i] + cy[j] + cz[k]
-        p = self.pair
-        weights = (p[i][:, :, None, None] * p[j][:, None, :, None] * p[k][:, None, None, :]).reshape(-1, 8)
-        feats = F.embedding_bag(base[:, None] + self.offsets[None], self.features, mode="sum", per_sample_weights=weights)
         r = self.res
-        own = F.embedding_bag(torch.stack([i, j + r, k + 2 * r], 1), self.table, mode="sum")
+        i, j, k = ijk.unbind(1)
+        jk = j * r + k
+        base = self.corner_x[i] + self.corner_yz[jk]
+        weights = (self.pair_x[i][:, :, None] * self.pair_yz[jk][:, None, :]).reshape(-1, 8)
+        feats = F.embedding_bag(base[:, None] + self.offsets[None], self.features, mode="sum", per_sample_weights=weights)
+        own = F.embedding_bag(ijk + self.axis_rows, self.table, mode="sum")
         h = torch.addmm(own.add_(self.bias), feats, self.w_feat)
         for layer in self.rest:  # the MLP's other layers, activations in place
             h = F.silu(h, inplace=True) if isinstance(layer, torch.nn.SiLU) else layer(h)
@@ -154,10 +159,9 @@ def _refine(decoder, volume, coarse: torch.Tensor, band: float, chunk: int, rows
         for b in range(3):
             for c in range(3):
                 nodes[a : a + 2 * n : 2, b : b + 2 * n : 2, c : c + 2 * n : 2] |= active
-    flat = torch.nonzero(nodes.view(-1)).squeeze(1)  # ascending, as the node ids were before
-    ijk = torch.stack([flat // (rf * rf), (flat // rf) % rf, flat % rf], -1)
-    fine.view(-1)[flat] = _query_nodes(decoder, volume, ijk, _fine_axis(rf), chunk, rows)
-    return fine, len(flat)
+    ijk = torch.nonzero(nodes)  # in ascending node order, as the node ids were before
+    fine[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = _query_nodes(decoder, volume, ijk, _fine_axis(rf), chunk, rows)
+    return fine, len(ijk)
 def _reaches(res: int, target: int) -> bool:
     """Whether refining ``res`` by doubling (R -> 2R - 1) lands on ``target``."""
     while res < target:
