@@ -151,3 +151,28 @@ def test_closed_meshes_are_culled_and_look_the_same(qtbot, make_window):
         assert changed < 1e-3, changed
     assert (plain != plain[0, 0]).any(axis=-1).mean() > 0.02  # the shapes are on the picture
 
+
+def test_opening_text_mode_loads_the_text_encoder_on_the_worker(qtbot, make_window):
+    loads: list[str] = []
+
+    class Tower:
+        def load(self):
+            loads.append(threading.current_thread().name)
+
+    inner = fake_factory()
+
+    def factory(category):
+        ex = inner(category)
+        ex.vl = type("VL", (), {"text_tower": Tower()})()  # as the embedded backend carries its text tower
+        return ex
+
+    factory.made = inner.made
+    w = make_window(factory=factory)
+    start_demo(qtbot, w)
+    w.modes.set_mode("attribute", notify=True)
+    settle(qtbot, w)
+    assert loads == []  # nothing before text mode is opened
+    w.modes.set_mode("text", notify=True)
+    settle(qtbot, w)
+    assert len(loads) == 1 and loads[0] != threading.main_thread().name
+
