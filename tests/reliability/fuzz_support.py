@@ -16,6 +16,7 @@ from collections.abc import Callable
 from contextlib import contextmanager
 from typing import Any
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
 
@@ -108,3 +109,16 @@ def bounded(fn: Callable[[], Any], seconds: float, max_bytes: int, what: str) ->
         tracemalloc.stop()
     assert peak <= max_bytes, f"{what} allocated {peak / 2**20:.1f} MiB, more than the {max_bytes / 2**20:.0f} MiB cap"
     return result, error, peak
+
+
+def warm_explorer(cfg=None):
+    """The chair explorer with both encoders warmed up (first calls import and allocate what they
+    use), so time caps measure the call under test only."""
+    from core.explore import load_explorer
+
+    ex = load_explorer("chair") if cfg is None else load_explorer("chair", cfg=cfg)
+    img = np.full((64, 64), 255, np.uint8)
+    img[30:33, 5:60] = 0
+    ex.vl.encode_texts(["a chair"])
+    ex.vl.encode_images(img)
+    return ex

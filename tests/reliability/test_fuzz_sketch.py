@@ -12,13 +12,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from fuzz_support import bounded, fuzz, fuzz_case_summary, record  # noqa: F401 (fuzz_case_summary is a fixture)
+from fuzz_support import bounded, fuzz, fuzz_case_summary, record, warm_explorer  # noqa: F401 (fuzz_case_summary is a fixture)
 from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from core.errors import ExploreError, VLError
-from core.explore import BUNDLES_DIR, load_explorer
+from core.explore import BUNDLES_DIR
 from core.explore.explorer import ExploreConfig
 from core.vl.base import MAX_INK_FRACTION, MAX_SKETCH_PX, MIN_INK_PIXELS
 
@@ -31,16 +31,7 @@ pytestmark = pytest.mark.skipif(not (BUNDLES_DIR / "chair" / "manifest.json").ex
 
 @pytest.fixture(scope="module")
 def explorer():
-    ex = load_explorer("chair", cfg=ExploreConfig(co_opt_iterations=5))  # a real start, quickly
-    ex.vl.encode_texts(["a chair"])  # first calls import and warm up what the encoders use,
-    ex.vl.encode_images(_warm_sketch())  # outside the time caps
-    return ex
-
-
-def _warm_sketch() -> np.ndarray:
-    img = np.full((64, 64), 255, np.uint8)
-    img[30:33, 5:60] = 0
-    return img
+    return warm_explorer(ExploreConfig(co_opt_iterations=5))  # a real start, quickly
 
 
 @pytest.fixture(scope="module")
