@@ -50,8 +50,8 @@ from PySide6.QtWidgets import (
 from app import jobs
 from app.browser import BrowserConfig, ShapeBrowser, mesh_file_filter
 from app.candidates import CandidateStrip, StripConfig
-from app.confidence import ConfidenceLabel
 from app.canvas import CanvasConfig, SketchCanvas
+from app.confidence import ConfidenceLabel
 from app.errors import ErrorReporter, UserError
 from app.export import (
     MESH_EXPORT_FILTER,
