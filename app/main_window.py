@@ -641,7 +641,7 @@ class MainWindow(QMainWindow):
         self._started = started
         self._shown_ticket = ticket
         self.viewport.hold_render(True)
-        steps = [self._show_start_panels, self._show_start_input, self._show_start_input_outline, self._show_start_result, self._finish_start]
+        steps = [self._show_start_panels, self._show_start_input, self._show_start_result, self._finish_start]
         self._run_start_steps(started, self._generation, steps)
 
     def _run_start_steps(self, started: jobs.Started, generation: int, steps: list[Callable[[jobs.Started], None]]) -> None:
@@ -665,15 +665,10 @@ class MainWindow(QMainWindow):
 
     def _show_start_input(self, started: jobs.Started) -> None:
         start = started.start
-        # a procedural shape's mesh is marching cubes of its SDF (closed, wound outward); a file's may not be.
-        # Its outline follows in the next turn: the silhouette of a 30k-face input costs as much as its surface
-        self.viewport.show_mesh("input", start.input_mesh, label=INPUT_CAPTION, outline=False, closed=isinstance(started.obj, Shape))
+        # a procedural shape's mesh is marching cubes of its SDF (closed, wound outward); a file's may not be
+        self.viewport.show_mesh("input", start.input_mesh, label=INPUT_CAPTION, closed=isinstance(started.obj, Shape))
         # framed for both shapes now, so the view does not jump when the result joins it
         self.viewport.reset_camera(coming={"result": start.reconstruction})
-        self.viewport.render_now()
-
-    def _show_start_input_outline(self, _started: jobs.Started) -> None:
-        self.viewport.set_outline("input", True)
         self.viewport.render_now()
 
     def _show_start_result(self, started: jobs.Started) -> None:

@@ -93,7 +93,7 @@ class Viewport(QWidget):
         self._labels = {"input": "", "result": ""}
         self._shown_labels: tuple[str, str] | None = None
         self._reserved: set[str] = set()  # slots framed for a mesh that is about to be shown
-        self._outlined = {name: True for name in SLOTS}  # drawn with its outline (not previews)
+        self._outline_result = True  # whether the result is drawn with its outline (not for previews)
         self._warmed = False
         self._render_queued = False
         self._render_held = False
@@ -166,18 +166,10 @@ class Viewport(QWidget):
         self._reserved.discard(slot)
         if label is not None:
             self._labels[slot] = label
-        self._outlined[slot] = bool(outline)
+        if slot == "result":
+            self._outline_result = outline
         self._place()
         self.revision += 1
-        self.request_render()
-
-    def set_outline(self, slot: str, on: bool) -> None:
-        """Draw ``slot``'s outline or not (a new mesh's silhouette costs about as much as its
-        surface in software GL, so a staged display can draw them in separate turns)."""
-        if self._closed or self._outlined[slot] == bool(on):
-            return
-        self._outlined[slot] = bool(on)
-        self._place()
         self.request_render()
 
     def _make_actors(self, slot: str, s: _Slot) -> None:
@@ -239,6 +231,7 @@ class Viewport(QWidget):
         self.reset_camera()
 
     def _place(self) -> None:
+        outline_result = self._outline_result  # previews go without their outline (cheaper)
         on_stage = {name for name, s in self._slots.items() if s.visible} | self._reserved
         both = self._side_by_side and on_stage >= {"input", "result"}
         offsets = {"input": -self.config.gap / 2 if both else 0.0, "result": self.config.gap / 2 if both else 0.0}
@@ -247,7 +240,7 @@ class Viewport(QWidget):
                 continue
             shown = s.visible and (name == "result" or self._side_by_side or not self._slots["result"].visible)
             s.surface.SetVisibility(shown)
-            s.outline.SetVisibility(shown and self._outlined[name])  # previews go without (cheaper)
+            s.outline.SetVisibility(shown and (outline_result or name == "input"))
             for actor in (s.surface, s.outline):
                 actor.SetPosition(offsets[name], 0.0, 0.0)
         self._update_labels(both)
