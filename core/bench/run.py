@@ -67,6 +67,9 @@ class BenchConfig:
     quick: bool = False
     seed: int = 0
 
+    def explore_config(self) -> ExploreConfig:
+        return ExploreConfig() if self.co_opt_iterations is None else ExploreConfig(co_opt_iterations=self.co_opt_iterations)
+
     @classmethod
     def quick_run(cls, **kw) -> BenchConfig:
         """Under a minute on 2 cores: two categories, two cases each, smaller baseline and reference."""
@@ -189,10 +192,11 @@ def run_case(ex: Explorer, svm: ShapeSpaceSVM, case: Case, cfg: BenchConfig) -> 
                         j.scores["clip_s"] = 0.0 if emb is None else cosine(emb, targets[mode])
 
     # the model analysis: reconstruction from c, from c̃, and of the shape space alone
-    out["recon"] = {"shape_space_iou": _iou_with(run, st.shape_code),
-                    "mapper_iou": _iou_with(run, F(st.clip_code)), "coopt_iou": _iou_with(run, F(st.clip_code_opt))}
+    recon_iou = lambda z: run.judge.source_iou(run.grid(z))
+    out["recon"] = {"shape_space_iou": recon_iou(st.shape_code), "mapper_iou": recon_iou(F(st.clip_code)),
+                    "coopt_iou": recon_iou(F(st.clip_code_opt))}
     # the judge on reconstructions: D_S(E_S(S)) is not edited, D_S(E_S(toggle(S, A))) is
-    z_t = ex.space.encode_grids(_input_grid(ex, toggle(case.shape, a))[None])[0]
+    z_t = ex.space.encode_shape(toggle(case.shape, a))
     out["judge"] = {
         "reconstructed": [not run.judge.shows_edit(run.grid(st.shape_code)), bool(run.judge.shows_edit(run.grid(z_t)))],
         "perturbed": _judge_perturbed(run.judge, case, cfg.seed),
@@ -223,18 +227,6 @@ def _judge_perturbed(judge: CaseJudge, case: Case, seed: int) -> list[bool]:
             noise *= PERTURB_VOXELS / (JUDGE_RESOLUTION - 1) / max(float(noise.std()), 1e-12)
             right.append(bool(judge.shows_edit(base + noise.astype(np.float32))) == edited)
     return right
-
-
-def _input_grid(ex: Explorer, shape) -> np.ndarray:
-    from core.shapes import sdf_grid
-
-    return sdf_grid(shape, ex.space.config.input_resolution)
-
-
-def _iou_with(run: _CaseRun, z: np.ndarray) -> float:
-    g, s = run.grid(z) < 0, run.judge.source.inside
-    union = np.count_nonzero(g | s)
-    return float(np.count_nonzero(g & s) / union) if union else 1.0
 
 
 def _mean(xs) -> float:
@@ -365,8 +357,7 @@ def _run_category(cat: str, cfg: BenchConfig, case_list: list[Case], done=None) 
     """One category's cases on ``cfg.threads`` torch threads; ``done`` (a queue) hears of each case."""
     t_cat = time.perf_counter()
     with torch_threads(cfg.threads):
-        explore_cfg = ExploreConfig() if cfg.co_opt_iterations is None else ExploreConfig(co_opt_iterations=cfg.co_opt_iterations)
-        ex = load_explorer(cat, cfg=explore_cfg)
+        ex = load_explorer(cat, cfg=cfg.explore_config())
         svm = shape_space_svm(ex, cfg.svm_per_class, cfg.svm_limit, workers=1 if done is not None else 2)
         reference = fd_reference(ex, cfg.fd_reference, cfg.seed)
         rows = []
@@ -420,8 +411,7 @@ def run_bench(cfg: BenchConfig = BenchConfig(), progress: bool = True, log=print
     speed_ms = {}
     if cfg.speed_repeats:
         log(f"speed: {cfg.speed_repeats} shapes of {cfg.speed_category}")
-        explore_cfg = ExploreConfig() if cfg.co_opt_iterations is None else ExploreConfig(co_opt_iterations=cfg.co_opt_iterations)
-        speed_ms = speed(load_explorer(cfg.speed_category, cfg=explore_cfg), cfg.speed_repeats)
+        speed_ms = speed(load_explorer(cfg.speed_category, cfg=cfg.explore_config()), cfg.speed_repeats)
     bench = {
         "version": VERSION, "quick": cfg.quick, "config": dataclasses.asdict(cfg), "categories": categories,
         "targets": targets_met(categories), "speed_ms": speed_ms, "speed_category": cfg.speed_category,

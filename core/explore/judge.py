@@ -93,6 +93,10 @@ class CaseJudge:
         """Volumetric IoU of the result with the ground-truth edit toggle(S, A) at 64³."""
         return _iou(self._inside(result), self.target.inside)
 
+    def source_iou(self, result: np.ndarray) -> float:
+        """Volumetric IoU of the result with the source S at 64³ (a reconstruction's fidelity)."""
+        return _iou(self._inside(result), self.source.inside)
+
     def preservation(self, result: np.ndarray) -> float:
         """Fraction of the other attributes the result keeps as toggle(S, A) has them."""
         r = self._inside(result)
