@@ -12,6 +12,7 @@ passes ``core.explore.load_explorer``, tests pass a stand-in.
 
 from __future__ import annotations
 
+import gc
 import os
 import sys
 import threading
@@ -465,6 +466,7 @@ class MainWindow(QMainWindow):
     def _on_demos(self, demos: jobs.Demos, _ticket: int) -> None:
         if demos.category != self.browser.category():
             return
+        freeze_long_lived()  # the engine is loaded by now
         self.browser.set_shapes(demos.shapes, demos.thumbnails)
         self._demo_serial += 1
         self.settings.last_category = demos.category
@@ -678,6 +680,7 @@ class MainWindow(QMainWindow):
         self.viewport.render_now()
 
     def _finish_start(self, started: jobs.Started) -> None:
+        freeze_long_lived()
         self.viewport.hold_render(False)
         self._start_over()
         self._set_explore_enabled(True)
@@ -1176,7 +1179,21 @@ class MainWindow(QMainWindow):
                 if box is not None:
                     box.close()
             self.viewport.close()
+            gc.unfreeze()  # what the session froze is the collector's again
         super().closeEvent(event)
+
+
+def freeze_long_lived() -> None:
+    """Move every object alive now out of the garbage collector's reach (``gc.freeze``).
+
+    What is alive once the engine is loaded or a start is shown (torch, the engines'
+    weights, the window, the start) lives as long as the session. Python's full collections
+    scanned all of it, 100-180 ms pauses on whichever thread triggered them, in the middle
+    of a slider drag. Frozen, it is still freed by reference counting, and a full
+    collection scans only what was made since (a bare engine: 54 ms -> 0.001 ms). Instant;
+    the window's close gives it all back to the collector (``gc.unfreeze``).
+    """
+    gc.freeze()
 
 
 def _categories() -> tuple[str, ...]:

@@ -136,3 +136,24 @@ def test_a_missing_model_bundle_is_explained_in_plain_words(qtbot, make_window):
     assert "Traceback" not in box.text() and "Traceback" in box.detailedText()
     assert "not available" in w.browser.status.text()
     box.close()
+
+
+@needs_display
+def test_the_long_lived_session_is_out_of_the_collectors_reach(qtbot, make_window):
+    # a full garbage collection scanned the whole heap (torch, weights, the window): 100-180 ms
+    # pauses mid-drag; once a start is shown that state is frozen, and closing gives it back
+    import gc
+
+    gc.unfreeze()
+    w = make_window()
+    wait_demos(qtbot, w)
+    start_demo(qtbot, w, 0)
+    frozen = gc.get_freeze_count()
+    assert frozen > 1000, f"only {frozen} objects frozen after a start"
+    t = time.perf_counter()
+    gc.collect()
+    collect_ms = (time.perf_counter() - t) * 1000.0
+    unfrozen = len(gc.get_objects())  # what a full collection still scans
+    assert unfrozen < frozen / 4, f"{unfrozen} objects left to scan beside {frozen} frozen ({collect_ms:.0f} ms)"
+    w.close()
+    assert gc.get_freeze_count() == 0
