@@ -48,6 +48,18 @@ def test_start_co_optimizes_towards_the_shape_code(chair, started):
     assert started.description.startswith("a chair")
 
 
+def test_co_optimization_stops_once_the_loss_stalls(chair, started):
+    curve, cfg = started.loss_curve, chair.cfg
+    n, w, keep = len(curve), cfg.co_opt_window, 1.0 - cfg.co_opt_min_gain
+    assert w < n < cfg.co_opt_iterations and started.iterations == n
+    # it stopped because the loss fell by less than the gain over the last window ...
+    assert min(curve) > keep * min(curve[: n - w])
+    # ... and not before: up to then every window brought at least that much
+    assert all(min(curve[: it + 1]) <= keep * min(curve[: it - w + 1]) for it in range(w, n - 1))
+    # the fit stopping there keeps the paper's bar (IoU of D_S(F(c̃)) ≥ 0.95 × that of D_S(z̄))
+    assert started.fit["reconstruction_iou"] >= 0.95 * started.fit["encoder_iou"]
+
+
 def test_start_reports_progress_and_can_be_cancelled(chair):
     import threading
 

@@ -104,7 +104,7 @@ def test_one_file_per_category_starts_and_explores_in_every_mode(realshapes, exp
         pytest.skip(f"the {category} bundle is not built")
     ex = explorers(category)
     start = ex.start(load_mesh(realshapes / rel, up="auto"))
-    assert start.iterations >= ex.cfg.co_opt_patience and start.loss_curve[-1] < start.loss_curve[0]
+    assert start.iterations > ex.cfg.co_opt_window and start.loss_curve[-1] < start.loss_curve[0]
     assert len(start.reconstruction.faces) > 100
     conf = start.confidence
     assert 0.0 <= conf.value <= 1.0 and conf.level in ("high", "medium", "low") and conf.message
