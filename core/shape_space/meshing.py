@@ -35,7 +35,12 @@ class MeshingConfig:
     first: int = 17  # evaluated everywhere, then refined to ``coarse`` like every later level
     preview: int = 65  # 64 cells per axis: "64³" near the surface
     final: int = 129  # 128 cells per axis
-    band: float = 1.0  # refine cells whose corners come within this many cell diagonals
+    # refine cells whose corners come within this many cell diagonals of the surface. A
+    # surface that crosses a cell passes within half a diagonal of one of its corners (for a
+    # distance field), so 0.5 finds every such cell; the inside/outside of 288 decoded codes
+    # (4 categories, attributes at α -1.4..1.4) equals a dense decode's at 0.5 as at 1.0, and
+    # a preview evaluates 39% fewer points (chair 32.1 -> 26.8 ms).
+    band: float = 0.5
     chunk: int = 8192  # decoder points per call
 
 

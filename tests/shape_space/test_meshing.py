@@ -164,3 +164,24 @@ def test_extracted_meshes_carry_outward_gradient_normals():
     empty = meshing.grid_mesh_with_normals(np.ones((5, 5, 5), np.float32))
     assert len(empty.faces) == 0
 
+
+
+@pytest.mark.parametrize("category", ["chair", "table", "airplane", "car"])
+def test_the_preview_is_inside_where_a_dense_decode_is(category):
+    # refinement skips cells whose corners are all over half a diagonal from the surface:
+    # no voxel of a shipped decoder's shapes (thin legs and spars included) may change side
+    from core.shape_space.space import load_shape_space
+    from core.shapes import generate
+
+    if not (SHAPE_SPACE_DIR / category / "manifest.json").is_file():
+        pytest.skip(f"the {category} shape space is not built")
+    space = load_shape_space(category)
+    decoder = space.net.decoder
+    for seed in (5, 23):
+        z = torch.as_tensor(space.encode_shape(generate(category, seed))).reshape(1, -1)
+        grid, stats = decode_grid(decoder, z, 65, space.meshing)
+        with torch.inference_mode():
+            volume = decoder.volume(z)
+            dense = meshing._full(decoder, volume, 65, 8192, meshing.volume_rows(volume)).numpy()
+        assert stats["evaluated"] < 0.5 * 65**3
+        assert np.array_equal(grid < 0, dense < 0), f"{int(((grid < 0) != (dense < 0)).sum())} voxels changed side"
