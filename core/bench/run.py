@@ -7,8 +7,9 @@ it); the ground truth is toggle(S, A). From one start (co-optimization) per case
   baseline, a linear SVM in the shape space traced from z̄ (:mod:`core.bench.baselines`);
 - text: ours, c̃ + α·(E_T(T') − E_T(T)), against F(E_T(T')) (the CLIP-Forge-like route, no
   exploration) and against ours from c instead of c̃ (no co-optimization);
-- sketch: ours with the paper's automatic α, against F(E_I(I')) (reconstruction from the
-  edited sketch alone) and against ours without co-optimization.
+- sketch: ours with the automatic α (the candidate whose rendered drawing is nearest I'),
+  against ours with the paper's pick (nearest in E_I), F(E_I(I')) (reconstruction from the
+  edited sketch alone) and ours without co-optimization.
 
 Every method is judged at its default α and at its best α among ``alphas`` candidates
 along the trajectory (the candidate a user would pick: best success × preservation, in
@@ -45,7 +46,7 @@ MODES = ("attribute", "text", "sketch")
 METHODS = {
     "attribute": ("ours", "svm_shape_space"),
     "text": ("ours", "mapper_direct", "no_coopt"),
-    "sketch": ("ours", "edited_sketch_recon", "no_coopt"),
+    "sketch": ("ours", "ours_vl_pick", "edited_sketch_recon", "no_coopt"),
 }
 TARGETS = {"attribute": {"success": 0.85, "preservation": 0.85, "gt_iou": 0.75}, "text": {"success": 0.75}, "sketch": {"gt_iou": 0.80}}
 
@@ -175,6 +176,8 @@ def run_case(ex: Explorer, svm: ShapeSpaceSVM, case: Case, cfg: BenchConfig) -> 
     auto_raw = ex.auto_alpha(st_raw, d, edited, n=cfg.auto_n)
     results["sketch"] = {
         "ours": run.trajectory("sketch", lambda al: F(st.clip_code_opt + al * d.vector), auto.alpha, grid_s),
+        "ours_vl_pick": run.trajectory("sketch", lambda al: F(st.clip_code_opt + al * d.vector),
+                                       auto.candidates[int(np.argmax(auto.similarities))].alpha, grid_s),
         "edited_sketch_recon": run.single(F(target_sketch)),
         "no_coopt": run.trajectory("sketch", lambda al: F(st.clip_code + al * d.vector), auto_raw.alpha, grid_s),
     }

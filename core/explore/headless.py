@@ -120,8 +120,9 @@ def run_explore(category: str, shape: str, out: Path, *, attribute: list[str] | 
     t1 = time.perf_counter()
     if auto_alpha:
         auto = ex.auto_alpha(start, direction, edited, n=candidates or 16)
-        summary["auto_alpha"] = {"alpha": auto.alpha, "index": auto.index,
-                                 "candidates": [{"alpha": c.alpha, "similarity": s} for c, s in zip(auto.candidates, auto.similarities)]}
+        summary["auto_alpha"] = {"alpha": auto.alpha, "index": auto.index, "measure": auto.measure,
+                                 "candidates": [{"alpha": c.alpha, "similarity": s, "drawing_distance_px": dd if np.isfinite(dd) else None}
+                                                for c, s, dd in zip(auto.candidates, auto.similarities, auto.distances)]}
         alpha = auto.alpha
     elif candidates:
         cands = ex.candidates(start, direction, candidates, resolution)

@@ -10,7 +10,7 @@ style (:mod:`core.sketch.style`) that the app's canvas pen also uses.
 
 from core.sketch.augment import HandDrawn, hand_drawn
 from core.sketch.errors import EmptySketchWarning, SketchWarning
-from core.sketch.measure import ink_fraction, stroke_width
+from core.sketch.measure import drawing_distance, ink_fraction, stroke_width
 from core.sketch.raster import Raster, ShadingNormals, corner_normals, crease_normals, rasterize
 from core.sketch.render import as_mesh, render_shaded, render_sketch, render_sketches
 from core.sketch.style import DEFAULT_STYLE, ShadedStyle, SketchStyle, pen_width_px
@@ -32,6 +32,7 @@ __all__ = [
     "augmentation_views",
     "canonical_view",
     "corner_normals",
+    "drawing_distance",
     "crease_normals",
     "hand_drawn",
     "ink_fraction",

@@ -46,3 +46,20 @@ def stroke_width(sketch: np.ndarray, style: SketchStyle = DEFAULT_STYLE) -> floa
     skeleton = cv2.ximgproc.thinning(ink.astype(np.uint8) * 255) > 0
     length = centre_line_length(skeleton)
     return float(ink.sum()) / max(length, 1.0)
+
+
+def drawing_distance(a: np.ndarray, b: np.ndarray, style: SketchStyle = DEFAULT_STYLE) -> float:
+    """How far two drawings of one view are apart: the symmetric mean chamfer distance in
+    pixels (each ink pixel of one to the nearest ink pixel of the other, averaged both ways).
+
+    0 for the same strokes; a stroke one drawing has and the other lacks adds its distance to
+    the nearest stroke there. ``inf`` when either drawing is blank.
+    """
+    ink_a, ink_b = ink_mask(a, style), ink_mask(b, style)
+    if ink_a.shape != ink_b.shape:
+        raise ValueError(f"the drawings differ in size: {ink_a.shape} and {ink_b.shape}")
+    if not ink_a.any() or not ink_b.any():
+        return float("inf")
+    to_a = cv2.distanceTransform((~ink_a).astype(np.uint8), cv2.DIST_L2, 3)
+    to_b = cv2.distanceTransform((~ink_b).astype(np.uint8), cv2.DIST_L2, 3)
+    return float(to_b[ink_a].mean() + to_a[ink_b].mean()) / 2.0

@@ -100,7 +100,25 @@ def test_sketch_mode_and_auto_alpha(chair, started):
     d = chair.sketch_direction(started, edited)
     auto = chair.auto_alpha(started, d, edited, n=6)
     assert len(auto.candidates) == 6 and auto.alpha == auto.candidates[auto.index].alpha
-    assert auto.similarities[auto.index] == max(auto.similarities)
+    # by default the candidate whose drawing is nearest the edit's; the paper's E_I pick on request
+    assert auto.measure == "drawing" and auto.distances[auto.index] == min(auto.distances)
+    paper = chair.auto_alpha(started, d, edited, n=6, measure="vl")
+    assert paper.measure == "vl" and paper.similarities[paper.index] == max(paper.similarities)
+    assert paper.similarities == auto.similarities and paper.distances == auto.distances
+    with pytest.raises(ExploreError, match="drawing or vl"):
+        chair.auto_alpha(started, d, edited, n=2, measure="pixels")
+
+
+def test_drawing_distance_is_zero_for_the_same_strokes_and_grows_with_a_missing_part(started):
+    from core.sketch import drawing_distance
+
+    sketch = started.sketch
+    edited = render_sketch(toggle(started.source, "armrests"))
+    assert drawing_distance(sketch, sketch) == 0.0
+    shifted = np.roll(sketch, 3, axis=1)
+    assert 0.0 < drawing_distance(sketch, shifted) <= 3.0
+    assert drawing_distance(sketch, edited) > drawing_distance(sketch, shifted) / 3
+    assert drawing_distance(sketch, np.full_like(sketch, 255)) == float("inf")
 
 
 def test_candidates_span_the_trajectory(chair, started):
