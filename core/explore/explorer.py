@@ -65,6 +65,12 @@ class ExploreConfig:
     # vl 0.497/0.530/0.498/0.827 (chair/table/airplane/car); E_I rates sketches that overshoot
     # the edit as close.
     auto_alpha_measure: str = "drawing"
+    # a text direction keeps to the span of the training sketch codes' top text_axes principal
+    # axes (0: all of it). E_T(T') - E_T(T) also moves along axes sketch codes never vary on,
+    # which F never saw. On 20 validation cases per category at α = 1, success 0.70/0.45/0.70/
+    # 0.80 -> 0.70/0.60/0.75/0.80, IoU with the true edit 0.435/0.322/0.485/0.764 -> 0.467/0.320/
+    # 0.525/0.818 (chair/table/airplane/car; 16, 32 or 64 axes gained less).
+    text_axes: int = 8
     confidence: ConfidenceConfig = field(default_factory=ConfidenceConfig)
 
 
@@ -137,6 +143,9 @@ class Explorer:
         self._gaps = d["gaps"].float().numpy()
         self.text_scale = float(np.median(self._gaps))
         self._train_codes = tensors["codes"]["train_sample"].float().numpy()
+        # the training sketch codes' principal axes, largest variance first (text directions keep to the top ones)
+        centred = self._train_codes.astype(np.float64) - self._train_codes.mean(0)
+        self._code_axes = np.linalg.svd(centred, full_matrices=False)[2].astype(np.float32)
         self._input_gradient = InputGradient(self.mapper)
         self._lock = threading.RLock()
         self._cache: OrderedDict = OrderedDict()
@@ -397,7 +406,8 @@ class Explorer:
         return Direction(vec, "attribute", label)
 
     def text_direction(self, target: str, source: str | None = None, start: StartResult | None = None) -> Direction:
-        """E_T(T') − E_T(T), rescaled to the bundle's median class gap; T defaults to the start's description."""
+        """E_T(T') − E_T(T) within the sketch codes' top ``text_axes`` principal axes, rescaled to the
+        bundle's median class gap; T defaults to the start's description."""
         if source is None:
             start = start or self._last_start
             source = start.description if start is not None else category_prompt(self.category)
@@ -413,9 +423,14 @@ class Explorer:
         except VLError as exc:
             raise ExploreError(str(exc)) from None
         diff = codes[1] - codes[0]
+        if float(np.linalg.norm(diff)) < 1e-6:
+            raise ExploreError("the two descriptions mean the same to the model: make the target say what should change")
+        if self.cfg.text_axes > 0:
+            axes = self._code_axes[: self.cfg.text_axes]
+            diff = axes.T @ (axes @ diff)
         n = float(np.linalg.norm(diff))
         if n < 1e-6:
-            raise ExploreError("the two descriptions mean the same to the model: make the target say what should change")
+            raise ExploreError("the two descriptions differ in nothing a sketch of the shape shows: say which part should change")
         return Direction((diff / n * self.text_scale).astype(np.float32), "text", f"“{t_src}” → “{t_dst}”")
 
     def sketch_direction(self, start: StartResult, edited_sketch: np.ndarray) -> Direction:

@@ -95,6 +95,23 @@ def test_text_mode(chair, started):
     assert len(chair.mesh_at(started, d, 1.0).faces) > 100
 
 
+def test_a_text_direction_keeps_to_the_sketch_codes_main_axes():
+    import dataclasses
+
+    from core.explore.explorer import ExploreConfig
+
+    ex = load_explorer("chair", cfg=ExploreConfig(text_axes=8))
+    plain = load_explorer("chair", cfg=dataclasses.replace(ExploreConfig(), text_axes=0))
+    d = ex.text_direction("a chair with armrests", "a chair without armrests").vector
+    raw = plain.text_direction("a chair with armrests", "a chair without armrests").vector
+    codes = ex._train_codes - ex._train_codes.mean(0)
+    top = np.linalg.svd(codes, full_matrices=False)[2][:8]
+    assert np.linalg.norm(top @ d) == pytest.approx(np.linalg.norm(d), rel=1e-4)  # all of it in those axes
+    assert np.linalg.norm(top @ raw) < 0.95 * np.linalg.norm(raw)  # which the plain difference is not (88% of it)
+    assert np.linalg.norm(d) == pytest.approx(np.linalg.norm(raw), rel=1e-4)  # the same length
+    assert float(d @ raw) > 0.3 * float(raw @ raw)  # and it still points the same way
+
+
 def test_sketch_mode_and_auto_alpha(chair, started):
     edited = render_sketch(toggle(started.source, "armrests"))
     d = chair.sketch_direction(started, edited)
