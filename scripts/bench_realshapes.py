@@ -188,6 +188,11 @@ def summarise(result: dict) -> dict:
 
 
 def write_markdown(result: dict, summary: dict, path: Path) -> None:
+    ok = [r for r in result["files"] if "iou_co_optimized" in r]
+    its = sorted(int(r["iterations"]) for r in ok) or [0]
+    falls = sorted(r["loss_first"] / max(r["loss_last"], 1e-12) for r in ok) or [0.0]
+    gap = float(np.mean([r["iou_encoder"] - r["iou_co_optimized"] for r in ok])) if ok else 0.0
+
     def conf(r):
         c = r.get("confidence")
         return f"{c['level']} {c['value']:.2f}" if c else "–"
@@ -243,9 +248,10 @@ def write_markdown(result: dict, summary: dict, path: Path) -> None:
               "- **SDF sign and thin parts.** Vertices are merged before the per-part winding fix (OBJ texture seams cut",
               "  parts into open patches); parts the grid holds poorly (IKEA seat panels and rods thinner than a voxel)",
               "  are thickened to 1.2 voxels so that they do not vanish from the grid; procedural meshes keep their exact SDF.",
-              "- **Co-optimization** runs its 2,000 steps on every file (it never stalls for 200 steps); the loss falls",
-              "  5-80 times (median 18). It reaches the encoder's own IoU (co-opt. ≈ encoder), so a low IoU is the shape space's limit:",
-              "  these IKEA chairs and desks are thinner and otherwise proportioned than the procedural world's.",
+              (f"- **Co-optimization** stops once its loss stalls after {its[0]}-{its[-1]} steps (median {its[len(its) // 2]}); the loss falls "
+               f"{falls[0]:.0f}-{falls[-1]:.0f} times (median {falls[len(falls) // 2]:.0f}). It comes within {gap:.3f} of the encoder's own"),
+              "  IoU on average (co-opt. ≈ encoder), so a low IoU is the shape space's limit: these IKEA chairs and desks",
+              "  are thinner and otherwise proportioned than the procedural world's.",
               "- **Confidence** (core/explore/confidence.py): geometric mean of a fit score (IoU at 64³ against the bundle's",
               "  held-out mean) and a distance score (the sketch code against the training codes' nearest-neighbour",
               "  distances); high ≥ 0.7, low < 0.4."]
