@@ -1,5 +1,6 @@
 """Shared pieces of the bad-input tests: fixed hypothesis settings, a time and memory cap
-for one call, and the case counter the session summary prints.
+for one call, the check that a failed call ended in the project's own error, and the case
+counter the session summary prints.
 
 Every property test here runs derandomized (the same cases on every machine and every run)
 with no example database, so CI is deterministic; ``max_examples`` is chosen per target
@@ -109,6 +110,24 @@ def bounded(fn: Callable[[], Any], seconds: float, max_bytes: int, what: str) ->
         tracemalloc.stop()
     assert peak <= max_bytes, f"{what} allocated {peak / 2**20:.1f} MiB, more than the {max_bytes / 2**20:.0f} MiB cap"
     return result, error, peak
+
+
+def check_refused(fn: Callable[[], Any], seconds: float, max_bytes: int, what: str, errors: type | tuple[type, ...],
+                  target: str, check: Callable[[Exception], Any] | None = None) -> tuple[Any, Exception | None]:
+    """One bounded call (see :func:`bounded`) of the code under test on bad input.
+
+    When it raised, the exception must be one of ``errors`` (the project's own), pass
+    ``check`` (the caller's further assertions on it: its message, whether this input
+    should have been refused) and is then counted as ``target`` refused. Returns (result,
+    exception or None); an accepted result is the caller's to check and record.
+    """
+    result, error, _ = bounded(fn, seconds, max_bytes, what)
+    if error is not None:
+        assert isinstance(error, errors), f"{what}: {type(error).__name__}: {error}"
+        if check is not None:
+            check(error)
+        record(target, "refused")
+    return result, error
 
 
 def warm_explorer(cfg=None):

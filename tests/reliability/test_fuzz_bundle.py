@@ -19,7 +19,7 @@ import shutil
 from pathlib import Path
 
 import pytest
-from fuzz_support import bounded, fuzz, fuzz_case_summary, record  # noqa: F401 (fuzz_case_summary is a fixture)
+from fuzz_support import bounded, check_refused, fuzz, fuzz_case_summary, record  # noqa: F401 (fuzz_case_summary is a fixture)
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -90,13 +90,14 @@ ERROR = {"explorer": BundleError, "vl": VLError, "shape_space": BundleError}
 
 
 def _refused(name: str, folder: Path, vl, *words: str) -> str:
-    _, error, _ = bounded(lambda: _load(name, folder, vl), TIME_CAP_S, MEMORY_CAP, f"loading the {name} bundle")
-    assert isinstance(error, ERROR[name]), f"{name}: {error!r}"
-    text = str(error)
-    for w in words:
-        assert w.lower() in text.lower(), f"{w!r} not in the message: {text}"
-    record(f"bundle: tampered by hand ({name})", "refused")
-    return text
+    def names_the_fault(error):
+        for w in words:
+            assert w.lower() in str(error).lower(), f"{w!r} not in the message: {error}"
+
+    _, error = check_refused(lambda: _load(name, folder, vl), TIME_CAP_S, MEMORY_CAP, f"loading the {name} bundle", ERROR[name],
+                             f"bundle: tampered by hand ({name})", names_the_fault)
+    assert error is not None, f"{name}: loaded"
+    return str(error)
 
 
 def _manifest(folder: Path) -> dict:
@@ -279,17 +280,18 @@ def _manifest_fuzz(copies, vl, monkeypatch, name, manifest):
     monkeypatch.setattr(embedded, "TextTower", _NoTextTower)
     folder = copies[name]
     original = (folder / MANIFEST).read_bytes()
+    target = f"bundle: manifest edited ({name})"
+
+    def plain_message(error):
+        assert str(error) and "Traceback" not in str(error)
+
     try:
         _write_manifest(folder, manifest)
-        result, error, _ = bounded(lambda: _load(name, folder, vl), TIME_CAP_S, MEMORY_CAP, f"loading the {name} bundle")
+        result, error = check_refused(lambda: _load(name, folder, vl), TIME_CAP_S, MEMORY_CAP, f"loading the {name} bundle",
+                                      ERROR[name], target, plain_message)
     finally:
         (folder / MANIFEST).write_bytes(original)
-    target = f"bundle: manifest edited ({name})"
-    if error is not None:
-        assert isinstance(error, ERROR[name]), f"{type(error).__name__}: {error}"
-        assert str(error) and "Traceback" not in str(error)
-        record(target, "refused")
-    else:
+    if error is None:
         record(target, "accepted")
     return result, error
 

@@ -15,7 +15,7 @@ import struct
 import numpy as np
 import pytest
 import trimesh
-from fuzz_support import bounded, fuzz, fuzz_case_summary, record  # noqa: F401 (fuzz_case_summary is a fixture)
+from fuzz_support import bounded, check_refused, fuzz, fuzz_case_summary, record  # noqa: F401 (fuzz_case_summary is a fixture)
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -31,12 +31,14 @@ N = 40  # examples per strategy
 def _check(tmp_path, name: str, data: bytes, target: str) -> None:
     path = tmp_path / name
     path.write_bytes(data)
-    mesh, error, _ = bounded(lambda: load_mesh(path), TIME_CAP_S, MEMORY_CAP, f"load_mesh({name})")
-    if error is not None:
-        assert isinstance(error, MeshLoadError), f"{name}: {type(error).__name__}: {error}"
+
+    def plain_message(error):
         assert path.name in str(error) or "mesh" in str(error), f"the message does not name the file: {error}"
         assert "Traceback" not in str(error)
-        record(target, "refused")
+
+    mesh, error = check_refused(lambda: load_mesh(path), TIME_CAP_S, MEMORY_CAP, f"load_mesh({name})", MeshLoadError, target,
+                                plain_message)
+    if error is not None:
         return
     # what survived must be a usable mesh: finite, in range, fitted into the unit cube
     assert len(mesh.faces) > 0
@@ -202,13 +204,17 @@ OBJ_CORNER_CASES = {
 }
 
 
+def _load_obj_case(tmp_path, text: str, case: str):
+    """A hand-written OBJ file loaded under the caps; a refusal must be a MeshLoadError."""
+    path = tmp_path / "case.obj"
+    path.write_text(text)
+    return check_refused(lambda: load_mesh(path), TIME_CAP_S, MEMORY_CAP, case, MeshLoadError, "mesh: OBJ corner cases")
+
+
 @pytest.mark.parametrize("case", list(OBJ_CORNER_CASES))
 def test_obj_corner_cases(tmp_path, case):
-    path = tmp_path / "case.obj"
-    path.write_text(OBJ_CORNER_CASES[case])
-    _, error, _ = bounded(lambda: load_mesh(path), TIME_CAP_S, MEMORY_CAP, case)
-    assert isinstance(error, MeshLoadError), f"{case}: {error!r}"
-    record("mesh: OBJ corner cases", "refused")
+    _, error = _load_obj_case(tmp_path, OBJ_CORNER_CASES[case], case)
+    assert error is not None, f"{case}: loaded"
 
 
 # ---- well-formed files of hypothesis-made meshes: any coordinates, any indices -----------
@@ -350,9 +356,7 @@ OBJ_GOOD_CORNER_CASES = {
 
 @pytest.mark.parametrize("case", list(OBJ_GOOD_CORNER_CASES))
 def test_obj_corner_cases_that_are_still_meshes(tmp_path, case):
-    path = tmp_path / "case.obj"
-    path.write_text(OBJ_GOOD_CORNER_CASES[case])
-    mesh, error, _ = bounded(lambda: load_mesh(path), TIME_CAP_S, MEMORY_CAP, case)
+    mesh, error = _load_obj_case(tmp_path, OBJ_GOOD_CORNER_CASES[case], case)
     assert error is None, f"{case}: {error!r}"
     assert np.isfinite(mesh.vertices).all() and np.isclose((mesh.bounds[1] - mesh.bounds[0]).max(), FIT_EXTENT)
     record("mesh: OBJ corner cases", "loaded")
@@ -379,10 +383,13 @@ def test_huge_declared_counts_fail_fast_without_allocating(tmp_path, name):
     most a few MiB allocated (not the declared gigabytes)."""
     path = tmp_path / name
     path.write_bytes(HUGE_HEADERS[name])
-    _, error, _ = bounded(lambda: load_mesh(path), 1.0, 8 * 2**20, name)
-    assert isinstance(error, MeshLoadError), f"{name}: {error!r}"
-    assert name in str(error)
-    record("mesh: huge declared counts", "refused")
+
+    def names_the_file(error):
+        assert name in str(error)
+
+    _, error = check_refused(lambda: load_mesh(path), 1.0, 8 * 2**20, name, MeshLoadError, "mesh: huge declared counts",
+                             names_the_file)
+    assert error is not None, f"{name}: loaded"
 
 
 # ---- damaged copies of valid files, random bytes ----------------------------------------

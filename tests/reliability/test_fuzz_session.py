@@ -19,7 +19,7 @@ import zlib
 import cv2
 import numpy as np
 import pytest
-from fuzz_support import bounded, fuzz, fuzz_case_summary, record  # noqa: F401 (fuzz_case_summary is a fixture)
+from fuzz_support import check_refused, fuzz, fuzz_case_summary, record  # noqa: F401 (fuzz_case_summary is a fixture)
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -45,12 +45,14 @@ VALID_MESH = {**VALID, "source": {"kind": "mesh", "path": "/somewhere/chair.obj"
 def _load(tmp_path, data: bytes, target: str) -> SessionState | None:
     path = tmp_path / "fuzz.clipx"
     path.write_bytes(data)
-    state, error, _ = bounded(lambda: load_session(path), TIME_CAP_S, MEMORY_CAP, "load_session")
-    if error is not None:
-        assert isinstance(error, SessionError), f"{type(error).__name__}: {error}"
+
+    def plain_message(error):
         text = str(error)
         assert "fuzz.clipx" in text and len(text) < 400 and "Traceback" not in text, text
-        record(target, "refused")
+
+    state, error = check_refused(lambda: load_session(path), TIME_CAP_S, MEMORY_CAP, "load_session", SessionError, target,
+                                 plain_message)
+    if error is not None:
         return None
     _check_state(state, tmp_path)
     record(target, "accepted")
@@ -233,12 +235,16 @@ def test_extreme_documents(tmp_path, case):
     memory = MEMORY_CAP if "MB" not in case else 200 * 2**20  # the 20 MB prompt itself is read
     path = tmp_path / "fuzz.clipx"
     path.write_bytes(EXTREMES[case])
-    state, error, _ = bounded(lambda: load_session(path), TIME_CAP_S, memory, case)
+
+    def names_the_file(error):
+        assert case != "lone surrogate escape", f"{case}: {error!r}"
+        assert "fuzz.clipx" in str(error)
+
+    state, error = check_refused(lambda: load_session(path), TIME_CAP_S, memory, case, SessionError,
+                                 "session: extreme documents", names_the_file)
     if case == "lone surrogate escape":  # valid JSON; the text is kept and saves back
         assert error is None
         _check_state(state, tmp_path)
         record("session: extreme documents", "accepted")
         return
-    assert isinstance(error, SessionError), f"{case}: {error!r}"
-    assert "fuzz.clipx" in str(error)
-    record("session: extreme documents", "refused")
+    assert error is not None, f"{case}: accepted"

@@ -12,7 +12,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from fuzz_support import bounded, fuzz, fuzz_case_summary, record, warm_explorer  # noqa: F401 (fuzz_case_summary is a fixture)
+from fuzz_support import (  # noqa: F401 (fuzz_case_summary is a fixture)
+    bounded,
+    check_refused,
+    fuzz,
+    fuzz_case_summary,
+    record,
+    warm_explorer,
+)
 from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
@@ -67,11 +74,12 @@ def _valid(img) -> bool:
 
 
 def _encode(explorer, img, target: str):
-    codes, error, _ = bounded(lambda: explorer.vl.encode_images(img), TIME_CAP_S, MEMORY_CAP, "encode_images")
-    if error is not None:
-        assert isinstance(error, VLError), f"{type(error).__name__}: {error}"
+    def plain_message(error):
         assert str(error) and len(str(error)) < 300 and "Traceback" not in str(error), str(error)
-        record(target, "refused")
+
+    codes, error = check_refused(lambda: explorer.vl.encode_images(img), TIME_CAP_S, MEMORY_CAP, "encode_images", VLError, target,
+                                 plain_message)
+    if error is not None:
         return None
     assert codes.dtype == np.float32 and codes.shape[1] == explorer.vl.dim
     np.testing.assert_allclose(np.linalg.norm(codes, axis=1), 1, atol=1e-4)
