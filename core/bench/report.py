@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -36,56 +38,62 @@ def _plt():
     return plt
 
 
-def bar_charts(bench: dict, out: Path) -> list[str]:
+@contextmanager
+def _figure(path: Path, *grid: int, figsize: tuple[float, float]) -> Iterator[tuple]:
+    """A figure of ``plt.subplots(*grid)`` at 110 dpi, as (figure, axes); when the block
+    ends it is laid out tightly and saved to ``path``, and closed either way."""
     plt = _plt()
+    fig, axes = plt.subplots(*grid, figsize=figsize, dpi=110)
+    try:
+        yield fig, axes
+        fig.tight_layout()
+        fig.savefig(path)
+    finally:
+        plt.close(fig)
+
+
+def bar_charts(bench: dict, out: Path) -> list[str]:
     names = []
     cats = list(bench["categories"])
     for mode in MODES:
         key = KEY[mode]
         methods = METHODS[mode]
-        fig, ax = plt.subplots(figsize=(3.2 + 1.6 * len(cats), 3.2), dpi=110)
-        width = 0.8 / len(methods)
-        for i, m in enumerate(methods):
-            x = np.arange(len(cats)) + (i - (len(methods) - 1) / 2) * width
-            default = [bench["categories"][c][mode][m][key] for c in cats]
-            best = [bench["categories"][c][mode][m]["best_alpha"][key] for c in cats]
-            ax.bar(x, best, width * 0.92, color=f"C{i}", alpha=0.3)
-            ax.bar(x, default, width * 0.92, color=f"C{i}", label=m)
-        ax.set_xticks(np.arange(len(cats)), cats)
-        ax.set_ylim(0, 1)
-        ax.set_ylabel(LABEL[key])
-        ax.set_title(f"{mode} mode (solid: default α, light: best α among candidates)", fontsize=9)
-        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-        fig.tight_layout()
         name = f"bars_{mode}.png"
-        fig.savefig(out / name)
-        plt.close(fig)
+        with _figure(out / name, figsize=(3.2 + 1.6 * len(cats), 3.2)) as (_, ax):
+            width = 0.8 / len(methods)
+            for i, m in enumerate(methods):
+                x = np.arange(len(cats)) + (i - (len(methods) - 1) / 2) * width
+                default = [bench["categories"][c][mode][m][key] for c in cats]
+                best = [bench["categories"][c][mode][m]["best_alpha"][key] for c in cats]
+                ax.bar(x, best, width * 0.92, color=f"C{i}", alpha=0.3)
+                ax.bar(x, default, width * 0.92, color=f"C{i}", label=m)
+            ax.set_xticks(np.arange(len(cats)), cats)
+            ax.set_ylim(0, 1)
+            ax.set_ylabel(LABEL[key])
+            ax.set_title(f"{mode} mode (solid: default α, light: best α among candidates)", fontsize=9)
+            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
         names.append(name)
     return names
 
 
 def alpha_curves(bench: dict, out: Path) -> list[str]:
-    plt = _plt()
     names = []
     for cat, res in bench["categories"].items():
-        fig, axes = plt.subplots(1, 3, figsize=(10, 3), dpi=110)
-        for ax, mode in zip(axes, MODES):
-            key = KEY[mode]
-            for i, m in enumerate(METHODS[mode]):
-                curve = res["curves"][mode].get(m)
-                if curve:
-                    ax.plot([p["alpha"] for p in curve], [p[key] for p in curve], "o-", color=f"C{i}", label=m)
-                else:  # α-free methods: a level line
-                    ax.axhline(res[mode][m][key], color=f"C{i}", ls="--", label=m)
-            ax.set_title(f"{cat}: {mode}", fontsize=9)
-            ax.set_xlabel("α")
-            ax.set_ylabel(LABEL[key], fontsize=8)
-            ax.set_ylim(0, 1)
-            ax.legend(fontsize=7)
-        fig.tight_layout()
         name = f"alpha_{cat}.png"
-        fig.savefig(out / name)
-        plt.close(fig)
+        with _figure(out / name, 1, 3, figsize=(10, 3)) as (_, axes):
+            for ax, mode in zip(axes, MODES):
+                key = KEY[mode]
+                for i, m in enumerate(METHODS[mode]):
+                    curve = res["curves"][mode].get(m)
+                    if curve:
+                        ax.plot([p["alpha"] for p in curve], [p[key] for p in curve], "o-", color=f"C{i}", label=m)
+                    else:  # α-free methods: a level line
+                        ax.axhline(res[mode][m][key], color=f"C{i}", ls="--", label=m)
+                ax.set_title(f"{cat}: {mode}", fontsize=9)
+                ax.set_xlabel("α")
+                ax.set_ylabel(LABEL[key], fontsize=8)
+                ax.set_ylim(0, 1)
+                ax.legend(fontsize=7)
         names.append(name)
     return names
 
@@ -94,31 +102,27 @@ def example_strips(bench: dict, extras: dict, out: Path, size: int = 150) -> lis
     """Per category, one case: input and ground truth, then every method's result at its default α."""
     from core.sketch import render_shaded
 
-    plt = _plt()
     names = []
     for cat, ex in extras.items():
         shape, attr = ex["shape"], ex["attribute"]
         fixed = [("input S", render_shaded(shape_mesh(shape, 96), size=size, category=cat)),
                  (f"toggle(S, {attr})", render_shaded(shape_mesh(toggle(shape, attr), 96), size=size, category=cat))]
         cols = 2 + max(len(v) for v in METHODS.values())
-        fig, axes = plt.subplots(len(MODES), cols, figsize=(1.7 * cols, 1.9 * len(MODES)), dpi=110)
-        for r, mode in enumerate(MODES):
-            panels = list(fixed)
-            for m in METHODS[mode]:
-                mesh = grid_to_mesh(ex["grids"][mode][m])
-                img = render_shaded(mesh, size=size, category=cat) if len(mesh.faces) else np.full((size, size, 3), 255, np.uint8)
-                panels.append((m, img))
-            for c in range(cols):
-                ax = axes[r, c]
-                ax.axis("off")
-                if c < len(panels):
-                    ax.imshow(panels[c][1])
-                    ax.set_title(panels[c][0] if c >= 2 else (f"{mode}: " if c == 0 else "") + panels[c][0], fontsize=7)
-        fig.suptitle(f"{cat}: {'add' if ex['add'] else 'remove'} {attr} (seed {shape.seed})", fontsize=9)
-        fig.tight_layout()
         name = f"examples_{cat}.png"
-        fig.savefig(out / name)
-        plt.close(fig)
+        with _figure(out / name, len(MODES), cols, figsize=(1.7 * cols, 1.9 * len(MODES))) as (fig, axes):
+            for r, mode in enumerate(MODES):
+                panels = list(fixed)
+                for m in METHODS[mode]:
+                    mesh = grid_to_mesh(ex["grids"][mode][m])
+                    img = render_shaded(mesh, size=size, category=cat) if len(mesh.faces) else np.full((size, size, 3), 255, np.uint8)
+                    panels.append((m, img))
+                for c in range(cols):
+                    ax = axes[r, c]
+                    ax.axis("off")
+                    if c < len(panels):
+                        ax.imshow(panels[c][1])
+                        ax.set_title(panels[c][0] if c >= 2 else (f"{mode}: " if c == 0 else "") + panels[c][0], fontsize=7)
+            fig.suptitle(f"{cat}: {'add' if ex['add'] else 'remove'} {attr} (seed {shape.seed})", fontsize=9)
         names.append(name)
     return names
 
