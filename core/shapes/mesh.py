@@ -264,12 +264,7 @@ def up_axis_scores(mesh: trimesh.Trimesh, config: UpGuessConfig | None = None) -
     if not areas.sum() > 0:
         return {axis: 0.0 for axis in UP_AXES}
     n = cfg.samples
-    face_idx = rng.choice(len(areas), size=n, p=areas / areas.sum())
-    r1, r2 = rng.random(n), rng.random(n)
-    flip = r1 + r2 > 1
-    r1[flip], r2[flip] = 1 - r1[flip], 1 - r2[flip]
-    tri = mesh.triangles[face_idx]
-    pts = tri[:, 0] + r1[:, None] * (tri[:, 1] - tri[:, 0]) + r2[:, None] * (tri[:, 2] - tri[:, 0])
+    face_idx, pts = _area_samples(mesh, n, rng)
     normals = mesh.face_normals[face_idx]
     verts = np.asarray(mesh.vertices)[np.unique(mesh.faces)]
     if len(verts) > n:
@@ -305,6 +300,18 @@ def guess_up_axis(mesh: trimesh.Trimesh, config: UpGuessConfig | None = None) ->
     return max(UP_AXES, key=lambda axis: scores[axis])
 
 
+def _area_samples(mesh: trimesh.Trimesh, count: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """``count`` points uniform over the surface (faces drawn by area, then a uniform point
+    in each), with the index of the face each lies on. The mesh must have some area."""
+    areas = mesh.area_faces
+    face_idx = rng.choice(len(areas), size=count, p=areas / areas.sum())
+    r1, r2 = rng.random(count), rng.random(count)
+    flip = r1 + r2 > 1
+    r1[flip], r2[flip] = 1 - r1[flip], 1 - r2[flip]
+    tri = mesh.triangles[face_idx]
+    return face_idx, tri[:, 0] + r1[:, None] * (tri[:, 1] - tri[:, 0]) + r2[:, None] * (tri[:, 2] - tri[:, 0])
+
+
 def _surface_voxels(res: int, samples: np.ndarray) -> np.ndarray:
     """Occupancy of the voxels (grid of ``res`` samples over the unit cube) the surface touches."""
     idx = np.rint((samples + 0.5) * (res - 1)).astype(np.int64)
@@ -328,13 +335,7 @@ def _sample_surface(mesh: trimesh.Trimesh, spacing: float, density: float, face_
     count = int(min(max(density * area / spacing**2, 1000), 4_000_000))
     rng = np.random.default_rng(0)
     if area > 0:
-        areas = mesh.area_faces
-        face_idx = rng.choice(len(areas), size=count, p=areas / areas.sum())
-        r1, r2 = rng.random(count), rng.random(count)
-        flip = r1 + r2 > 1
-        r1[flip], r2[flip] = 1 - r1[flip], 1 - r2[flip]
-        t = mesh.triangles[face_idx]
-        pts = t[:, 0] + r1[:, None] * (t[:, 1] - t[:, 0]) + r2[:, None] * (t[:, 2] - t[:, 0])
+        face_idx, pts = _area_samples(mesh, count, rng)
         normals = face_normals[face_idx]
         labels = face_labels[face_idx]
     else:
