@@ -58,6 +58,14 @@ WARMUP = 200
 MAX_GROWTH_MB = 50.0
 MAX_BLOCK_MS = 100.0
 FRAME_MARGIN_MS = 20.0
+# One turn of the window soak may run past the bound: on 2 cores with another process busy, the
+# OS can preempt the worker while it holds the GIL (in marching cubes, say) and the GUI thread
+# waits until it runs again. Seen in two of four full CI runs (108 ms and 136 ms beside 40 ms
+# frames), at most 81 ms in 9 runs of the soak alone or after the app tests. A real stall, work
+# done on the GUI thread, shows in every slider move: so a second turn past the bound, or any
+# turn past FREEZE_MS, fails (a 120 ms sleep in the result slot fails it).
+OUTLIERS = 1
+FREEZE_MS = 250.0
 SLIDER_MOVES = 300
 STROKES = 50
 TIMEOUT_MS = 30_000
@@ -247,7 +255,9 @@ def test_window_soak_rapid_slider_and_strokes(qtbot, make_window, engines):
         f"engine calls: mesh_at {engines_calls(w, 'mesh_at')}, sketch_direction {engines_calls(w, 'sketch_direction')}"
     )
     # and through it all the GUI thread kept running
-    assert meter.longest_ms < bound, f"the GUI thread was blocked {meter.longest_ms:.0f} ms (one frame: {frame_ms:.0f} ms)"
+    over = [round(g) for g in worst if g >= bound]
+    assert len(over) <= OUTLIERS, f"the GUI thread was blocked {over} ms in {len(over)} turns (one frame: {frame_ms:.0f} ms)"
+    assert meter.longest_ms < FREEZE_MS, f"the GUI thread froze {meter.longest_ms:.0f} ms (one frame: {frame_ms:.0f} ms)"
 
 
 def engines_calls(w, method: str) -> int:
