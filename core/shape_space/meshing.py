@@ -39,7 +39,7 @@ class MeshingConfig:
     # surface that crosses a cell passes within half a diagonal of one of its corners (for a
     # distance field), so 0.5 finds every such cell; the inside/outside of 288 decoded codes
     # (4 categories, attributes at α -1.4..1.4) equals a dense decode's at 0.5 as at 1.0, and
-    # a preview evaluates 39% fewer points (chair 32.1 -> 26.8 ms).
+    # a preview evaluates 30-39% fewer points (chair 32.1 -> 26.8 ms).
     band: float = 0.5
     chunk: int = 8192  # decoder points per call
 
