@@ -143,9 +143,7 @@ class Explorer:
         self._gaps = d["gaps"].float().numpy()
         self.text_scale = float(np.median(self._gaps))
         self._train_codes = tensors["codes"]["train_sample"].float().numpy()
-        # the training sketch codes' principal axes, largest variance first (text directions keep to the top ones)
-        centred = self._train_codes.astype(np.float64) - self._train_codes.mean(0)
-        self._code_axes = np.linalg.svd(centred, full_matrices=False)[2].astype(np.float32)
+        self._code_axes: np.ndarray | None = None  # made by the first text direction (code_axes)
         self._input_gradient = InputGradient(self.mapper)
         self._lock = threading.RLock()
         self._cache: OrderedDict = OrderedDict()
@@ -426,12 +424,22 @@ class Explorer:
         if float(np.linalg.norm(diff)) < 1e-6:
             raise ExploreError("the two descriptions mean the same to the model: make the target say what should change")
         if self.cfg.text_axes > 0:
-            axes = self._code_axes[: self.cfg.text_axes]
+            axes = self.code_axes()[: self.cfg.text_axes]
             diff = axes.T @ (axes @ diff)
         n = float(np.linalg.norm(diff))
         if n < 1e-6:
             raise ExploreError("the two descriptions differ in nothing a sketch of the shape shows: say which part should change")
         return Direction((diff / n * self.text_scale).astype(np.float32), "text", f"“{t_src}” → “{t_dst}”")
+
+    def code_axes(self) -> np.ndarray:
+        """The training sketch codes' principal axes (rows), largest variance first. Text
+        directions keep to the top ones; an SVD of the 1,024 codes (about 40 ms), so it is made
+        on the first text direction rather than with every engine."""
+        with self._lock:
+            if self._code_axes is None:
+                centred = self._train_codes.astype(np.float64) - self._train_codes.mean(0)
+                self._code_axes = np.linalg.svd(centred, full_matrices=False)[2].astype(np.float32)
+            return self._code_axes
 
     def sketch_direction(self, start: StartResult, edited_sketch: np.ndarray) -> Direction:
         """E_I(I') − E_I(I) for the rendered sketch I and the user's edit I'."""
