@@ -174,10 +174,10 @@ def run_case(ex: Explorer, svm: ShapeSpaceSVM, case: Case, cfg: BenchConfig) -> 
     out["auto_alpha_s"] = time.perf_counter() - t0
     st_raw = dataclasses.replace(st, clip_code_opt=st.clip_code)
     auto_raw = ex.auto_alpha(st_raw, d, edited, n=cfg.auto_n)
+    ours = lambda al: F(st.clip_code_opt + al * d.vector)
     results["sketch"] = {
-        "ours": run.trajectory("sketch", lambda al: F(st.clip_code_opt + al * d.vector), auto.alpha, grid_s),
-        "ours_vl_pick": run.trajectory("sketch", lambda al: F(st.clip_code_opt + al * d.vector),
-                                       auto.candidates[int(np.argmax(auto.similarities))].alpha, grid_s),
+        "ours": run.trajectory("sketch", ours, auto.alpha, grid_s),
+        "ours_vl_pick": run.trajectory("sketch", ours, auto.candidates[int(np.argmax(auto.similarities))].alpha, grid_s),
         "edited_sketch_recon": run.single(F(target_sketch)),
         "no_coopt": run.trajectory("sketch", lambda al: F(st.clip_code + al * d.vector), auto_raw.alpha, grid_s),
     }
