@@ -159,6 +159,7 @@ def _median(xs):
 def summarise(result: dict) -> dict:
     rows = result["files"]
     ok = [r for r in rows if "iou_co_optimized" in r]
+    falls = [r["loss_first"] / max(r["loss_last"], 1e-12) for r in ok]
     per_cat = {}
     for cat in sorted({r["category"] for r in rows}):
         sel = [r for r in ok if r["category"] == cat]
@@ -183,15 +184,21 @@ def summarise(result: dict) -> dict:
         "opt_code_distance_median": _median([r["fit_32"]["code_distance"] for r in ok]),
         "reference_sketch_code_distance_median": _median([r["fit_32"]["sketch_code_distance"] for r in result["references"] if r.get("kind") == "held-out" and "fit_32" in r]),
         "reference_opt_code_distance_median": _median([r["fit_32"]["code_distance"] for r in result["references"] if r.get("kind") == "held-out" and "fit_32" in r]),
+        "co_optimization": {
+            "iterations_min": min((int(r["iterations"]) for r in ok), default=0),
+            "iterations_max": max((int(r["iterations"]) for r in ok), default=0),
+            "iterations_median": _median([int(r["iterations"]) for r in ok]),
+            "loss_fall_min": min(falls, default=float("nan")),
+            "loss_fall_max": max(falls, default=float("nan")),
+            "loss_fall_median": _median(falls),
+            "iou_below_encoder_mean": _mean(r["iou_encoder"] - r["iou_co_optimized"] for r in ok),
+        },
         "failures": failures,
     }
 
 
 def write_markdown(result: dict, summary: dict, path: Path) -> None:
-    ok = [r for r in result["files"] if "iou_co_optimized" in r]
-    its = sorted(int(r["iterations"]) for r in ok) or [0]
-    falls = sorted(r["loss_first"] / max(r["loss_last"], 1e-12) for r in ok) or [0.0]
-    gap = float(np.mean([r["iou_encoder"] - r["iou_co_optimized"] for r in ok])) if ok else 0.0
+    co = summary["co_optimization"]
 
     def conf(r):
         c = r.get("confidence")
@@ -248,8 +255,9 @@ def write_markdown(result: dict, summary: dict, path: Path) -> None:
               "- **SDF sign and thin parts.** Vertices are merged before the per-part winding fix (OBJ texture seams cut",
               "  parts into open patches); parts the grid holds poorly (IKEA seat panels and rods thinner than a voxel)",
               "  are thickened to 1.2 voxels so that they do not vanish from the grid; procedural meshes keep their exact SDF.",
-              (f"- **Co-optimization** stops once its loss stalls after {its[0]}-{its[-1]} steps (median {its[len(its) // 2]}); the loss falls "
-               f"{falls[0]:.0f}-{falls[-1]:.0f} times (median {falls[len(falls) // 2]:.0f}). It comes within {gap:.3f} of the encoder's own"),
+              (f"- **Co-optimization** stops once its loss stalls after {co['iterations_min']}-{co['iterations_max']} steps (median "
+               f"{co['iterations_median']:.0f}); the loss falls {co['loss_fall_min']:.0f}-{co['loss_fall_max']:.0f} times (median "
+               f"{co['loss_fall_median']:.0f}). It comes within {co['iou_below_encoder_mean']:.3f} of the encoder's own"),
               "  IoU on average (co-opt. ≈ encoder), so a low IoU is the shape space's limit: these IKEA chairs and desks",
               "  are thinner and otherwise proportioned than the procedural world's.",
               "- **Confidence** (core/explore/confidence.py): geometric mean of a fit score (IoU at 64³ against the bundle's",
