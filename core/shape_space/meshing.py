@@ -167,6 +167,8 @@ def _refine(decoder, volume, coarse: torch.Tensor, band: float, chunk: int, rows
     ijk = torch.nonzero(nodes)  # in ascending node order, as the node ids were before
     fine[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = _query_nodes(decoder, volume, ijk, _fine_axis(rf), chunk, rows)
     return fine, len(ijk)
+
+
 def _reaches(res: int, target: int) -> bool:
     """Whether refining ``res`` by doubling (R -> 2R - 1) lands on ``target``."""
     while res < target:
