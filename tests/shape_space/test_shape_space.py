@@ -48,6 +48,26 @@ def test_resumed_training_matches_an_uninterrupted_run(tiny_samples, tmp_path):
         assert torch.equal(a, b), k
 
 
+def test_bf16_steps_compute_the_same_loss_as_float32_where_the_hardware_has_bf16(tiny_samples):
+    from dataclasses import replace
+
+    from core.shape_space.train import batch_at, bf16_native, loss_fn
+
+    cfg = _tiny_cfg(10)
+    torch.manual_seed(0)
+    net = ShapeSpace(TINY)
+    batch = batch_at(cfg, tiny_samples, 0)
+    with torch.no_grad():
+        full = loss_fn(replace(cfg, precision="fp32"), net, *batch, 0)[0]
+        mixed = loss_fn(cfg, net, *batch, 0)[0]
+    assert mixed.dtype == torch.float32
+    if not bf16_native(torch.device("cpu")):
+        assert mixed.item() == full.item()  # autocast stays off where bf16 would be emulated
+        pytest.skip("this CPU has no native bf16: the trainer runs float32")
+    assert mixed.item() != full.item()  # bf16 really ran
+    assert abs(mixed.item() - full.item()) < 0.02 * full.item()
+
+
 class SphereDecoder:
     """Stands in for D_S: the exact SDF of a sphere, so meshing can be checked exactly."""
 
