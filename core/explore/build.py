@@ -9,6 +9,7 @@ metrics on held-out shapes. Every stage caches its output under
 
 from __future__ import annotations
 
+import hashlib
 import json
 import time
 from dataclasses import dataclass, field
@@ -110,13 +111,16 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
     log(f"[{category}] shape codes of {len(ss)} shapes")
     r = space.config.input_resolution
     grids = _stage(workdir / f"grids{r}.npy", lambda: compute_grids(ss.shapes, r, workers=2, progress=progress))
-    z = _stage(workdir / "z.npy", lambda: shape_codes(space, grids))
+    # the shape codes and the mapper depend on the shape space: their stages are keyed by its
+    # weights, so a retrained shape space never meets the codes or the mapper of the one before
+    space_key = hashlib.sha256(json.dumps(shape_space_files(category), sort_keys=True).encode()).hexdigest()[:12]
+    z = _stage(workdir / f"z-{space_key}.npy", lambda: shape_codes(space, grids))
     pairs = MapperPairs(np.concatenate([c_clean, c_hand]).astype(np.float32), np.concatenate([z, z]).astype(np.float32))
     mcfg = MapperTrainConfig(**{**cfg.mapper.__dict__, "mapper": type(cfg.mapper.mapper)(**{**cfg.mapper.mapper.__dict__, "in_dim": vl.dim, "out_dim": z.shape[1]})})
     # one thread: a 512-wide MLP on batches of 256 gains little from a second core and
     # crawls when anything else runs (measured: 60 -> 2 steps/s)
     with torch_threads(1):
-        mapper, curve, seconds = train_mapper(mcfg, pairs, workdir / f"mapper-{mcfg.key()}", progress=progress, desc=f"mapper {category}")
+        mapper, curve, seconds = train_mapper(mcfg, pairs, workdir / f"mapper-{mcfg.key()}-{space_key}", progress=progress, desc=f"mapper {category}")
     names = attributes(category)
     labels = ss.attrs[:, : len(names)]
     normals, gaps, offsets, svm_info = svm_directions(c_clean, labels, names, cfg.svm_per_class, cfg.svm_c, cfg.seed)
@@ -124,7 +128,7 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
     sample = c_clean[rng.choice(len(c_clean), min(cfg.code_sample, len(c_clean)), replace=False)]
     ds = build_dataset(category, cfg.data.dataset_n, seed=cfg.data.dataset_seed)
     test = ds.shapes("test")
-    metrics = evaluate_bundle(category, vl, space, mapper, test[: cfg.eval_shapes], normals, progress=progress)
+    metrics = evaluate_bundle(category, vl, space, mapper, test[: cfg.eval_shapes], sample, progress=progress)
     metrics["svm"] = svm_info
     tensors = {
         "mapper": {k: v.half() for k, v in mapper.state_dict().items()},
@@ -151,17 +155,22 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
     return manifest
 
 
-def evaluate_bundle(category, vl, space, mapper: CLIP2Shape, shapes, normals=None, progress: bool = False) -> dict:
-    """Co-optimization ablation on held-out shapes: IoU of D_S(E_S(S)), D_S(F(c)), D_S(F(c̃)) with S."""
+def evaluate_bundle(category, vl, space, mapper: CLIP2Shape, shapes, train_codes: np.ndarray, progress: bool = False) -> dict:
+    """Co-optimization ablation on held-out shapes: IoU of D_S(E_S(S)), D_S(F(c)), D_S(F(c̃)) with S.
+
+    The engine is made before the bundle exists, so its manifest holds no metrics yet: the
+    confidence figure every start computes gets a placeholder typical IoU (its value is not
+    part of what is measured here)."""
     from tqdm import tqdm
 
     from core.explore.explorer import ExploreConfig, Explorer
 
-    fake_tensors = {
+    tensors = {
         "directions": {"normals": torch.zeros(1, vl.dim), "gaps": torch.ones(1)},
-        "codes": {"train_sample": torch.zeros(1, vl.dim)},
+        "codes": {"train_sample": torch.from_numpy(np.asarray(train_codes, np.float32))},
     }
-    ex = Explorer(category, vl, space, mapper, {"directions": ["_"]}, fake_tensors, ExploreConfig())
+    manifest = {"directions": ["_"], "metrics": {"iou_co_optimized": 1.0}}
+    ex = Explorer(category, vl, space, mapper, manifest, tensors, ExploreConfig())
     rows = []
     for s in tqdm(shapes, desc=f"evaluate {category} bundle", disable=not progress):
         truth = sdf_grid(s, EVAL_RESOLUTION)
