@@ -149,11 +149,12 @@ def test_tampered_bundles_are_refused(tmp_path):
 
 
 SHIPPED = [c for c in CATEGORIES if (SHAPE_SPACE_DIR / c / "manifest.json").exists()]
-# A regression floor for the weights that ship now, not the shape-space issue's bar: that
-# asks for 0.85 on these 20 shapes (and a 0.88 / 0.85 mean on 200), which the CPU-trained
-# models do not reach yet (chair 0.84, table 0.72 on 200; docs/shape_space.md). The
-# second assertion ties the weights to the metrics their manifest reports.
-SHIPPED_IOU_FLOOR = 0.65
+# The issue asks for a mean IoU above 0.85 on these 20 shapes. The airplane and car weights
+# reach it (0.89, 0.93); for chairs and tables, which do not yet (0.83-0.84 here; means on 200
+# in docs/shape_space.md), the floor is a regression guard 0.05 under what ships. The second
+# assertion ties the weights to the metrics their manifest reports.
+ISSUE_BAR = 0.85
+SHIPPED_IOU_FLOOR = {"chair": 0.78, "table": 0.78, "airplane": ISSUE_BAR, "car": ISSUE_BAR}
 
 
 def test_the_chair_shape_space_ships():
@@ -166,7 +167,7 @@ def test_shipped_weights_reconstruct_held_out_shapes(category):
     assert space.manifest["metrics"]["shapes"] >= 200
     test = build_dataset(category, space.manifest["dataset"]["n"], seed=space.manifest["dataset"]["seed"], use_cache=False).shapes("test")[:20]
     ious = [iou(space.decode_grid(space.encode_shape(s), 65), sdf_grid(s, 65)) for s in test]
-    assert np.mean(ious) > SHIPPED_IOU_FLOOR, ious
+    assert np.mean(ious) > SHIPPED_IOU_FLOOR[category], ious
     assert abs(np.mean(ious) - space.manifest["metrics"]["iou_mean"]) < 0.05, "the manifest's metrics do not describe these weights"
     mesh = space.extract_mesh(space.encode_shape(test[0]), "preview")
     assert len(mesh.faces) > 500 and mesh.is_watertight
