@@ -113,7 +113,8 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
     grids = _stage(workdir / f"grids{r}.npy", lambda: compute_grids(ss.shapes, r, workers=2, progress=progress))
     # the shape codes and the mapper depend on the shape space: their stages are keyed by its
     # weights, so a retrained shape space never meets the codes or the mapper of the one before
-    space_key = hashlib.sha256(json.dumps(shape_space_files(category), sort_keys=True).encode()).hexdigest()[:12]
+    space_files = shape_space_files(category)
+    space_key = hashlib.sha256(json.dumps(space_files, sort_keys=True).encode()).hexdigest()[:12]
     z = _stage(workdir / f"z-{space_key}.npy", lambda: shape_codes(space, grids))
     pairs = MapperPairs(np.concatenate([c_clean, c_hand]).astype(np.float32), np.concatenate([z, z]).astype(np.float32))
     mcfg = MapperTrainConfig(**{**cfg.mapper.__dict__, "mapper": type(cfg.mapper.mapper)(**{**cfg.mapper.mapper.__dict__, "in_dim": vl.dim, "out_dim": z.shape[1]})})
@@ -141,7 +142,7 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
         "category": category,
         "dims": {"clip": vl.dim, "shape": int(z.shape[1])},
         "vl": vl.describe(),
-        "shape_space": {"folder": f"shape_space/{category}", "files": shape_space_files(category)},
+        "shape_space": {"folder": f"shape_space/{category}", "files": space_files},
         "mapper": {"config": mcfg.mapper.to_json(), "train": {"config": mcfg.to_json(), "seconds": round(seconds, 1), "curve": curve,
                                                               "pairs": len(pairs.clip_codes)}},
         "directions": list(names),

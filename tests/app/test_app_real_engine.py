@@ -112,17 +112,25 @@ def tick(qtbot, w, attribute: str) -> None:
     settle_real(qtbot, w)
 
 
+def _measured_start(qtbot, w, index: int):
+    """Start demo ``index``: the start, and the GUI thread's longest turn from the moment its
+    result reached the GUI thread."""
+    arrival = _Arrival("start")
+    w.queue.finished.connect(arrival.finished)
+    with StallMeter() as meter:
+        started = start_real_demo(qtbot, w, index)
+        settle_real(qtbot, w)
+        qtbot.wait(50)
+    assert len(arrival.times) == 1
+    return started, meter.longest_since(arrival.times[0])
+
+
 def test_a_demo_chair_is_co_optimized_and_shown_without_stalling_the_gui(qtbot, real_window):
     w = real_window()
     wait_demos(qtbot, w)
     qtbot.waitUntil(lambda: w.viewport.warmed_up, timeout=TIMEOUT_MS)
     shape = w.browser.shapes()[0]
-    arrival = _Arrival("start")  # when the start's result reached the GUI thread
-    w.queue.finished.connect(arrival.finished)
-    with StallMeter() as meter:
-        started = start_real_demo(qtbot, w, 0)
-        settle_real(qtbot, w)
-        qtbot.wait(50)
+    started, stall = _measured_start(qtbot, w, 0)
     start = started.start
     assert started.obj == shape and started.category == "chair"
     # a real co-optimization ran: its loss fell, and the reconstruction is D_S(F(c~))
@@ -154,8 +162,7 @@ def test_a_demo_chair_is_co_optimized_and_shown_without_stalling_the_gui(qtbot, 
         frames.append((time.perf_counter() - t0) * 1000.0)
     frame_ms = statistics.median(frames)
     bound = max(MAX_STALL_MS, frame_ms + 20.0)
-    assert len(arrival.times) == 1
-    stalls = [meter.longest_since(arrival.times[0])]
+    stalls = [stall]
     # On 2 cores the OS now and then preempts the GUI thread for a turn (measured: 1 show in 4
     # took 51-61 ms on the earlier and the current chair models alike, the others 32-44 ms). So
     # a show that overruns is measured again on the next demos, up to three shows in all: a
@@ -163,14 +170,7 @@ def test_a_demo_chair_is_co_optimized_and_shown_without_stalling_the_gui(qtbot, 
     for index in (1, 2):
         if stalls[-1] < bound:
             break
-        arrival = _Arrival("start")
-        w.queue.finished.connect(arrival.finished)
-        with StallMeter() as meter:
-            start_real_demo(qtbot, w, index)
-            settle_real(qtbot, w)
-            qtbot.wait(50)
-        assert len(arrival.times) == 1
-        stalls.append(meter.longest_since(arrival.times[0]))
+        stalls.append(_measured_start(qtbot, w, index)[1])
     shown = ", ".join(f"{x:.0f}" for x in stalls)
     print(f"showing the start: longest turn {shown} ms; one new-mesh frame {frame_ms:.0f} ms; bound {bound:.0f} ms")
     assert min(stalls) < bound, f"showing the start stalled the GUI thread {shown} ms in {len(stalls)} shows (one new-mesh frame: {frame_ms:.0f} ms)"
