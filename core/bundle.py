@@ -71,6 +71,17 @@ def read_manifest(folder: str | Path, kind: str | None = None) -> dict:
     return manifest
 
 
+def update_manifest(folder: str | Path, **fields) -> dict:
+    """Set top-level ``fields`` of a bundle's manifest (metrics, calibrations), atomically; the
+    weights and their hashes stay as they are. Returns the new manifest."""
+    folder = Path(folder)
+    manifest = {**read_manifest(folder), **fields}
+    tmp = folder / (MANIFEST + ".tmp")
+    tmp.write_text(json.dumps(manifest, indent=2, sort_keys=True))
+    tmp.replace(folder / MANIFEST)
+    return manifest
+
+
 def load_bundle(folder: str | Path, kind: str | None = None) -> tuple[dict, dict[str, dict[str, torch.Tensor]]]:
     """The manifest and the verified tensors of a bundle, or a :class:`BundleError`."""
     folder = Path(folder)

@@ -48,6 +48,8 @@ def _parser() -> argparse.ArgumentParser:
     build.add_argument("--vl", default="embedded", help='vision-language model: "embedded" or "openai-clip:PATH"')
     build.add_argument("--out", dest="bundle_out", metavar="DIR", type=Path, default=None, help="bundle folder (default: resources/bundles/CATEGORY)")
     build.add_argument("--mapper-steps", metavar="N", type=int, default=None, help="mapper training steps (default: the shipped schedule)")
+    build.add_argument("--calibrate-only", action="store_true",
+                       help="only calibrate the existing bundle's default α on validation cases (about a minute)")
     build.set_defaults(func=_cmd_build_bundle)
     what = build.add_subparsers(dest="model", metavar="MODEL")
     ss = what.add_parser("shape-space", help="train, evaluate and export E_S/D_S of a category")
@@ -57,6 +59,10 @@ def _parser() -> argparse.ArgumentParser:
     ss.add_argument("--workdir", type=Path, default=None, help="checkpoints and cached samples (resumes from here)")
     ss.add_argument("--eval-shapes", type=int, default=None, help="held-out shapes to evaluate on (default 200)")
     ss.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    ss.add_argument("--train-sets", type=int, default=None,
+                    help="learn from the training splits of this many datasets (seeds 0, 1, ...; default 1)")
+    ss.add_argument("--evaluate-only", action="store_true",
+                    help="only evaluate the built shape space again and write its metrics (no training)")
     ss.set_defaults(func=_cmd_build_shape_space)
     vl = what.add_parser("vl", help="train, evaluate and export the embedded vision-language model (all categories)")
     vl.add_argument("--steps", type=int, default=None, help="training steps (default: the shipped schedule)")
@@ -107,6 +113,12 @@ def _cmd_build_bundle(args: argparse.Namespace) -> int:
 
     if args.bundle_category is None:
         raise ClipXploreError("say which category to build: clipxplore build --category chair (or build shape-space / build vl)")
+    if args.calibrate_only:
+        from core.explore.build import calibrate_bundle
+
+        manifest = calibrate_bundle(args.bundle_category, args.vl, folder=args.bundle_out)
+        print(json.dumps({m: v["alpha"] for m, v in manifest["alphas"].items()}, indent=2))
+        return 0
     cfg = BundleBuildConfig()
     if args.mapper_steps:
         cfg = replace(cfg, mapper=replace(cfg.mapper, steps=int(args.mapper_steps)))
@@ -162,11 +174,15 @@ def _cmd_build_vl(args: argparse.Namespace) -> int:
 
 
 def _cmd_build_shape_space(args: argparse.Namespace) -> int:
-    from core.shape_space.build import build_shape_space
+    from core.shape_space.build import build_shape_space, evaluate_shape_space
 
+    if args.evaluate_only:
+        manifest = evaluate_shape_space(args.category, folder=args.out, eval_shapes=args.eval_shapes)
+        print(json.dumps(manifest["metrics"], indent=2))
+        return 0
     manifest = build_shape_space(
         args.category, steps=args.steps, out=args.out, workdir=args.workdir,
-        eval_shapes=args.eval_shapes, threads=args.threads,
+        eval_shapes=args.eval_shapes, threads=args.threads, train_sets=args.train_sets,
     )
     print(json.dumps(manifest["metrics"], indent=2))
     return 0

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from core.bundle import save_bundle
+from core.bundle import save_bundle, update_manifest
 from core.explore.bundle import KIND, VERSION, bundle_dir, shape_space_files
 from core.mapper.model import CLIP2Shape
 from core.mapper.train import MapperPairs, MapperTrainConfig, train_mapper
@@ -43,6 +43,7 @@ class BundleBuildConfig:
     code_sample: int = 1024  # training codes kept for the confidence figure
     demo_shapes: int = 24
     eval_shapes: int = 50
+    calibration_cases: int = 50  # validation additions and as many removals for the default α (0: none)
     seed: int = 0
 
 
@@ -153,7 +154,26 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
     }
     save_bundle(out, tensors, manifest)
     (workdir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    if cfg.calibration_cases:
+        log(f"[{category}] default α on {2 * cfg.calibration_cases} validation cases")
+        manifest = calibrate_bundle(category, vl, out, cfg.calibration_cases)
     return manifest
+
+
+def calibrate_bundle(category: str, vl: str | VLBackend = "embedded", folder: Path | None = None, n: int = 50) -> dict:
+    """Calibrate the default α of each mode on validation cases and write them into the
+    bundle's manifest (``alphas``); the weights are untouched. Returns the new manifest."""
+    from core.explore.evaluate import calibrate_alphas
+    from core.explore.explorer import load_explorer
+
+    vl = load_vl(vl) if isinstance(vl, str) else vl
+    folder = Path(folder) if folder is not None else bundle_dir(category, vl)
+    ex = load_explorer(category, vl, folder=folder)
+    t0 = time.perf_counter()
+    alphas = calibrate_alphas(ex, n=n)
+    for entry in alphas.values():
+        entry["seconds"] = round(time.perf_counter() - t0, 1)
+    return update_manifest(folder, alphas=alphas)
 
 
 def evaluate_bundle(category, vl, space, mapper: CLIP2Shape, shapes, train_codes: np.ndarray, progress: bool = False) -> dict:

@@ -13,7 +13,7 @@ import numpy as np
 
 from core.errors import ShapeError
 from core.explore.explorer import Explorer
-from core.explore.judge import JUDGE_RESOLUTION, CaseJudge, shows_edit
+from core.explore.judge import JUDGE_RESOLUTION, CaseJudge
 from core.shapes import Shape, attributes, toggle
 from core.shapes.dataset import build_dataset
 from core.vl.prompts import attribute_prompt_pair
@@ -54,22 +54,32 @@ def cases(category: str, n_add: int, n_remove: int, dataset_n: int = 5000, seed:
     return out
 
 
-ALPHA_GRID = {"attribute": (0.75, 1.0, 1.25, 1.5), "text": (1.0, 1.5, 2.0, 2.5, 3.0)}
+# the slider's ranges: attribute (-1.5, 1.5), text (0, 2)
+ALPHA_GRID = {"attribute": (0.5, 0.75, 1.0, 1.25, 1.5), "text": (0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0)}
 
 
-def calibrate_alphas(ex: Explorer, n: int = 8, grid: dict = ALPHA_GRID) -> dict:
-    """Default α per mode: the grid value with the best mean success on validation cases.
+CALIBRATION_TOLERANCE = 0.02  # two cases in 100: closer scores are noise, the smaller α keeps more of the shape
 
-    Validation shapes only (never test): ``n`` additions and ``n`` removals. Ties go to the
-    smaller α, which keeps the rest of the shape closer to the input. Not used by the build
-    yet: tried on 2026-12-14 (chair text 2.0, table attribute 1.5 / text 2.5), it raised
-    additions but lowered removals, and ground-truth IoU fell to 0.08-0.31 (the part appears
-    while the rest of the shape degrades): success alone is the wrong criterion.
+
+def pick_alpha(scores: dict[float, float], tolerance: float = CALIBRATION_TOLERANCE) -> float:
+    """The smallest α whose score is within ``tolerance`` of the best."""
+    top = max(scores.values())
+    return float(min(al for al, v in scores.items() if v >= top - tolerance))
+
+
+def calibrate_alphas(ex: Explorer, n: int = 50, grid: dict = ALPHA_GRID, tolerance: float = CALIBRATION_TOLERANCE) -> dict:
+    """Default α per mode: the grid value with the best mean success × preservation on validation cases.
+
+    Validation shapes only (never test): ``n`` additions and ``n`` removals. The score is the
+    bench's (:mod:`core.bench`): a result counts when it shows the edit, weighted by how much
+    of the rest of the shape it keeps, because success alone picks large α where the part
+    appears while the rest of the shape degrades (tried on 2026-12-14: ground-truth IoU fell
+    to 0.08-0.31). Of the α whose score is within ``tolerance`` of the best, the smallest wins.
     """
-
     rows = {m: {a: [] for a in grid[m]} for m in grid}
     for case in cases(ex.category, n, n, split="val"):
         s, a = case.shape, case.attribute
+        judge = CaseJudge(s, a)
         st = ex.start(s)
         pos, neg = attribute_prompt_pair(ex.category, a)
         directions = {
@@ -78,11 +88,18 @@ def calibrate_alphas(ex: Explorer, n: int = 8, grid: dict = ALPHA_GRID) -> dict:
         }
         for m, d in directions.items():
             for alpha in grid[m]:
-                grid_ = ex.space.decode_grid(ex.map(ex.code_at(st, d, alpha)), JUDGE_RESOLUTION)
-                rows[m][alpha].append(bool(shows_edit(grid_, s, a)))
+                rows[m][alpha].append(judge.judge(ex.space.decode_grid(ex.map(ex.code_at(st, d, alpha)), JUDGE_RESOLUTION)))
     out = {}
     for m, by_alpha in rows.items():
-        scores = {alpha: float(np.mean(v)) for alpha, v in by_alpha.items()}
-        best = max(scores.values())
-        out[m] = {"alpha": min(alpha for alpha, v in scores.items() if v == best), "success_by_alpha": scores, "cases": 2 * n}
+        table = {
+            alpha: {
+                "score": float(np.mean([j["success"] * j["preservation"] for j in js])),
+                "success": float(np.mean([j["success"] for j in js])),
+                "preservation": float(np.mean([j["preservation"] for j in js])),
+                "gt_iou": float(np.mean([j["gt_iou"] for j in js])),
+            }
+            for alpha, js in by_alpha.items()
+        }
+        best = pick_alpha({al: v["score"] for al, v in table.items()}, tolerance)
+        out[m] = {"alpha": best, "by_alpha": {str(al): v for al, v in table.items()}, "cases": 2 * n, "split": "val"}
     return out

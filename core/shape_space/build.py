@@ -10,9 +10,10 @@ from pathlib import Path
 
 import torch
 
+from core.bundle import update_manifest
 from core.shape_space.evaluate import evaluate
 from core.shape_space.space import SHAPE_SPACE_DIR, ShapeSpaceModel, export_bundle, load_shape_space
-from core.shape_space.train import TrainConfig, train
+from core.shape_space.train import TrainConfig, train, training_datasets
 from core.shapes import GENERATOR_VERSION
 from core.shapes.dataset import build_dataset, cache_root
 
@@ -25,6 +26,7 @@ def build_shape_space(
     eval_shapes: int | None = None,
     progress: bool = True,
     threads: int | None = None,
+    train_sets: int | None = None,
 ) -> dict:
     """Train (resuming if a checkpoint exists), evaluate, export; returns the manifest."""
     if threads:
@@ -34,6 +36,8 @@ def build_shape_space(
         cfg = replace(cfg, steps=int(steps))
     if eval_shapes is not None:
         cfg = replace(cfg, eval_shapes=int(eval_shapes))
+    if train_sets is not None:
+        cfg = replace(cfg, train_sets=int(train_sets))
     workdir = workdir or cache_root() / "train" / f"shape_space-{category}-s{cfg.seed}"
     workdir.mkdir(parents=True, exist_ok=True)
     (workdir / "config.json").write_text(json.dumps(cfg.to_json(), indent=2))
@@ -45,6 +49,7 @@ def build_shape_space(
         "category": category,
         "train": cfg.to_json(),
         "dataset": {k: ds.manifest[k] for k in ("n", "seed", "splits", "records_sha256", "generator_version")},
+        "training_data": [{k: d.manifest[k] for k in ("n", "seed", "records_sha256")} for d in training_datasets(cfg)],
         "generator_version": GENERATOR_VERSION,
         "training_curve": curve,
         "training_seconds": round(seconds, 1),
@@ -60,3 +65,14 @@ def build_shape_space(
     manifest["build_seconds"] = round(time.perf_counter() - t0, 1)
     export_bundle(net, out, manifest)
     return load_shape_space(out).manifest
+
+
+def evaluate_shape_space(category: str, folder: Path | None = None, eval_shapes: int | None = None, progress: bool = True) -> dict:
+    """Evaluate a built shape space again (after the metrics grew) and write the metrics into
+    its manifest; the weights, and so every bundle that pins them, are untouched."""
+    folder = Path(folder) if folder is not None else SHAPE_SPACE_DIR / category
+    space = load_shape_space(folder)
+    cfg = TrainConfig(category=category)
+    ds = build_dataset(category, cfg.n_shapes, seed=cfg.seed)
+    metrics = evaluate(space, ds.shapes("test")[: eval_shapes or cfg.eval_shapes], progress=progress)
+    return update_manifest(folder, metrics=metrics)

@@ -2,19 +2,36 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
+from core.errors import ShapeError
 from core.shape_space.metrics import chamfer_l1, dominant_component_fraction, iou, region_mask
 from core.shape_space.space import ShapeSpaceModel
-from core.shapes import Shape, attributes, part_region, sdf_grid
+from core.shapes import Shape, attributes, part_region, sdf_grid, toggle
 from core.shapes.mesh import grid_to_mesh
 
 EVAL_RESOLUTION = 65  # 64 cells per axis: the issue's "IoU at 64³"
 DOMINANT_COMPONENT = 0.9
 PART_IOU_BAR = 0.6
+PART_TEST_MARGIN = 0.03  # the part-region test's box margin, as the bench's judge grows it
 CHAMFER_SHAPES = 50  # Chamfer needs meshes and samples: a subset keeps evaluation quick
+
+
+def shows_part(pred: np.ndarray, truth: np.ndarray, shape: Shape, attribute: str) -> bool | None:
+    """The part-region test on a reconstruction of ``shape`` (which has ``attribute``): inside
+    the part's region, is ``pred`` closer (IoU) to the shape than to the shape without the part?
+    None when removing the part changes no voxel at this resolution (nothing to see)."""
+    try:
+        lo, hi = part_region(shape, attribute, margin=PART_TEST_MARGIN)
+    except ShapeError:
+        return None
+    mask = region_mask(lo, hi, len(truth))
+    without = sdf_grid(toggle(shape, attribute), len(truth))
+    if not np.any(((without < 0) ^ (truth < 0)) & mask):
+        return None
+    return iou(pred, truth, mask) > iou(pred, without, mask)
 
 
 def evaluate(space: ShapeSpaceModel, shapes: Sequence[Shape], progress: bool = False) -> dict:
@@ -25,6 +42,7 @@ def evaluate(space: ShapeSpaceModel, shapes: Sequence[Shape], progress: bool = F
     codes = np.stack([space.encode_shape(s) for s in shapes])
     ious, chamfers = [], []
     part_ious: dict[str, list[float]] = {a: [] for a in attributes(category)}
+    part_shown: dict[str, list[bool]] = {a: [] for a in attributes(category)}
     for i, shape in enumerate(tqdm(shapes, desc=f"evaluate {category}", disable=not progress)):
         truth = sdf_grid(shape, EVAL_RESOLUTION)
         pred = space.decode_grid(codes[i], EVAL_RESOLUTION)
@@ -35,6 +53,9 @@ def evaluate(space: ShapeSpaceModel, shapes: Sequence[Shape], progress: bool = F
             if shape.attributes[a]:
                 lo, hi = part_region(shape, a)
                 part_ious[a].append(iou(pred, truth, region_mask(lo, hi, EVAL_RESOLUTION)))
+                shown = shows_part(pred, truth, shape, a)
+                if shown is not None:
+                    part_shown[a].append(shown)
     rng = np.random.default_rng(0)
     pairs = rng.choice(len(shapes), size=(min(50, len(shapes)), 2))
     dominant = [
@@ -51,6 +72,8 @@ def evaluate(space: ShapeSpaceModel, shapes: Sequence[Shape], progress: bool = F
         "chamfer_shapes": len(chamfers),
         "part_iou_mean": {a: float(np.mean(v)) if v else None for a, v in part_ious.items()},
         "part_iou_shapes": {a: len(v) for a, v in part_ious.items()},
+        "part_shown_fraction": {a: float(np.mean(v)) if v else None for a, v in part_shown.items()},
+        "part_shown_shapes": {a: len(v) for a, v in part_shown.items()},
         "midpoint_pairs": len(dominant),
         "midpoint_single_component_fraction": float(np.mean(np.array(dominant) >= DOMINANT_COMPONENT)),
         "midpoint_dominant_mean": float(np.mean(dominant)),

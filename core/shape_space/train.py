@@ -32,6 +32,10 @@ class TrainConfig:
 
     category: str = "chair"
     n_shapes: int = 5000  # split 80/10/10; E_S/D_S see the training split only
+    # training splits of this many datasets (seeds seed, seed + 1, ...): more shapes for the
+    # same steps. Held-out shapes stay those of the first dataset's test split; seeds of
+    # different datasets and splits never meet (core.shapes.dataset.shape_seed).
+    train_sets: int = 1
     steps: int = 6000
     batch: int = 16
     points: int = 4096  # per shape per step, drawn from the cached samples
@@ -74,6 +78,17 @@ def autocast(cfg: TrainConfig, dev: torch.device):
     """The forward pass's precision context for ``cfg`` on ``dev``."""
     on = cfg.precision == "bf16" and bf16_native(dev)
     return torch.autocast(dev.type, dtype=torch.bfloat16, enabled=on)
+
+
+def training_datasets(cfg: TrainConfig) -> list:
+    """The datasets whose training splits E_S and D_S learn from (``cfg.train_sets`` of them)."""
+    from core.shapes.dataset import build_dataset
+
+    return [build_dataset(cfg.category, cfg.n_shapes, seed=cfg.seed + k) for k in range(cfg.train_sets)]
+
+
+def training_shapes(cfg: TrainConfig) -> list:
+    return [s for ds in training_datasets(cfg) for s in ds.shapes("train")]
 
 
 def lr_at(cfg: TrainConfig, step: int) -> float:
@@ -125,11 +140,8 @@ def train(
     torch.manual_seed(cfg.seed)
     dev = device()
     if samples is None:
-        from core.shapes.dataset import build_dataset
-
-        ds = build_dataset(cfg.category, cfg.n_shapes, seed=cfg.seed)
         samples = make_samples(
-            ds.shapes("train"), cfg.model.input_resolution, cfg.sampling, seed=cfg.seed,
+            training_shapes(cfg), cfg.model.input_resolution, cfg.sampling, seed=cfg.seed,
             cache=workdir / "samples.npz", progress=progress,
         )
     model = ShapeSpace(cfg.model).to(dev)

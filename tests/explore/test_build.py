@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import shutil
+
 import numpy as np
 
-from core.explore.build import evaluate_bundle
+from core.explore import BUNDLES_DIR
+from core.explore.build import calibrate_bundle, evaluate_bundle
+from core.explore.evaluate import pick_alpha
 from core.explore.explorer import load_explorer
 from core.shapes.dataset import build_dataset
 
@@ -20,3 +24,29 @@ def test_a_bundle_is_evaluated_before_it_has_metrics_of_its_own():
     assert metrics["iou_co_optimized"] > metrics["iou_mapped"] - 0.05
     assert 0 < metrics["co_opt_iterations_mean"] <= 2000
     assert np.isfinite(metrics["start_seconds_median"])
+
+
+def test_the_default_alpha_is_the_smallest_within_the_tolerance_of_the_best():
+    scores = {0.5: 0.36, 1.0: 0.69, 1.25: 0.70, 1.5: 0.70}
+    assert pick_alpha(scores, tolerance=0.02) == 1.0
+    assert pick_alpha(scores, tolerance=0.0) == 1.25
+    assert pick_alpha({1.0: 0.2, 1.5: 0.6}, tolerance=0.02) == 1.5
+
+
+def test_calibration_writes_alphas_the_engine_then_uses(tmp_path):
+    folder = tmp_path / "chair"
+    shutil.copytree(BUNDLES_DIR / "chair", folder)
+    before = {p.name: p.read_bytes() for p in folder.glob("*.safetensors")}
+    manifest = calibrate_bundle("chair", folder=folder, n=1)
+    assert set(manifest["alphas"]) == {"attribute", "text"}
+    for entry in manifest["alphas"].values():
+        assert entry["split"] == "val" and entry["cases"] == 2
+        assert str(entry["alpha"]) in entry["by_alpha"]
+        scores = [v["score"] for v in entry["by_alpha"].values()]
+        assert all(0.0 <= s <= 1.0 for s in scores)
+    ex = load_explorer("chair", folder=folder)
+    assert ex.default_alpha("attribute") == manifest["alphas"]["attribute"]["alpha"]
+    assert ex.default_alpha("text") == manifest["alphas"]["text"]["alpha"]
+    assert ex.default_alpha("sketch") == 1.0  # not calibrated: the sketch mode picks α itself
+    # the weights (and so their hashes in the manifest) are untouched
+    assert {p.name: p.read_bytes() for p in folder.glob("*.safetensors")} == before

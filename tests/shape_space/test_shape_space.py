@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -10,10 +11,12 @@ import torch
 
 from core.bundle import BundleError, load_bundle
 from core.shape_space import SHAPE_SPACE_DIR, ShapeSpace, ShapeSpaceConfig, decode_grid, export_bundle, load_shape_space
+from core.shape_space.build import evaluate_shape_space
 from core.shape_space.data import PointSampling, make_samples
+from core.shape_space.evaluate import shows_part
 from core.shape_space.metrics import iou
-from core.shape_space.train import TrainConfig, train
-from core.shapes import CATEGORIES, generate, sdf_grid
+from core.shape_space.train import TrainConfig, train, training_shapes
+from core.shapes import CATEGORIES, attributes, generate, sdf_grid, toggle
 from core.shapes.dataset import build_dataset
 
 TINY = ShapeSpaceConfig(
@@ -171,3 +174,34 @@ def test_shipped_weights_reconstruct_held_out_shapes(category):
     assert abs(np.mean(ious) - space.manifest["metrics"]["iou_mean"]) < 0.05, "the manifest's metrics do not describe these weights"
     mesh = space.extract_mesh(space.encode_shape(test[0]), "preview")
     assert len(mesh.faces) > 500 and mesh.is_watertight
+
+
+def test_the_part_region_test_tells_a_reconstruction_with_the_part_from_one_without():
+    shape = next(s for s in (generate("chair", k) for k in range(50)) if s.attributes["armrests"])
+    truth = sdf_grid(shape, 65)
+    without = sdf_grid(toggle(shape, "armrests"), 65)
+    assert shows_part(truth, truth, shape, "armrests") is True
+    assert shows_part(without, truth, shape, "armrests") is False
+
+
+def test_evaluating_again_rewrites_the_metrics_and_keeps_the_weights(tmp_path):
+    folder = tmp_path / "chair"
+    shutil.copytree(SHAPE_SPACE_DIR / "chair", folder)
+    weights = {p.name: p.read_bytes() for p in folder.glob("*.safetensors")}
+    manifest = evaluate_shape_space("chair", folder=folder, eval_shapes=3, progress=False)
+    metrics = manifest["metrics"]
+    assert metrics["shapes"] == 3 and 0.5 < metrics["iou_mean"] <= 1.0
+    assert set(metrics["part_shown_fraction"]) == set(attributes("chair"))
+    shown = [v for v in metrics["part_shown_fraction"].values() if v is not None]
+    assert shown and all(0.0 <= v <= 1.0 for v in shown)
+    assert {p.name: p.read_bytes() for p in folder.glob("*.safetensors")} == weights
+    assert load_shape_space(folder).manifest["metrics"] == metrics
+
+
+def test_more_training_sets_add_shapes_and_never_touch_the_held_out_split():
+    one = TrainConfig(category="chair", n_shapes=40)
+    two = TrainConfig(category="chair", n_shapes=40, train_sets=2)
+    first, both = training_shapes(one), training_shapes(two)
+    assert len(both) == 2 * len(first) and [s.seed for s in both[: len(first)]] == [s.seed for s in first]
+    held_out = {s.seed for s in build_dataset("chair", 40, seed=0).shapes("test")}
+    assert len({s.seed for s in both}) == len(both) and not held_out & {s.seed for s in both}
