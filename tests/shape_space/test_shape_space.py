@@ -152,12 +152,12 @@ def test_tampered_bundles_are_refused(tmp_path):
 
 
 SHIPPED = [c for c in CATEGORIES if (SHAPE_SPACE_DIR / c / "manifest.json").exists()]
-# The issue asks for a mean IoU above 0.85 on these 20 shapes. The airplane and car weights
-# reach it (0.89, 0.93); for chairs and tables, which do not yet (0.83-0.84 here; means on 200
+# The issue asks for a mean IoU above 0.85 on these 20 shapes. The chair, airplane and car
+# weights reach it (0.89, 0.89, 0.96); for tables, which do not yet (0.83 here; means on 200
 # in docs/shape_space.md), the floor is a regression guard 0.05 under what ships. The second
 # assertion ties the weights to the metrics their manifest reports.
 ISSUE_BAR = 0.85
-SHIPPED_IOU_FLOOR = {"chair": 0.78, "table": 0.78, "airplane": ISSUE_BAR, "car": ISSUE_BAR}
+SHIPPED_IOU_FLOOR = {"chair": ISSUE_BAR, "table": 0.78, "airplane": ISSUE_BAR, "car": ISSUE_BAR}
 
 
 def test_the_chair_shape_space_ships():
