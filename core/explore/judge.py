@@ -17,49 +17,10 @@ from __future__ import annotations
 import numpy as np
 
 from core.errors import ShapeError
-from core.shape_space.metrics import region_mask
-from core.shapes import Shape, attributes, part_region, sdf_grid, toggle
+from core.shape_space.metrics import PartRegions, occupancy_iou
+from core.shapes import Shape, attributes, toggle
 
 JUDGE_RESOLUTION = 65  # 64 cells per axis
-REGION_MARGIN = 0.03  # grow the part's box a little: decoded parts sit a voxel or two off
-
-
-def _iou(a: np.ndarray, b: np.ndarray) -> float:
-    union = np.count_nonzero(a | b)
-    return float(np.count_nonzero(a & b) / union) if union else 1.0
-
-
-class _Toggles:
-    """A shape's occupancy at 64³ and, on demand, that of each of its one-attribute toggles."""
-
-    def __init__(self, shape: Shape):
-        self.shape = shape
-        self.inside = sdf_grid(shape, JUDGE_RESOLUTION) < 0
-        self._toggled: dict[str, tuple[np.ndarray, np.ndarray] | None] = {}
-
-    def toggled(self, attribute: str) -> tuple[np.ndarray, np.ndarray] | None:
-        """(occupancy of toggle(shape, B), region mask of B), or None when toggling B changes no voxel."""
-        if attribute not in self._toggled:
-            try:
-                lo, hi = part_region(self.shape, attribute, margin=REGION_MARGIN)
-            except ShapeError:
-                self._toggled[attribute] = None
-            else:
-                other = sdf_grid(toggle(self.shape, attribute), JUDGE_RESOLUTION) < 0
-                mask = region_mask(lo, hi, JUDGE_RESOLUTION)
-                # an edit thinner than a voxel (or undone by the generator's rules) is invisible at 64³
-                visible = bool(np.any((other ^ self.inside) & mask))
-                self._toggled[attribute] = (other, mask) if visible else None
-        return self._toggled[attribute]
-
-    def region_scores(self, result: np.ndarray, attribute: str) -> tuple[float, float]:
-        """(IoU with the shape, IoU with its toggle) inside the part region of ``attribute``."""
-        t = self.toggled(attribute)
-        if t is None:
-            raise ShapeError(f"toggling {attribute} changes no voxel of this {self.shape.category} at 64³")
-        other, mask = t
-        r = result & mask
-        return _iou(r, self.inside & mask), _iou(r, other & mask)
 
 
 class CaseJudge:
@@ -67,10 +28,10 @@ class CaseJudge:
 
     def __init__(self, source: Shape, attribute: str):
         self.attribute = attribute
-        self.source = _Toggles(source)
+        self.source = PartRegions(source, JUDGE_RESOLUTION)
         if self.source.toggled(attribute) is None:
             raise ShapeError(f"toggling {attribute} changes no voxel of this {source.category} at 64³: not an edit to judge")
-        self.target = _Toggles(toggle(source, attribute))
+        self.target = PartRegions(toggle(source, attribute), JUDGE_RESOLUTION)
         self.others = [b for b in attributes(source.category) if b != attribute]
 
     @staticmethod
@@ -91,11 +52,11 @@ class CaseJudge:
 
     def gt_iou(self, result: np.ndarray) -> float:
         """Volumetric IoU of the result with the ground-truth edit toggle(S, A) at 64³."""
-        return _iou(self._inside(result), self.target.inside)
+        return occupancy_iou(self._inside(result), self.target.inside)
 
     def source_iou(self, result: np.ndarray) -> float:
         """Volumetric IoU of the result with the source S at 64³ (a reconstruction's fidelity)."""
-        return _iou(self._inside(result), self.source.inside)
+        return occupancy_iou(self._inside(result), self.source.inside)
 
     def preservation(self, result: np.ndarray) -> float:
         """Fraction of the other attributes the result keeps as toggle(S, A) has them."""

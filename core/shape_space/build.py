@@ -12,7 +12,7 @@ import torch
 
 from core.bundle import update_manifest
 from core.shape_space.evaluate import evaluate
-from core.shape_space.space import SHAPE_SPACE_DIR, ShapeSpaceModel, export_bundle, load_shape_space
+from core.shape_space.space import SHAPE_SPACE_DIR, export_bundle, load_shape_space
 from core.shape_space.train import TrainConfig, train, training_datasets
 from core.shapes import GENERATOR_VERSION
 from core.shapes.dataset import build_dataset, cache_root
@@ -58,12 +58,9 @@ def build_shape_space(
         "python": platform.python_version(),
     }
     export_bundle(net, out, manifest)
-    # evaluate what ships: the fp16 weights as loaded back
-    space: ShapeSpaceModel = load_shape_space(out)
-    metrics = evaluate(space, ds.shapes("test")[: cfg.eval_shapes], progress=progress)
-    manifest["metrics"] = metrics
-    manifest["build_seconds"] = round(time.perf_counter() - t0, 1)
-    export_bundle(net, out, manifest)
+    # evaluate what ships: the fp16 weights as loaded back (the weights are written once)
+    evaluate_shape_space(category, out, cfg.eval_shapes, progress=progress)
+    update_manifest(out, build_seconds=round(time.perf_counter() - t0, 1))
     return load_shape_space(out).manifest
 
 

@@ -6,32 +6,15 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from core.errors import ShapeError
-from core.shape_space.metrics import chamfer_l1, dominant_component_fraction, iou, region_mask
+from core.shape_space.metrics import PartRegions, chamfer_l1, dominant_component_fraction, iou, region_mask
 from core.shape_space.space import ShapeSpaceModel
-from core.shapes import Shape, attributes, part_region, sdf_grid, toggle
+from core.shapes import Shape, attributes, part_region, sdf_grid
 from core.shapes.mesh import grid_to_mesh
 
 EVAL_RESOLUTION = 65  # 64 cells per axis: the issue's "IoU at 64³"
 DOMINANT_COMPONENT = 0.9
 PART_IOU_BAR = 0.6
-PART_TEST_MARGIN = 0.03  # the part-region test's box margin, as the bench's judge grows it
 CHAMFER_SHAPES = 50  # Chamfer needs meshes and samples: a subset keeps evaluation quick
-
-
-def shows_part(pred: np.ndarray, truth: np.ndarray, shape: Shape, attribute: str) -> bool | None:
-    """The part-region test on a reconstruction of ``shape`` (which has ``attribute``): inside
-    the part's region, is ``pred`` closer (IoU) to the shape than to the shape without the part?
-    None when removing the part changes no voxel at this resolution (nothing to see)."""
-    try:
-        lo, hi = part_region(shape, attribute, margin=PART_TEST_MARGIN)
-    except ShapeError:
-        return None
-    mask = region_mask(lo, hi, len(truth))
-    without = sdf_grid(toggle(shape, attribute), len(truth))
-    if not np.any(((without < 0) ^ (truth < 0)) & mask):
-        return None
-    return iou(pred, truth, mask) > iou(pred, without, mask)
 
 
 def evaluate(space: ShapeSpaceModel, shapes: Sequence[Shape], progress: bool = False) -> dict:
@@ -49,13 +32,16 @@ def evaluate(space: ShapeSpaceModel, shapes: Sequence[Shape], progress: bool = F
         ious.append(iou(pred, truth))
         if i < CHAMFER_SHAPES:
             chamfers.append(chamfer_l1(grid_to_mesh(pred), grid_to_mesh(truth)))
+        # the part-region test (the bench's judge's): inside the part's grown box, is the
+        # reconstruction closer to the shape than to the shape without the part?
+        regions = PartRegions(shape, EVAL_RESOLUTION, inside=truth < 0)
         for a in attributes(category):
             if shape.attributes[a]:
                 lo, hi = part_region(shape, a)
                 part_ious[a].append(iou(pred, truth, region_mask(lo, hi, EVAL_RESOLUTION)))
-                shown = shows_part(pred, truth, shape, a)
-                if shown is not None:
-                    part_shown[a].append(shown)
+                if regions.toggled(a) is not None:
+                    with_part, without = regions.region_scores(pred < 0, a)
+                    part_shown[a].append(with_part > without)
     rng = np.random.default_rng(0)
     pairs = rng.choice(len(shapes), size=(min(50, len(shapes)), 2))
     dominant = [

@@ -13,8 +13,7 @@ from core.bundle import BundleError, load_bundle
 from core.shape_space import SHAPE_SPACE_DIR, ShapeSpace, ShapeSpaceConfig, decode_grid, export_bundle, load_shape_space
 from core.shape_space.build import evaluate_shape_space
 from core.shape_space.data import PointSampling, make_samples
-from core.shape_space.evaluate import shows_part
-from core.shape_space.metrics import iou
+from core.shape_space.metrics import PartRegions, iou
 from core.shape_space.train import TrainConfig, train, training_shapes
 from core.shapes import CATEGORIES, attributes, generate, sdf_grid, toggle
 from core.shapes.dataset import build_dataset
@@ -178,10 +177,12 @@ def test_shipped_weights_reconstruct_held_out_shapes(category):
 
 def test_the_part_region_test_tells_a_reconstruction_with_the_part_from_one_without():
     shape = next(s for s in (generate("chair", k) for k in range(50)) if s.attributes["armrests"])
-    truth = sdf_grid(shape, 65)
-    without = sdf_grid(toggle(shape, "armrests"), 65)
-    assert shows_part(truth, truth, shape, "armrests") is True
-    assert shows_part(without, truth, shape, "armrests") is False
+    regions = PartRegions(shape, 65)
+    without = sdf_grid(toggle(shape, "armrests"), 65) < 0
+    with_part, without_part = regions.region_scores(regions.inside, "armrests")
+    assert with_part > without_part
+    with_part, without_part = regions.region_scores(without, "armrests")
+    assert not with_part > without_part
 
 
 def test_evaluating_again_rewrites_the_metrics_and_keeps_the_weights(tmp_path):
