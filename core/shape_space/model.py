@@ -26,7 +26,10 @@ class ShapeSpaceConfig:
     encoder_channels: tuple[int, ...] = (16, 32, 64, 128)
     volume_channels: tuple[int, ...] = (128, 64, 32)  # 4³ -> 8³ -> 16³ -> 32³
     feature_channels: int = 16
-    last_kernel: int = 2  # the 32³ layer: kernel 2 (no overlap) costs 8× less than 4
+    # the 32³ layer's kernel: 4 overlaps neighbouring nodes (a smooth upsampling; 2 copies one
+    # 16³ node into a 2³ block). Under bf16 a step costs the same, and on tables 4 reached
+    # IoU 0.655 where 2 reached 0.622 after 1,500 steps. Bundles record theirs.
+    last_kernel: int = 4
     fourier_octaves: int = 6
     mlp_width: int = 64
     mlp_layers: int = 2
