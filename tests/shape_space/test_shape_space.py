@@ -151,12 +151,11 @@ def test_tampered_bundles_are_refused(tmp_path):
 
 
 SHIPPED = [c for c in CATEGORIES if (SHAPE_SPACE_DIR / c / "manifest.json").exists()]
-# The issue asks for a mean IoU above 0.85 on these 20 shapes. The chair, airplane and car
-# weights reach it (0.89, 0.89, 0.96); for tables, which do not yet (0.83 here; means on 200
-# in docs/shape_space.md), the floor is a regression guard 0.05 under what ships. The second
-# assertion ties the weights to the metrics their manifest reports.
+# The issue asks for a mean IoU above 0.85 on these 20 shapes; every category's weights reach it
+# (chair 0.91, table 0.89, airplane 0.89, car 0.96; means on 200 in docs/shape_space.md). The
+# second assertion ties the weights to the metrics their manifest reports.
 ISSUE_BAR = 0.85
-SHIPPED_IOU_FLOOR = {"chair": ISSUE_BAR, "table": 0.78, "airplane": ISSUE_BAR, "car": ISSUE_BAR}
+SHIPPED_IOU_FLOOR = {c: ISSUE_BAR for c in CATEGORIES}
 
 
 def test_the_chair_shape_space_ships():
