@@ -1,0 +1,63 @@
+"""Trial of sketch-mode directions on validation cases (never test): the IoU with toggle(S, A) at
+the automatic α (the drawing measure, 16 candidates) and at the best of those α.
+
+  A_clip  the engine's: D_S(F(c̃ + αΔ)), Δ = E_I(I') − E_I(I)
+  B_zfc   the edit moved to shape space: F(c̃) + α (F(E_I(I')) − F(E_I(I)))
+  D_zbar  the same from the shape's own code: z̄ + α (F(E_I(I')) − F(E_I(I)))
+
+Usage: .venv/bin/python scripts/sketch_directions_trial.py chair 10   (10 additions + 10 removals)
+2026-12-15 on the kernel-4 models, 20 cases each: chair auto 0.640 / 0.680 / 0.692, best 0.730 /
+0.773 / 0.785; table auto 0.682 / 0.670 / 0.656, best 0.729 / 0.760 / 0.770.
+"""
+import sys
+
+import numpy as np
+import torch
+
+from core.explore.evaluate import cases
+from core.explore.explorer import load_explorer
+from core.explore.judge import JUDGE_RESOLUTION, CaseJudge
+from core.shapes import toggle
+from core.sketch import drawing_distance, render_sketch
+
+VARIANTS = ("A_clip", "B_zfc", "D_zbar")
+
+
+def codes(ex, st, d, alpha: float) -> dict:
+    """The shape code of each variant at ``alpha``."""
+    dz = ex.map(st.clip_code + d.vector) - ex.map(st.clip_code)
+    return {
+        "A_clip": ex.map(st.clip_code_opt + alpha * d.vector),
+        "B_zfc": ex.map(st.clip_code_opt) + alpha * dz,
+        "D_zbar": st.shape_code + alpha * dz,
+    }
+
+
+def main(category: str, n: int) -> None:
+    torch.set_num_threads(2)
+    ex = load_explorer(category)
+    alphas = ex.candidate_alphas("sketch", 16)
+    rows = {k: {"auto": [], "best": [], "add": []} for k in VARIANTS}
+    for case in cases(category, n, n, split="val"):
+        judge = CaseJudge(case.shape, case.attribute)
+        st = ex.start(case.shape)
+        edited = render_sketch(toggle(case.shape, case.attribute), size=ex.cfg.sketch_size, category=category)
+        d = ex.sketch_direction(st, edited)
+        ious = {k: [] for k in VARIANTS}
+        dists = {k: [] for k in VARIANTS}
+        for alpha in alphas:
+            for name, z in codes(ex, st, d, alpha).items():
+                ious[name].append(judge.gt_iou(ex.space.decode_grid(z, JUDGE_RESOLUTION)))
+                mesh = ex.space.extract_mesh(z, "preview")
+                dists[name].append(drawing_distance(ex.render_sketch(mesh), edited) if len(mesh.faces) else np.inf)
+        for name in VARIANTS:
+            rows[name]["auto"].append(ious[name][int(np.argmin(dists[name]))])
+            rows[name]["best"].append(max(ious[name]))
+            rows[name]["add"].append(case.add)
+    for name, r in rows.items():
+        add, auto, best = np.array(r["add"]), np.array(r["auto"]), np.array(r["best"])
+        print(f"{category} {name}: auto {auto.mean():.3f} (add {auto[add].mean():.3f}, remove {auto[~add].mean():.3f}), best {best.mean():.3f}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], int(sys.argv[2]))
