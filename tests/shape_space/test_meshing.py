@@ -11,6 +11,7 @@ import torch.nn.functional as F
 
 from core.shape_space import SHAPE_SPACE_DIR, ShapeSpace, ShapeSpaceConfig, decode_grid, meshing
 from core.shapes.mesh import grid_to_mesh
+from core.threads import torch_threads
 
 TINY = ShapeSpaceConfig(
     code_dim=32, input_resolution=16, encoder_channels=(8, 16, 16), volume_channels=(32, 16),
@@ -118,7 +119,9 @@ def test_smaller_resolutions_are_full_grids_and_others_are_refused(tiny_decoder)
 def test_refinement_evaluates_the_same_nodes_as_before(tiny_decoder):
     plain = PlainQuery(tiny_decoder)
     z = torch.randn(1, TINY.code_dim, generator=torch.Generator().manual_seed(5))
-    with torch.inference_mode():
+    # bit-equal values need one thread: with two, a 4,096-point chunk and the whole set of points
+    # can be summed in different orders (it passed or failed by which test ran before it)
+    with torch_threads(1), torch.inference_mode():
         volume = plain.volume(z)
         coarse = meshing._full(plain, volume, 17, 4096)
         new, n_new = meshing._refine(plain, volume, coarse, 1.0, 4096)
