@@ -23,13 +23,14 @@ from core.sketch import drawing_distance, render_sketch
 VARIANTS = ("A_clip", "B_zfc", "D_zbar")
 
 
-def codes(ex, st, d, alpha: float) -> dict:
-    """The shape code of each variant at ``alpha``."""
+def trajectories(ex, st, d) -> dict:
+    """Each variant's code as a function of α (the shape-space edit F(c') − F(c) made once)."""
     dz = ex.map(st.clip_code + d.vector) - ex.map(st.clip_code)
+    z_opt = ex.map(st.clip_code_opt)
     return {
-        "A_clip": ex.map(st.clip_code_opt + alpha * d.vector),
-        "B_zfc": ex.map(st.clip_code_opt) + alpha * dz,
-        "D_zbar": st.shape_code + alpha * dz,
+        "A_clip": lambda alpha: ex.map(st.clip_code_opt + alpha * d.vector),
+        "B_zfc": lambda alpha: z_opt + alpha * dz,
+        "D_zbar": lambda alpha: st.shape_code + alpha * dz,
     }
 
 
@@ -45,8 +46,10 @@ def main(category: str, n: int) -> None:
         d = ex.sketch_direction(st, edited)
         ious = {k: [] for k in VARIANTS}
         dists = {k: [] for k in VARIANTS}
+        paths = trajectories(ex, st, d)
         for alpha in alphas:
-            for name, z in codes(ex, st, d, alpha).items():
+            for name, z_of in paths.items():
+                z = z_of(alpha)
                 ious[name].append(judge.gt_iou(ex.space.decode_grid(z, JUDGE_RESOLUTION)))
                 mesh = ex.space.extract_mesh(z, "preview")
                 dists[name].append(drawing_distance(ex.render_sketch(mesh), edited) if len(mesh.faces) else np.inf)

@@ -25,8 +25,7 @@ def iou(pred: np.ndarray, truth: np.ndarray, region: np.ndarray | None = None) -
     a, b = pred < 0, truth < 0
     if region is not None:
         a, b = a & region, b & region
-    union = np.count_nonzero(a | b)
-    return float(np.count_nonzero(a & b) / union) if union else 1.0
+    return occupancy_iou(a, b)
 
 
 def chamfer_l1(a: trimesh.Trimesh, b: trimesh.Trimesh, n: int = CHAMFER_POINTS, seed: int = 0) -> float:

@@ -155,7 +155,6 @@ SHIPPED = [c for c in CATEGORIES if (SHAPE_SPACE_DIR / c / "manifest.json").exis
 # (chair 0.91, table 0.89, airplane 0.89, car 0.96; means on 200 in docs/shape_space.md). The
 # second assertion ties the weights to the metrics their manifest reports.
 ISSUE_BAR = 0.85
-SHIPPED_IOU_FLOOR = {c: ISSUE_BAR for c in CATEGORIES}
 
 
 def test_the_chair_shape_space_ships():
@@ -168,7 +167,7 @@ def test_shipped_weights_reconstruct_held_out_shapes(category):
     assert space.manifest["metrics"]["shapes"] >= 200
     test = build_dataset(category, space.manifest["dataset"]["n"], seed=space.manifest["dataset"]["seed"], use_cache=False).shapes("test")[:20]
     ious = [iou(space.decode_grid(space.encode_shape(s), 65), sdf_grid(s, 65)) for s in test]
-    assert np.mean(ious) > SHIPPED_IOU_FLOOR[category], ious
+    assert np.mean(ious) > ISSUE_BAR, ious
     assert abs(np.mean(ious) - space.manifest["metrics"]["iou_mean"]) < 0.05, "the manifest's metrics do not describe these weights"
     mesh = space.extract_mesh(space.encode_shape(test[0]), "preview")
     assert len(mesh.faces) > 500 and mesh.is_watertight
