@@ -141,6 +141,7 @@ class Explorer:
         self.attributes: tuple[str, ...] = tuple(manifest["directions"])
         self._normals = d["normals"].float().numpy()
         self._gaps = d["gaps"].float().numpy()
+        self._offsets = d["offsets"].float().numpy() if "offsets" in d else np.zeros(len(self._gaps), np.float32)
         self.text_scale = float(np.median(self._gaps))
         self._train_codes = tensors["codes"]["train_sample"].float().numpy()
         self._code_axes: np.ndarray | None = None  # made by the first text direction (code_axes)

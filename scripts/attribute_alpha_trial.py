@@ -1,0 +1,80 @@
+"""Trial of attribute-mode α policies on validation cases (never test).
+
+For each case (a validation shape S, an attribute A to add or remove) it records the SVM's signed
+distance of c̃ to A's hyperplane (in units of A's class gap, positive on the side the edit goes
+to) and the judge's verdict (success, preservation, gt IoU) at every α of a fine grid, into a JSON
+file. ``--report`` then scores policies on that file:
+
+  fixed α        the engine's default: one α for every shape
+  margin m       α = m − s·d(c̃)/gap (clipped to the grid), i.e. move c̃ to signed distance m·gap
+                 past the hyperplane whatever its start, so a shape already near the part's side
+                 moves less and one far from it more
+
+Usage: .venv/bin/python scripts/attribute_alpha_trial.py chair 40 /tmp/attr_chair.json
+       .venv/bin/python scripts/attribute_alpha_trial.py --report /tmp/attr_chair.json
+"""
+import json
+import sys
+
+import numpy as np
+import torch
+
+GRID = np.round(np.arange(0.25, 2.51, 0.125), 4)
+
+
+def collect(category: str, n: int, out: str) -> None:
+    from core.explore.evaluate import cases
+    from core.explore.explorer import load_explorer
+    from core.explore.judge import JUDGE_RESOLUTION, CaseJudge
+
+    torch.set_num_threads(2)
+    ex = load_explorer(category)
+    rows = []
+    for case in cases(category, n, n, split="val"):
+        judge = CaseJudge(case.shape, case.attribute)
+        st = ex.start(case.shape)
+        sign = 1.0 if case.add else -1.0
+        k = ex.attributes.index(case.attribute)
+        gap = float(ex._gaps[k])
+        d_opt, d_raw = (float(ex._normals[k] @ c + ex._offsets[k]) * sign / gap for c in (st.clip_code_opt, st.clip_code))
+        d = ex.attribute_direction({case.attribute: sign})
+        verdicts = [judge.judge(ex.space.decode_grid(ex.map(ex.code_at(st, d, float(a))), JUDGE_RESOLUTION)) for a in GRID]
+        rows.append({"seed": case.shape.seed, "attribute": case.attribute, "add": case.add,
+                     "d_opt": d_opt, "d_raw": d_raw, "verdicts": verdicts})
+        print(len(rows), case.attribute, case.add, round(rows[-1]["d_opt"], 3), sum(v["success"] for v in verdicts), flush=True)
+    with open(out, "w") as f:
+        json.dump({"category": category, "grid": GRID.tolist(), "rows": rows}, f)
+
+
+def _at(row, grid, alpha):
+    return row["verdicts"][int(np.argmin(np.abs(grid - alpha)))]
+
+
+def report(path: str) -> None:
+    with open(path) as f:
+        data = json.load(f)
+    grid, rows = np.array(data["grid"]), data["rows"]
+
+    def score(pick):
+        vs = [_at(r, grid, pick(r)) for r in rows]
+        add = [v for v, r in zip(vs, rows) if r["add"]]
+        rem = [v for v, r in zip(vs, rows) if not r["add"]]
+        m = lambda xs, k: float(np.mean([float(x[k]) for x in xs]))
+        sxp = float(np.mean([v["success"] * v["preservation"] for v in vs]))
+        return f"add {m(add, 'success'):.2f} remove {m(rem, 'success'):.2f} pres {m(vs, 'preservation'):.2f} s×p {sxp:.3f} gt {m(vs, 'gt_iou'):.3f}"
+
+    print(data["category"], len(rows), "cases; d(c̃)/gap add", np.round(np.percentile([r["d_opt"] for r in rows if r["add"]], [10, 50, 90]), 2),
+          "remove", np.round(np.percentile([r["d_opt"] for r in rows if not r["add"]], [10, 50, 90]), 2))
+    for a in (0.75, 1.0, 1.25, 1.5):
+        print(f"fixed {a:<5}", score(lambda r, a=a: a))
+    for m in (0.25, 0.5, 0.75, 1.0, 1.25):
+        print(f"margin {m:<4}", score(lambda r, m=m: float(np.clip(m - r["d_opt"], grid[0], grid[-1]))))
+    best = lambda r: max(range(len(grid)), key=lambda i: (r["verdicts"][i]["success"] * r["verdicts"][i]["preservation"], -i))
+    print("oracle     ", score(lambda r: grid[best(r)]))
+
+
+if __name__ == "__main__":
+    if sys.argv[1] == "--report":
+        report(sys.argv[2])
+    else:
+        collect(sys.argv[1], int(sys.argv[2]), sys.argv[3])

@@ -1,0 +1,110 @@
+"""Trial of sketch-mode α picks on validation cases (never test).
+
+For each case (validation shape S, attribute A; I' is the sketch of toggle(S, A)) and each of
+16 candidate α on three trajectories (the engine's D_S(F(c̃ + αΔ)), the same with Δ kept to
+the top ``PROJECT_AXES`` principal axes, and z̄ + α (F(E_I(I')) − F(E_I(I))), see
+sketch_directions_trial.py) it records the gt IoU and measures of the candidate's sketch against I': the whole drawing distance, the distance inside the edited region (where I and I'
+differ, widened by ``EDIT_PAD`` px) and outside it. ``--report`` scores pick rules on the file.
+
+Usage: .venv/bin/python scripts/sketch_pick_trial.py chair 20 /tmp/sk_chair.json
+       .venv/bin/python scripts/sketch_pick_trial.py --report /tmp/sk_chair.json
+"""
+import json
+import sys
+
+import cv2
+import numpy as np
+import torch
+
+EDIT_PAD = 6
+PROJECT_AXES = 16  # a third trajectory: Δ kept to the sketch codes' top principal axes (as text directions are)
+
+
+def masked_chamfer(a_ink: np.ndarray, b_ink: np.ndarray, mask: np.ndarray) -> float:
+    """Symmetric mean chamfer distance between the ink of a and b counted only inside mask."""
+    if not a_ink.any() or not b_ink.any():
+        return float("inf")
+    to_a = cv2.distanceTransform((~a_ink).astype(np.uint8), cv2.DIST_L2, 3)
+    to_b = cv2.distanceTransform((~b_ink).astype(np.uint8), cv2.DIST_L2, 3)
+    ia, ib = a_ink & mask, b_ink & mask
+    parts = [to_b[ia].mean() if ia.any() else 0.0, to_a[ib].mean() if ib.any() else 0.0]
+    return float(sum(parts)) / 2.0
+
+
+def trajectories(ex, st, d) -> dict:
+    """Each trajectory's shape code as a function of α."""
+    dz = ex.map(st.clip_code + d.vector) - ex.map(st.clip_code)
+    axes = ex.code_axes()[:PROJECT_AXES]
+    d_top = axes.T @ (axes @ d.vector)
+    return {"clip": lambda a: ex.map(st.clip_code_opt + a * d.vector),
+            f"clip{PROJECT_AXES}": lambda a: ex.map(st.clip_code_opt + a * d_top),
+            "zbar": lambda a: st.shape_code + a * dz}
+
+
+def collect(category: str, n: int, out: str) -> None:
+    from core.explore.evaluate import cases
+    from core.explore.explorer import load_explorer
+    from core.explore.judge import JUDGE_RESOLUTION, CaseJudge
+    from core.shapes import toggle
+    from core.sketch import render_sketch
+    from core.sketch.measure import ink_mask
+
+    torch.set_num_threads(2)
+    ex = load_explorer(category)
+    alphas = ex.candidate_alphas("sketch", 16)
+    rows = []
+    kernel = np.ones((2 * EDIT_PAD + 1, 2 * EDIT_PAD + 1), np.uint8)
+    for case in cases(category, n, n, split="val"):
+        judge = CaseJudge(case.shape, case.attribute)
+        st = ex.start(case.shape)
+        edited = render_sketch(toggle(case.shape, case.attribute), size=ex.cfg.sketch_size, category=category)
+        ink_t, ink_s = ink_mask(edited), ink_mask(st.sketch)
+        edit = cv2.dilate((ink_t ^ ink_s).astype(np.uint8), kernel) > 0
+        d = ex.sketch_direction(st, edited)
+        row = {"seed": case.shape.seed, "attribute": case.attribute, "add": case.add, "edit_px": int(edit.sum())}
+        for name, z_of in trajectories(ex, st, d).items():
+            m = {"gt": [], "full": [], "inside": [], "outside": [], "to_source": []}
+            for a in alphas:
+                z = z_of(float(a))
+                m["gt"].append(judge.gt_iou(ex.space.decode_grid(z, JUDGE_RESOLUTION)))
+                mesh = ex.space.extract_mesh(z, "preview")
+                ink = ink_mask(ex.render_sketch(mesh)) if len(mesh.faces) else np.zeros_like(ink_t)
+                m["full"].append(masked_chamfer(ink, ink_t, np.ones_like(edit)))
+                m["inside"].append(masked_chamfer(ink, ink_t, edit))
+                m["outside"].append(masked_chamfer(ink, ink_t, ~edit))
+                m["to_source"].append(masked_chamfer(ink, ink_s, np.ones_like(edit)))
+            row[name] = m
+        rows.append(row)
+        print(len(rows), case.attribute, case.add, round(max(row["clip"]["gt"]), 3), round(max(row["zbar"]["gt"]), 3), flush=True)
+    with open(out, "w") as f:
+        json.dump({"category": category, "alphas": alphas.tolist(), "rows": rows}, f)
+
+
+def report(path: str) -> None:
+    with open(path) as f:
+        data = json.load(f)
+    rows = data["rows"]
+    add = np.array([r["add"] for r in rows])
+
+    def arr(m: dict, key: str) -> np.ndarray:
+        return np.nan_to_num(np.array(m[key], float), posinf=1e9)
+
+    def pick(name: str, rule) -> str:
+        gts = np.array([r[name]["gt"][int(np.argmin(rule(r[name])))] for r in rows])
+        return f"{gts.mean():.3f} (add {gts[add].mean():.3f} remove {gts[~add].mean():.3f})"
+
+    for name in (k for k in rows[0] if isinstance(rows[0][k], dict)):
+        print(data["category"], name, len(rows), "cases")
+        print("  best      ", pick(name, lambda m: -np.array(m["gt"])))
+        print("  full      ", pick(name, lambda m: arr(m, "full")))
+        for lam in (0.0, 0.25, 0.5, 1.0, 2.0):
+            print(f"  in+{lam:<4}out", pick(name, lambda m, lam=lam: arr(m, "inside") + lam * arr(m, "outside")))
+        for lam in (0.25, 0.5):
+            print(f"  full-{lam}src", pick(name, lambda m, lam=lam: arr(m, "full") - lam * arr(m, "to_source")))
+
+
+if __name__ == "__main__":
+    if sys.argv[1] == "--report":
+        report(sys.argv[2])
+    else:
+        collect(sys.argv[1], int(sys.argv[2]), sys.argv[3])
