@@ -9,9 +9,16 @@ file. ``--report`` then scores policies on that file:
   margin m       α = m − s·d(c̃)/gap (clipped to the grid), i.e. move c̃ to signed distance m·gap
                  past the hyperplane whatever its start, so a shape already near the part's side
                  moves less and one far from it more
+  z-read t       the smallest grid α at which a linear SVM on shape codes (trained on z̄ of the
+                 training shapes, as the bench's baseline) reads F(c(α)) as past t class gaps on
+                 the edit's side; the cap if none is
 
-Usage: .venv/bin/python scripts/attribute_alpha_trial.py chair 40 /tmp/attr_chair.json
+Usage: .venv/bin/python scripts/attribute_alpha_trial.py chair 30 /tmp/attr_chair.json
        .venv/bin/python scripts/attribute_alpha_trial.py --report /tmp/attr_chair.json
+2026-12-15 on the kernel-4 models, 30 + 30 cases each (about 4 min per category): neither rule
+beats a fixed α by more than a case in 60 (docs/explore.md has the table); the best α per case
+reaches 0.83 / 0.73 of chair / table additions, lost on chair stretchers and table shelf and
+stretchers, which no α adds.
 """
 import json
 import sys
@@ -23,12 +30,19 @@ GRID = np.round(np.arange(0.25, 2.51, 0.125), 4)
 
 
 def collect(category: str, n: int, out: str) -> None:
+    from core.bench.baselines import training_shape_codes
+    from core.explore.build import BundleBuildConfig, svm_directions
     from core.explore.evaluate import cases
     from core.explore.explorer import load_explorer
     from core.explore.judge import JUDGE_RESOLUTION, CaseJudge
+    from core.shapes import attributes
 
     torch.set_num_threads(2)
     ex = load_explorer(category)
+    # the read-out in shape space: a linear SVM on z̄ of the bundle's training shapes, as the bench's baseline
+    build = BundleBuildConfig()
+    z_train, labels = training_shape_codes(ex)
+    z_normals, z_gaps, z_offsets, _ = svm_directions(z_train, labels, attributes(category), build.svm_per_class, build.svm_c, build.seed)
     rows = []
     for case in cases(category, n, n, split="val"):
         judge = CaseJudge(case.shape, case.attribute)
@@ -38,9 +52,12 @@ def collect(category: str, n: int, out: str) -> None:
         gap = float(ex._gaps[k])
         d_opt, d_raw = (float(ex._normals[k] @ c + ex._offsets[k]) * sign / gap for c in (st.clip_code_opt, st.clip_code))
         d = ex.attribute_direction({case.attribute: sign})
-        verdicts = [judge.judge(ex.space.decode_grid(ex.map(ex.code_at(st, d, float(a))), JUDGE_RESOLUTION)) for a in GRID]
+        zs = [ex.map(ex.code_at(st, d, float(a))) for a in GRID]
+        verdicts = [judge.judge(ex.space.decode_grid(z, JUDGE_RESOLUTION)) for z in zs]
+        kz = attributes(category).index(case.attribute)
+        z_pos = [float(z_normals[kz] @ z + z_offsets[kz]) * sign / float(z_gaps[kz]) for z in [st.shape_code, *zs]]
         rows.append({"seed": case.shape.seed, "attribute": case.attribute, "add": case.add,
-                     "d_opt": d_opt, "d_raw": d_raw, "verdicts": verdicts})
+                     "d_opt": d_opt, "d_raw": d_raw, "verdicts": verdicts, "z_bar": z_pos[0], "z_pos": z_pos[1:]})
         print(len(rows), case.attribute, case.add, round(rows[-1]["d_opt"], 3), sum(v["success"] for v in verdicts), flush=True)
     with open(out, "w") as f:
         json.dump({"category": category, "grid": GRID.tolist(), "rows": rows}, f)
@@ -69,6 +86,12 @@ def report(path: str) -> None:
         print(f"fixed {a:<5}", score(lambda r, a=a: a))
     for m in (0.25, 0.5, 0.75, 1.0, 1.25):
         print(f"margin {m:<4}", score(lambda r, m=m: float(np.clip(m - r["d_opt"], grid[0], grid[-1]))))
+    for hi in (1.5, 2.0, 2.5):
+        for t in (-0.25, 0.0, 0.25, 0.5, 0.75):
+            def first(r, t=t, hi=hi):
+                ok = [a for a, p in zip(grid, r["z_pos"]) if p >= t and a <= hi + 1e-9]
+                return ok[0] if ok else hi
+            print(f"z-read {t:<5} ≤{hi}", score(first))
     best = lambda r: max(range(len(grid)), key=lambda i: (r["verdicts"][i]["success"] * r["verdicts"][i]["preservation"], -i))
     print("oracle     ", score(lambda r: grid[best(r)]))
 

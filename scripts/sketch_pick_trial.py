@@ -6,8 +6,11 @@ the top ``PROJECT_AXES`` principal axes, and z̄ + α (F(E_I(I')) − F(E_I(I)))
 sketch_directions_trial.py) it records the gt IoU and measures of the candidate's sketch against I': the whole drawing distance, the distance inside the edited region (where I and I'
 differ, widened by ``EDIT_PAD`` px) and outside it. ``--report`` scores pick rules on the file.
 
-Usage: .venv/bin/python scripts/sketch_pick_trial.py chair 20 /tmp/sk_chair.json
+Usage: .venv/bin/python scripts/sketch_pick_trial.py chair 10 /tmp/sk_chair.json
        .venv/bin/python scripts/sketch_pick_trial.py --report /tmp/sk_chair.json
+2026-12-15 on the kernel-4 models, 10 + 10 cases each (about 6 min per category): no measure
+picks better than the whole drawing distance (gt IoU chair / table 0.640 / 0.682, best α 0.730 /
+0.729); the edited region alone 0.580 / 0.608 (docs/explore.md lists them all).
 """
 import json
 import sys
@@ -42,16 +45,23 @@ def trajectories(ex, st, d) -> dict:
 
 
 def collect(category: str, n: int, out: str) -> None:
+    from core.bench.baselines import training_shape_codes
+    from core.explore.build import BundleBuildConfig, svm_directions
     from core.explore.evaluate import cases
     from core.explore.explorer import load_explorer
     from core.explore.judge import JUDGE_RESOLUTION, CaseJudge
-    from core.shapes import toggle
+    from core.shapes import attributes, toggle
     from core.sketch import render_sketch
     from core.sketch.measure import ink_mask
 
     torch.set_num_threads(2)
     ex = load_explorer(category)
     alphas = ex.candidate_alphas("sketch", 16)
+    build = BundleBuildConfig()
+    z_train, labels = training_shape_codes(ex)
+    zn, zg, zo, _ = svm_directions(z_train, labels, attributes(category), build.svm_per_class, build.svm_c, build.seed)
+    z_read = lambda z: ((zn @ z + zo) / zg).tolist()  # every attribute's shape-space read-out
+    c_read = lambda c: ((ex._normals @ c + ex._offsets) / ex._gaps).tolist()  # the same in the VL space
     rows = []
     kernel = np.ones((2 * EDIT_PAD + 1, 2 * EDIT_PAD + 1), np.uint8)
     for case in cases(category, n, n, split="val"):
@@ -61,11 +71,14 @@ def collect(category: str, n: int, out: str) -> None:
         ink_t, ink_s = ink_mask(edited), ink_mask(st.sketch)
         edit = cv2.dilate((ink_t ^ ink_s).astype(np.uint8), kernel) > 0
         d = ex.sketch_direction(st, edited)
-        row = {"seed": case.shape.seed, "attribute": case.attribute, "add": case.add, "edit_px": int(edit.sum())}
+        row = {"seed": case.shape.seed, "attribute": case.attribute, "add": case.add, "edit_px": int(edit.sum()),
+               "k": attributes(category).index(case.attribute), "c_src": c_read(st.clip_code),
+               "c_edit": c_read(st.clip_code + d.vector), "z_bar": z_read(st.shape_code)}
         for name, z_of in trajectories(ex, st, d).items():
-            m = {"gt": [], "full": [], "inside": [], "outside": [], "to_source": []}
+            m = {"gt": [], "full": [], "inside": [], "outside": [], "to_source": [], "z_read": []}
             for a in alphas:
                 z = z_of(float(a))
+                m["z_read"].append(z_read(z))
                 m["gt"].append(judge.gt_iou(ex.space.decode_grid(z, JUDGE_RESOLUTION)))
                 mesh = ex.space.extract_mesh(z, "preview")
                 ink = ink_mask(ex.render_sketch(mesh)) if len(mesh.faces) else np.zeros_like(ink_t)
