@@ -152,7 +152,7 @@ def test_tampered_bundles_are_refused(tmp_path):
 
 SHIPPED = [c for c in CATEGORIES if (SHAPE_SPACE_DIR / c / "manifest.json").exists()]
 # The issue asks for a mean IoU above 0.85 on these 20 shapes; every category's weights reach it
-# (chair 0.91, table 0.89, airplane 0.89, car 0.96; means on 200 in docs/shape_space.md). The
+# (chair 0.91, table 0.89, airplane 0.93, car 0.97; means on 200 in docs/shape_space.md). The
 # second assertion ties the weights to the metrics their manifest reports.
 ISSUE_BAR = 0.85
 
