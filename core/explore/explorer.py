@@ -141,6 +141,7 @@ class Explorer:
         self.attributes: tuple[str, ...] = tuple(manifest["directions"])
         self._normals = d["normals"].float().numpy()
         self._gaps = d["gaps"].float().numpy()
+        # n·c + offset is a code's signed distance to each SVM hyperplane (read by scripts/attribute_alpha_trial.py)
         self._offsets = d["offsets"].float().numpy() if "offsets" in d else np.zeros(len(self._gaps), np.float32)
         self.text_scale = float(np.median(self._gaps))
         self._train_codes = tensors["codes"]["train_sample"].float().numpy()
