@@ -30,19 +30,14 @@ GRID = np.round(np.arange(0.25, 2.51, 0.125), 4)
 
 
 def collect(category: str, n: int, out: str) -> None:
-    from core.bench.baselines import training_shape_codes
-    from core.explore.build import BundleBuildConfig, svm_directions
+    from core.bench.baselines import shape_space_svm
     from core.explore.evaluate import cases
     from core.explore.explorer import load_explorer
     from core.explore.judge import JUDGE_RESOLUTION, CaseJudge
-    from core.shapes import attributes
 
     torch.set_num_threads(2)
     ex = load_explorer(category)
-    # the read-out in shape space: a linear SVM on z̄ of the bundle's training shapes, as the bench's baseline
-    build = BundleBuildConfig()
-    z_train, labels = training_shape_codes(ex)
-    z_normals, z_gaps, z_offsets, _ = svm_directions(z_train, labels, attributes(category), build.svm_per_class, build.svm_c, build.seed)
+    z_svm = shape_space_svm(ex)  # the read-out in shape space: the bench baseline's SVM on z̄ of the training shapes
     rows = []
     for case in cases(category, n, n, split="val"):
         judge = CaseJudge(case.shape, case.attribute)
@@ -54,8 +49,8 @@ def collect(category: str, n: int, out: str) -> None:
         d = ex.attribute_direction({case.attribute: sign})
         zs = [ex.map(ex.code_at(st, d, float(a))) for a in GRID]
         verdicts = [judge.judge(ex.space.decode_grid(z, JUDGE_RESOLUTION)) for z in zs]
-        kz = attributes(category).index(case.attribute)
-        z_pos = [float(z_normals[kz] @ z + z_offsets[kz]) * sign / float(z_gaps[kz]) for z in [st.shape_code, *zs]]
+        kz = z_svm.names.index(case.attribute)
+        z_pos = (z_svm.positions(np.stack([st.shape_code, *zs]))[:, kz] * sign).tolist()
         rows.append({"seed": case.shape.seed, "attribute": case.attribute, "add": case.add,
                      "d_opt": d_opt, "d_raw": d_raw, "verdicts": verdicts, "z_bar": z_pos[0], "z_pos": z_pos[1:]})
         print(len(rows), case.attribute, case.add, round(rows[-1]["d_opt"], 3), sum(v["success"] for v in verdicts), flush=True)

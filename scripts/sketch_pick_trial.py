@@ -24,7 +24,7 @@ PROJECT_AXES = 16  # a third trajectory: Δ kept to the sketch codes' top princi
 
 
 def masked_chamfer(a_ink: np.ndarray, b_ink: np.ndarray, mask: np.ndarray) -> float:
-    """Symmetric mean chamfer distance between the ink of a and b counted only inside mask."""
+    """core.sketch.drawing_distance counted only for ink inside ``mask`` (ink masks, not images)."""
     if not a_ink.any() or not b_ink.any():
         return float("inf")
     to_a = cv2.distanceTransform((~a_ink).astype(np.uint8), cv2.DIST_L2, 3)
@@ -45,22 +45,19 @@ def trajectories(ex, st, d) -> dict:
 
 
 def collect(category: str, n: int, out: str) -> None:
-    from core.bench.baselines import training_shape_codes
-    from core.explore.build import BundleBuildConfig, svm_directions
+    from core.bench.baselines import shape_space_svm
     from core.explore.evaluate import cases
     from core.explore.explorer import load_explorer
     from core.explore.judge import JUDGE_RESOLUTION, CaseJudge
     from core.shapes import attributes, toggle
-    from core.sketch import render_sketch
+    from core.sketch import drawing_distance, render_sketch
     from core.sketch.measure import ink_mask
 
     torch.set_num_threads(2)
     ex = load_explorer(category)
     alphas = ex.candidate_alphas("sketch", 16)
-    build = BundleBuildConfig()
-    z_train, labels = training_shape_codes(ex)
-    zn, zg, zo, _ = svm_directions(z_train, labels, attributes(category), build.svm_per_class, build.svm_c, build.seed)
-    z_read = lambda z: ((zn @ z + zo) / zg).tolist()  # every attribute's shape-space read-out
+    z_svm = shape_space_svm(ex)
+    z_read = lambda z: z_svm.positions(z).tolist()  # every attribute's shape-space read-out
     c_read = lambda c: ((ex._normals @ c + ex._offsets) / ex._gaps).tolist()  # the same in the VL space
     rows = []
     kernel = np.ones((2 * EDIT_PAD + 1, 2 * EDIT_PAD + 1), np.uint8)
@@ -68,7 +65,7 @@ def collect(category: str, n: int, out: str) -> None:
         judge = CaseJudge(case.shape, case.attribute)
         st = ex.start(case.shape)
         edited = render_sketch(toggle(case.shape, case.attribute), size=ex.cfg.sketch_size, category=category)
-        ink_t, ink_s = ink_mask(edited), ink_mask(st.sketch)
+        ink_t, ink_s = ink_mask(edited), ink_mask(st.sketch)  # ink_s only for the edited region
         edit = cv2.dilate((ink_t ^ ink_s).astype(np.uint8), kernel) > 0
         d = ex.sketch_direction(st, edited)
         row = {"seed": case.shape.seed, "attribute": case.attribute, "add": case.add, "edit_px": int(edit.sum()),
@@ -81,11 +78,12 @@ def collect(category: str, n: int, out: str) -> None:
                 m["z_read"].append(z_read(z))
                 m["gt"].append(judge.gt_iou(ex.space.decode_grid(z, JUDGE_RESOLUTION)))
                 mesh = ex.space.extract_mesh(z, "preview")
-                ink = ink_mask(ex.render_sketch(mesh)) if len(mesh.faces) else np.zeros_like(ink_t)
-                m["full"].append(masked_chamfer(ink, ink_t, np.ones_like(edit)))
+                sketch = ex.render_sketch(mesh) if len(mesh.faces) else np.full_like(edited, 255)  # blank: inf below
+                ink = ink_mask(sketch)
+                m["full"].append(drawing_distance(sketch, edited))
                 m["inside"].append(masked_chamfer(ink, ink_t, edit))
                 m["outside"].append(masked_chamfer(ink, ink_t, ~edit))
-                m["to_source"].append(masked_chamfer(ink, ink_s, np.ones_like(edit)))
+                m["to_source"].append(drawing_distance(sketch, st.sketch))
             row[name] = m
         rows.append(row)
         print(len(rows), case.attribute, case.add, round(max(row["clip"]["gt"]), 3), round(max(row["zbar"]["gt"]), 3), flush=True)

@@ -27,11 +27,17 @@ class ShapeSpaceSVM:
     names: tuple[str, ...]
     normals: np.ndarray  # (k, 256) unit normals, positive side = has the attribute
     gaps: np.ndarray  # (k,) class gaps along each normal
+    offsets: np.ndarray  # (k,) n·z + offset is z's signed distance to each hyperplane
     info: dict
 
     def direction(self, attribute: str, sign: float) -> np.ndarray:
         k = self.names.index(attribute)
         return (sign * self.gaps[k] * self.normals[k]).astype(np.float32)
+
+    def positions(self, z: np.ndarray) -> np.ndarray:
+        """Each attribute's reading of shape code(s) z: signed distance to its hyperplane in class
+        gaps, positive for the part; (k,) for one code, (n, k) for n."""
+        return (np.asarray(z, np.float32) @ self.normals.T + self.offsets) / self.gaps
 
 
 def _cache_path(ex: Explorer, cfg: VLDataConfig, limit: int | None) -> Path:
@@ -65,5 +71,5 @@ def shape_space_svm(ex: Explorer, per_class: int | None = None, limit: int | Non
     build = BundleBuildConfig()
     z, labels = training_shape_codes(ex, limit, progress, workers)
     names = attributes(ex.category)
-    normals, gaps, _, info = svm_directions(z, labels, names, per_class or build.svm_per_class, build.svm_c, build.seed)
-    return ShapeSpaceSVM(names, normals, gaps, info)
+    normals, gaps, offsets, info = svm_directions(z, labels, names, per_class or build.svm_per_class, build.svm_c, build.seed)
+    return ShapeSpaceSVM(names, normals, gaps, offsets, info)
