@@ -44,9 +44,8 @@ def collect(category: str, n: int, out: str) -> None:
         st = ex.start(case.shape)
         sign = 1.0 if case.add else -1.0
         k = ex.attributes.index(case.attribute)
-        gap = float(ex._gaps[k])
-        d_opt, d_raw = (float(ex._normals[k] @ c + ex._offsets[k]) * sign / gap for c in (st.clip_code_opt, st.clip_code))
-        d = ex.attribute_direction({case.attribute: sign})
+        d_opt, d_raw = (float(ex.svm_positions(c)[k]) * sign for c in (st.clip_code_opt, st.clip_code))
+        d = ex.attribute_direction({case.attribute: sign}, basis="svm")
         zs = [ex.map(ex.code_at(st, d, float(a))) for a in GRID]
         verdicts = [judge.judge(ex.space.decode_grid(z, JUDGE_RESOLUTION)) for z in zs]
         kz = z_svm.names.index(case.attribute)

@@ -58,7 +58,7 @@ def collect(category: str, n: int, out: str) -> None:
     alphas = ex.candidate_alphas("sketch", 16)
     z_svm = shape_space_svm(ex)
     z_read = lambda z: z_svm.positions(z).tolist()  # every attribute's shape-space read-out
-    c_read = lambda c: ((ex._normals @ c + ex._offsets) / ex._gaps).tolist()  # the same in the VL space
+    c_read = lambda c: ex.svm_positions(c).tolist()  # the same in the VL space
     rows = []
     kernel = np.ones((2 * EDIT_PAD + 1, 2 * EDIT_PAD + 1), np.uint8)
     for case in cases(category, n, n, split="val"):

@@ -161,6 +161,9 @@ def markdown(bench: dict, figures: dict[str, list[str]]) -> str:
               + "; and ours ahead on success × preservation (sketch: gt_iou) of every baseline of its mode.", ""]
     for cat, res in bench["categories"].items():
         lines += [f"## {cat}", ""]
+        if "attribute_basis" in res:
+            lines += [(f"Attribute mode, ours: the {res['attribute_basis']} directions (the bundle's calibration chose them); "
+                       "ours_other_basis: the other basis, an ablation."), ""]
         lines += ["| mode | method | α | success | preservation | s × p | gt_iou | clip_s | fd | best α: s × p | best α: gt_iou |",
                   "|---|---|---|---|---|---|---|---|---|---|---|"]
         for mode in MODES:

@@ -3,8 +3,11 @@
 A case is a held-out test shape S and an attribute A to add (S lacks it) or remove (S has
 it); the ground truth is toggle(S, A). From one start (co-optimization) per case:
 
-- attribute: ours, c̃ + α·Δ_A (SVM in the VL space) → F → D_S, against the paper's
-  baseline, a linear SVM in the shape space traced from z̄ (:mod:`core.bench.baselines`);
+- attribute: ours, c̃ + α·Δ_A (Δ_A in the VL space, on the attribute basis the bundle's
+  calibration chose: the SVM normal or the toggle-pair difference) → F → D_S, against the
+  paper's baseline, a linear SVM in the shape space traced from z̄, and the toggle-pair
+  direction in the shape space (:mod:`core.bench.baselines`); ours on the other basis is
+  reported beside as an ablation (``ours_other_basis``);
 - text: ours, c̃ + α·(E_T(T') − E_T(T)), against F(E_T(T')) (the CLIP-Forge-like route, no
   exploration) and against ours from c instead of c̃ (no co-optimization);
 - sketch: ours with the automatic α (the candidate whose rendered drawing is nearest I'),
@@ -44,10 +47,12 @@ from core.vl.prompts import attribute_prompt_pair
 VERSION = 1
 MODES = ("attribute", "text", "sketch")
 METHODS = {
-    "attribute": ("ours", "svm_shape_space"),
+    "attribute": ("ours", "ours_other_basis", "svm_shape_space", "pairs_shape_space"),
     "text": ("ours", "mapper_direct", "no_coopt"),
     "sketch": ("ours", "ours_vl_pick", "edited_sketch_recon", "no_coopt"),
 }
+# ours with the attribute basis the calibration did not choose: an ablation, not a baseline to lead
+ABLATIONS = {"ours_other_basis"}
 TARGETS = {"attribute": {"success": 0.85, "preservation": 0.85, "gt_iou": 0.75}, "text": {"success": 0.75}, "sketch": {"gt_iou": 0.80}}
 
 
@@ -58,7 +63,7 @@ class BenchConfig:
     alphas: int = 4  # candidates along each trajectory for the best-α figures
     auto_n: int = 16  # candidates the automatic α chooses from (the app's default)
     svm_per_class: int | None = None  # shape-space baseline sample (None: the bundle's, 1,200)
-    svm_limit: int | None = None  # first training shapes the baseline may use (None: all)
+    svm_limit: int | None = None  # training shapes the baselines may use: the first limit / 2 anchors and their partners (None: all)
     fd_reference: int = 200  # dataset sketches for the Fréchet reference
     speed_category: str = "chair"
     speed_repeats: int = 5
@@ -147,11 +152,16 @@ def run_case(ex: Explorer, svm: ShapeSpaceSVM, case: Case, cfg: BenchConfig) -> 
     results: dict = {}
 
     d = ex.attribute_direction({a: sign})
+    other = [b for b in ex.attribute_bases if b != ex.attribute_basis]
+    d_other = ex.attribute_direction({a: sign}, basis=other[0]) if other else d
     grid_a = ex.candidate_alphas("attribute", cfg.alphas)
-    dz = svm.direction(a, sign)
+    dz, dz_pairs = svm.direction(a, sign), svm.direction(a, sign, basis="pairs")
+    alpha_a = ex.default_alpha("attribute")
     results["attribute"] = {
-        "ours": run.trajectory("attribute", lambda al: F(ex.code_at(st, d, al)), ex.default_alpha("attribute"), grid_a),
-        "svm_shape_space": run.trajectory("attribute", lambda al: st.shape_code + al * dz, ex.default_alpha("attribute"), grid_a),
+        "ours": run.trajectory("attribute", lambda al: F(ex.code_at(st, d, al)), alpha_a, grid_a),
+        "ours_other_basis": run.trajectory("attribute", lambda al: F(ex.code_at(st, d_other, al)), alpha_a, grid_a),
+        "svm_shape_space": run.trajectory("attribute", lambda al: st.shape_code + al * dz, alpha_a, grid_a),
+        "pairs_shape_space": run.trajectory("attribute", lambda al: st.shape_code + al * dz_pairs, alpha_a, grid_a),
     }
 
     pos, neg = attribute_prompt_pair(ex.category, a)
@@ -302,7 +312,7 @@ def targets_met(categories: dict) -> dict:
             key = "gt_iou" if mode == "sketch" else "success_x_preservation"
             t[mode]["ahead_of_baselines"] = {
                 m: {"ours": ours[key], "baseline": res[mode][m][key], "ahead": bool(ours[key] > res[mode][m][key])}
-                for m in METHODS[mode] if m != "ours"}
+                for m in METHODS[mode] if m != "ours" and m not in ABLATIONS}
         out[cat] = t
     return out
 
@@ -370,6 +380,7 @@ def _run_category(cat: str, cfg: BenchConfig, case_list: list[Case], done=None) 
                 done.put(cat)
         res = summarise_category(rows, reference)
     res["svm_shape_space_info"] = svm.info
+    res["attribute_basis"] = ex.attribute_basis  # ours; ours_other_basis is the other one
     res["seconds"] = round(time.perf_counter() - t_cat, 1)
     return cat, res, _example(rows), [_row_json(r) for r in rows]
 

@@ -2,7 +2,7 @@
 
 dataset -> sketches (the VL training set's, cached) -> VL codes c_i = E_I(I_i) -> shape
 codes z_i = E_S(S_i) (shipped shape space; trained first if missing) -> mapper F ->
-SVM attribute directions -> bundle (``resources/bundles/C`` for the embedded backend) ->
+attribute directions (toggle pairs; SVMs beside) -> bundle (``resources/bundles/C`` for the embedded backend) ->
 metrics on held-out shapes. Every stage caches its output under
 ``$CLIPXPLORE_CACHE/train/bundle-C-<vl hash>``; a rerun continues where it stopped.
 """
@@ -91,6 +91,34 @@ def svm_directions(codes: np.ndarray, labels: np.ndarray, names: tuple[str, ...]
     return np.stack(normals), np.array(gaps, np.float32), np.array(offsets, np.float32), info
 
 
+def pair_directions(codes: list[np.ndarray], labels: np.ndarray, partner: np.ndarray, toggled: np.ndarray,
+                    names: tuple[str, ...]):
+    """Per attribute A: the mean of c(S with A) − c(S without A) over the training set's toggle
+    pairs (S, toggle(S, A)), averaged over the sketch variants in ``codes`` (one (N, m) array each,
+    rows in the order of ``labels``); returns its unit vector, its length (the class gap of a pair)
+    and the number of pairs.
+
+    The pair differs by A alone, so the mean difference is the effect of adding A with everything
+    else held; an SVM on unpaired codes also learns what merely goes with A in the data (on tables
+    its normal is 0.77 cosine to this one for stretchers, and it adds fewer of them: docs/explore.md).
+    """
+    normals, gaps, info = [], [], {}
+    rows = np.arange(len(partner))
+    for k, name in enumerate(names):
+        first = np.flatnonzero((toggled == k) & (partner > rows))
+        if not len(first):
+            raise ValueError(f"the training set has no toggle pairs of {name}: it cannot give that attribute's direction")
+        second = partner[first]
+        has = labels[first, k] > 0.5
+        with_a, without = np.where(has, first, second), np.where(has, second, first)
+        diff = np.mean([(c[with_a] - c[without]).mean(0) for c in codes], axis=0)
+        gap = float(np.linalg.norm(diff))
+        normals.append((diff / gap).astype(np.float32))
+        gaps.append(gap)
+        info[name] = {"pairs": len(first), "class_gap": gap}
+    return np.stack(normals), np.array(gaps, np.float32), info
+
+
 def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = None, workdir: Path | None = None,
                  cfg: BundleBuildConfig = BundleBuildConfig(), progress: bool = True, log=print) -> dict:
     vl = load_vl(vl_spec)
@@ -125,16 +153,23 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
         mapper, curve, seconds = train_mapper(mcfg, pairs, workdir / f"mapper-{mcfg.key()}-{space_key}", progress=progress, desc=f"mapper {category}")
     names = attributes(category)
     labels = ss.attrs[:, : len(names)]
-    normals, gaps, offsets, svm_info = svm_directions(c_clean, labels, names, cfg.svm_per_class, cfg.svm_c, cfg.seed)
+    svm_normals, svm_gaps, offsets, svm_info = svm_directions(c_clean, labels, names, cfg.svm_per_class, cfg.svm_c, cfg.seed)
+    normals, gaps, pair_info = pair_directions([c_clean, c_hand], labels, ss.partner, ss.toggled, names)
+    for name in names:
+        pair_info[name]["cos_svm"] = float(normals[names.index(name)] @ svm_normals[names.index(name)])
     rng = np.random.default_rng([cfg.seed, 19])
     sample = c_clean[rng.choice(len(c_clean), min(cfg.code_sample, len(c_clean)), replace=False)]
     ds = build_dataset(category, cfg.data.dataset_n, seed=cfg.data.dataset_seed)
     test = ds.shapes("test")
     metrics = evaluate_bundle(category, vl, space, mapper, test[: cfg.eval_shapes], sample, progress=progress)
     metrics["svm"] = svm_info
+    metrics["pairs"] = pair_info
     tensors = {
         "mapper": {k: v.half() for k, v in mapper.state_dict().items()},
-        "directions": {"normals": torch.from_numpy(normals), "gaps": torch.from_numpy(gaps), "offsets": torch.from_numpy(offsets)},
+        # the engine's attribute directions (toggle pairs), and the SVM hyperplanes beside them
+        "directions": {"normals": torch.from_numpy(normals), "gaps": torch.from_numpy(gaps),
+                       "svm_normals": torch.from_numpy(svm_normals), "svm_gaps": torch.from_numpy(svm_gaps),
+                       "svm_offsets": torch.from_numpy(offsets)},
         "codes": {"train_sample": torch.from_numpy(sample).half()},
     }
     manifest = {
@@ -147,6 +182,7 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
         "mapper": {"config": mcfg.mapper.to_json(), "train": {"config": mcfg.to_json(), "seconds": round(seconds, 1), "curve": curve,
                                                               "pairs": len(pairs.clip_codes)}},
         "directions": list(names),
+        "attribute_directions": "toggle_pairs",
         "demo_shapes": [s.to_json() for s in test[-cfg.demo_shapes:]],
         "data": {"vl_data_key": cfg.data.key(), "shapes": len(ss), "dataset": {k: ds.manifest[k] for k in ("n", "seed", "records_sha256", "generator_version")}},
         "metrics": metrics,

@@ -94,13 +94,18 @@ def _check_manifest(manifest: dict, tensors: dict, category: str, vl: VLBackend,
     names = manifest.get("directions")
     normals, gaps = tensors["directions"]["normals"], tensors["directions"]["gaps"]
     if not isinstance(names, list) or not set(names) <= set(attributes(category)) or len(set(names)) != len(names) \
-            or tuple(normals.shape) != (len(names), vl.dim) or tuple(gaps.shape) != (len(names),):
+            or tuple(normals.shape) != (len(names), vl.dim) or tuple(gaps.shape) != (len(names),) \
+            or any(tuple(tensors["directions"][k].shape) != tuple(v.shape)
+                   for k, v in (("svm_normals", normals), ("svm_gaps", gaps), ("svm_offsets", gaps)) if k in tensors["directions"]):
         raise BundleError(f"the bundle at {folder} has directions that do not match its attributes; rebuild it")
     if tuple(tensors["codes"]["train_sample"].shape[1:]) != (vl.dim,):
         raise BundleError(f"the bundle at {folder} has training codes of the wrong size; rebuild it")
     for record in manifest.get("demo_shapes", []):
         if generate(category, record["seed"], record["attributes"]).to_json() != record:
             raise BundleError(f"the bundle at {folder} has a demo shape that its seed does not rebuild; rebuild it")
+    basis = manifest.get("alphas", {}).get("attribute", {}).get("basis")
+    if basis is not None and basis not in ("svm", "pairs") or basis == "pairs" and manifest.get("attribute_directions") != "toggle_pairs":
+        raise BundleError(f"the bundle at {folder} was calibrated on {basis!r} attribute directions it does not hold; rebuild it")
     for mode, calibrated in manifest.get("alphas", {}).items():
         if not math.isfinite(float(calibrated["alpha"])):
             raise BundleError(f"the bundle at {folder} has a calibrated α for {mode} that is not a number; rebuild it")

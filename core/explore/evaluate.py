@@ -75,23 +75,26 @@ def calibrate_alphas(ex: Explorer, n: int = 50, grid: dict = ALPHA_GRID, toleran
     of the rest of the shape it keeps, because success alone picks large α where the part
     appears while the rest of the shape degrades (tried on 2026-12-14: ground-truth IoU fell
     to 0.08-0.31). Of the α whose score is within ``tolerance`` of the best, the smallest wins.
+
+    Attribute mode is scored on each of the bundle's direction bases (``Explorer.attribute_bases``)
+    and keeps the one with the higher best score (ties: the toggle pairs); ``alphas.attribute``
+    then holds its ``basis`` and every basis's table (``by_basis``).
     """
-    rows = {m: {a: [] for a in grid[m]} for m in grid}
+    bases = ex.attribute_bases
+    rows = {(m, b): {a: [] for a in grid[m]} for m in grid for b in (bases if m == "attribute" else (None,))}
     for case in cases(ex.category, n, n, split="val"):
         s, a = case.shape, case.attribute
         judge = CaseJudge(s, a)
         st = ex.start(s)
         pos, neg = attribute_prompt_pair(ex.category, a)
-        directions = {
-            "attribute": ex.attribute_direction({a: 1.0 if case.add else -1.0}),
-            "text": ex.text_direction(*((pos, neg) if case.add else (neg, pos)), start=st),
-        }
-        for m, d in directions.items():
+        directions = {("attribute", b): ex.attribute_direction({a: 1.0 if case.add else -1.0}, basis=b) for b in bases}
+        directions["text", None] = ex.text_direction(*((pos, neg) if case.add else (neg, pos)), start=st)
+        for (m, b), d in directions.items():
             for alpha in grid[m]:
-                rows[m][alpha].append(judge.judge(ex.space.decode_grid(ex.map(ex.code_at(st, d, alpha)), JUDGE_RESOLUTION)))
-    out = {}
-    for m, by_alpha in rows.items():
-        table = {
+                rows[m, b][alpha].append(judge.judge(ex.space.decode_grid(ex.map(ex.code_at(st, d, alpha)), JUDGE_RESOLUTION)))
+    tables = {}
+    for key, by_alpha in rows.items():
+        tables[key] = {
             alpha: {
                 "score": float(np.mean([j["success"] * j["preservation"] for j in js])),
                 "success": float(np.mean([j["success"] for j in js])),
@@ -100,6 +103,15 @@ def calibrate_alphas(ex: Explorer, n: int = 50, grid: dict = ALPHA_GRID, toleran
             }
             for alpha, js in by_alpha.items()
         }
+    top = lambda key: max(v["score"] for v in tables[key].values())
+    out = {}
+    for m in grid:
+        keys = [k for k in tables if k[0] == m]
+        key = max(keys, key=lambda k: (top(k), k[1] == "pairs"))
+        table = tables[key]
         best = pick_alpha({al: v["score"] for al, v in table.items()}, tolerance)
         out[m] = {"alpha": best, "by_alpha": {str(al): v for al, v in table.items()}, "cases": 2 * n, "split": "val"}
+        if m == "attribute":
+            out[m]["basis"] = key[1]
+            out[m]["by_basis"] = {k[1]: {"best_score": top(k), "by_alpha": {str(al): v for al, v in tables[k].items()}} for k in keys}
     return out

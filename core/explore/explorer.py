@@ -139,11 +139,18 @@ class Explorer:
         self.cfg = cfg
         d = tensors["directions"]
         self.attributes: tuple[str, ...] = tuple(manifest["directions"])
-        self._normals = d["normals"].float().numpy()
-        self._gaps = d["gaps"].float().numpy()
-        # n·c + offset is a code's signed distance to each SVM hyperplane (read by scripts/attribute_alpha_trial.py)
-        self._offsets = d["offsets"].float().numpy() if "offsets" in d else np.zeros(len(self._gaps), np.float32)
-        self.text_scale = float(np.median(self._gaps))
+        # attribute directions, unit vectors and class gaps per basis: "svm" (the SVM normals, the
+        # paper's) and, where the bundle has them, "pairs" (the mean difference over the training
+        # set's toggle pairs); the calibration picks the basis (manifest alphas.attribute.basis)
+        arr = lambda key: d[key].float().numpy()
+        self._bases = {"svm": (arr("svm_normals"), arr("svm_gaps"))} if "svm_normals" in d else {"svm": (arr("normals"), arr("gaps"))}
+        if manifest.get("attribute_directions") == "toggle_pairs":
+            self._bases["pairs"] = (arr("normals"), arr("gaps"))
+        self.attribute_basis: str = manifest.get("alphas", {}).get("attribute", {}).get("basis") or ("pairs" if "pairs" in self._bases else "svm")
+        # n·c + offset is a code's signed distance to each SVM hyperplane (svm_positions)
+        offsets = d.get("svm_offsets", d.get("offsets"))
+        self._offsets = offsets.float().numpy() if offsets is not None else np.zeros(len(self.attributes), np.float32)
+        self.text_scale = float(np.median(self._bases["svm"][1]))
         self._train_codes = tensors["codes"]["train_sample"].float().numpy()
         self._code_axes: np.ndarray | None = None  # made by the first text direction (code_axes)
         self._input_gradient = InputGradient(self.mapper)
@@ -386,8 +393,15 @@ class Explorer:
         return best_code.numpy(), curve
 
     # --- directions ----------------------------------------------------------------------
-    def attribute_direction(self, weights: dict[str, float] | str) -> Direction:
-        """Σ w_A · gap_A · n_A; a positive weight adds the part, a negative one removes it."""
+    def attribute_direction(self, weights: dict[str, float] | str, basis: str | None = None) -> Direction:
+        """Σ w_A · gap_A · n_A; a positive weight adds the part, a negative one removes it.
+
+        ``basis`` picks the directions: ``"pairs"`` (toggle pairs) or ``"svm"`` (the SVM normals,
+        the paper's); by default the one the bundle's calibration chose (``attribute_basis``)."""
+        basis = basis or self.attribute_basis
+        if basis not in self._bases:
+            raise ExploreError(f"the {self.category} bundle has no {basis!r} attribute directions: it has {', '.join(self._bases)}")
+        normals, gaps = self._bases[basis]
         if isinstance(weights, str):
             weights = {weights: 1.0}
         if not weights:
@@ -399,11 +413,22 @@ class Explorer:
             if not np.isfinite(w):
                 raise ExploreError(f"the strength of {a} is not a number")
             k = self.attributes.index(a)
-            vec += float(w) * self._gaps[k] * self._normals[k]
+            vec += float(w) * gaps[k] * normals[k]
         if not np.any(vec):
             raise ExploreError("the attribute strengths add up to no change: give a non-zero strength")
         label = " + ".join(f"{'+' if w > 0 else '−'}{a}" + (f"×{abs(w):g}" if abs(w) != 1 else "") for a, w in weights.items() if w)
         return Direction(vec, "attribute", label)
+
+    @property
+    def attribute_bases(self) -> tuple[str, ...]:
+        """The attribute direction bases this bundle holds ("svm", and "pairs" where built)."""
+        return tuple(self._bases)
+
+    def svm_positions(self, c: np.ndarray) -> np.ndarray:
+        """Each attribute's SVM reading of VL code(s) ``c``: the signed distance to its hyperplane in
+        class gaps, positive for the part; (k,) for one code, (n, k) for n."""
+        normals, gaps = self._bases["svm"]
+        return (np.asarray(c, np.float32) @ normals.T + self._offsets) / gaps
 
     def text_direction(self, target: str, source: str | None = None, start: StartResult | None = None) -> Direction:
         """E_T(T') − E_T(T) within the sketch codes' top ``text_axes`` principal axes, rescaled to the

@@ -206,6 +206,12 @@ def training_shapes(cfg: VLDataConfig, category: str) -> tuple[list[Shape], np.n
     return shapes, np.stack([_labels(s)[0] for s in shapes])[:, : len(attributes(category))]
 
 
+def training_pairs(cfg: VLDataConfig, category: str) -> tuple[np.ndarray, np.ndarray]:
+    """(partner, toggled) of the training set's shapes, in :func:`training_shapes`' order."""
+    _, partner, toggled, _ = _training_shapes(cfg, category)
+    return np.array(partner, np.int64), np.array(toggled, np.int64)
+
+
 def training_set(cfg: VLDataConfig, category: str, workers: int = 2) -> SketchSet:
     """Anchors (first training shapes of the shape-space dataset) and their toggled partners."""
 

@@ -5,9 +5,10 @@ from __future__ import annotations
 import shutil
 
 import numpy as np
+import pytest
 
 from core.explore import BUNDLES_DIR
-from core.explore.build import calibrate_bundle, evaluate_bundle
+from core.explore.build import calibrate_bundle, evaluate_bundle, pair_directions
 from core.explore.evaluate import pick_alpha
 from core.explore.explorer import load_explorer
 from core.shapes.dataset import build_dataset
@@ -44,9 +45,41 @@ def test_calibration_writes_alphas_the_engine_then_uses(tmp_path):
         assert str(entry["alpha"]) in entry["by_alpha"]
         scores = [v["score"] for v in entry["by_alpha"].values()]
         assert all(0.0 <= s <= 1.0 for s in scores)
+    attr = manifest["alphas"]["attribute"]
+    assert set(attr["by_basis"]) == {"svm", "pairs"}  # both bases scored, the better one kept
+    assert attr["by_basis"][attr["basis"]]["best_score"] == max(v["best_score"] for v in attr["by_basis"].values())
+    assert attr["by_alpha"] == attr["by_basis"][attr["basis"]]["by_alpha"]
     ex = load_explorer("chair", folder=folder)
+    assert ex.attribute_basis == attr["basis"]
     assert ex.default_alpha("attribute") == manifest["alphas"]["attribute"]["alpha"]
     assert ex.default_alpha("text") == manifest["alphas"]["text"]["alpha"]
     assert ex.default_alpha("sketch") == 1.0  # not calibrated: the sketch mode picks α itself
     # the weights (and so their hashes in the manifest) are untouched
     assert {p.name: p.read_bytes() for p in folder.glob("*.safetensors")} == before
+
+
+def test_toggle_pair_directions_find_the_attributes_own_effect_where_unpaired_codes_are_confounded():
+    # codes: the attribute adds v; among the unpaired shapes it mostly goes with another kind of
+    # shape, a large move along u; inside a pair (S, toggle(S, A)) only the attribute differs
+    rng = np.random.default_rng(0)
+    m, n, extra = 16, 200, 1000
+    v, u = np.eye(m)[0] * 0.3, np.eye(m)[1] * 2.0
+    base = rng.normal(0, 0.05, (n + extra, m))
+    kind = rng.random(n + extra) < 0.5
+    base[n:] += kind[n:, None] * u
+    has = rng.random(n + extra) < 0.5
+    has[n:] = kind[n:] ^ (rng.random(extra) < 0.1)
+    codes = np.concatenate([base + has[:, None] * v, base[:n] + (~has[:n])[:, None] * v]).astype(np.float32)
+    labels = np.r_[has, ~has[:n]].astype(np.float32)[:, None]  # rows: anchors, unpaired, partners
+    partner = np.r_[np.arange(n) + n + extra, np.full(extra, -1), np.arange(n)]
+    toggled = np.r_[np.zeros(n), np.full(extra, -1), np.zeros(n)].astype(np.int64)
+    normals, gaps, info = pair_directions([codes], labels, partner, toggled, ("a",))
+    assert normals[0] @ (v / np.linalg.norm(v)) > 0.99
+    assert gaps[0] == pytest.approx(0.3, rel=0.05)
+    assert info["a"]["pairs"] == n
+    # the class-mean difference of all codes mixes in u, what merely goes with the attribute
+    y = labels[:, 0] > 0.5
+    unpaired = codes[y].mean(0) - codes[~y].mean(0)
+    assert abs(unpaired @ u) / (np.linalg.norm(unpaired) * np.linalg.norm(u)) > 0.5
+    with pytest.raises(ValueError, match="no toggle pairs of b"):
+        pair_directions([codes], np.c_[labels, labels], partner, toggled, ("a", "b"))

@@ -89,6 +89,23 @@ def test_attribute_mode_moves_the_shape(chair, started):
     assert not np.allclose(both.vector, d.vector)
 
 
+def test_attribute_directions_are_the_toggle_pairs_with_the_svm_kept_beside(chair, started):
+    assert chair.attribute_bases == ("svm", "pairs") and chair.manifest["attribute_directions"] == "toggle_pairs"
+    assert chair.attribute_basis == chair.manifest["alphas"]["attribute"]["basis"]  # the calibration's choice
+    pairs, svm = chair.attribute_direction("stretchers", basis="pairs"), chair.attribute_direction("stretchers", basis="svm")
+    assert np.array_equal(chair.attribute_direction("stretchers").vector, (pairs if chair.attribute_basis == "pairs" else svm).vector)
+    cos = float(pairs.vector @ svm.vector) / (pairs.norm * svm.norm)
+    assert 0.8 < cos < 0.9999  # close to the SVM's normal, not the same
+    k = chair.attributes.index("stretchers")
+    assert pairs.norm == pytest.approx(chair.manifest["metrics"]["pairs"]["stretchers"]["class_gap"], rel=1e-3)
+    # the SVM read-out: a step of one class gap along the SVM's direction moves a code one gap
+    steps = chair.svm_positions(np.stack([started.clip_code, started.clip_code + svm.vector]))
+    assert steps.shape == (2, len(chair.attributes))
+    assert steps[1, k] - steps[0, k] == pytest.approx(1.0, rel=1e-3)
+    with pytest.raises(ExploreError, match="no 'pca' attribute directions"):
+        chair.attribute_direction("stretchers", basis="pca")
+
+
 def test_text_mode(chair, started):
     d = chair.text_direction("a chair with armrests", start=started)
     assert d.mode == "text" and d.norm == pytest.approx(chair.text_scale, rel=1e-4)
@@ -184,6 +201,11 @@ def test_corrupted_or_mismatched_bundle_is_refused(tmp_path, chair):
     manifest["vl"]["content_hash"] = "0" * 64
     (folder / "manifest.json").write_text(json.dumps(manifest))
     with pytest.raises(BundleError, match="vision-language"):
+        load_explorer("chair", folder=folder)
+    manifest = json.loads((BUNDLES_DIR / "chair" / "manifest.json").read_text())
+    manifest["alphas"]["attribute"]["basis"] = "pca"
+    (folder / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(BundleError, match="'pca' attribute directions"):
         load_explorer("chair", folder=folder)
     with pytest.raises(BundleError, match="for 'chair'"):
         load_explorer("table", folder=BUNDLES_DIR / "chair")
