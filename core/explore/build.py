@@ -37,7 +37,9 @@ EVAL_RESOLUTION = 65  # "IoU at 64³", as the shape space reports it
 @dataclass(frozen=True)
 class BundleBuildConfig:
     data: VLDataConfig = field(default_factory=VLDataConfig)
-    mapper: MapperTrainConfig = field(default_factory=MapperTrainConfig)
+    # F also learns the attribute step, c(S) ± Δ_A → z(toggle(S, A)) (edit_pair_rows): on 100 validation
+    # cases it lifted table attribute success × preservation 0.64 → 0.76 and chair 0.72 → 0.82 (docs/explore.md)
+    mapper: MapperTrainConfig = field(default_factory=lambda: MapperTrainConfig(edit_pairs=True))
     svm_per_class: int = 1200  # balanced: this many positive and negative codes (paper: > 1,000 each)
     svm_c: float = 1.0
     code_sample: int = 1024  # training codes kept for the confidence figure
@@ -119,6 +121,22 @@ def pair_directions(codes: list[np.ndarray], labels: np.ndarray, partner: np.nda
     return np.stack(normals), np.array(gaps, np.float32), info
 
 
+def edit_pair_rows(codes: list[np.ndarray], z: np.ndarray, labels: np.ndarray, partner: np.ndarray, toggled: np.ndarray,
+                   deltas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mapper rows that teach F the attribute step: for each toggle pair (S, S') of attribute A,
+    c(S) ± Δ_A → z(S') and c(S') ∓ Δ_A → z(S), the sign toward S' having A or not; Δ_A = ``deltas[A]``
+    (the pair direction times its gap), for every sketch variant in ``codes``."""
+    rows = np.arange(len(partner))
+    first = np.flatnonzero((partner > rows) & (toggled >= 0))
+    second = partner[first]
+    k = toggled[first]
+    sign = np.where(labels[second, k] > labels[first, k], 1.0, -1.0).astype(np.float32)[:, None]
+    step = sign * deltas[k]
+    c_out = [x for c in codes for x in (c[first] + step, c[second] - step)]
+    z_out = [x for _ in codes for x in (z[second], z[first])]
+    return np.concatenate(c_out), np.concatenate(z_out)
+
+
 def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = None, workdir: Path | None = None,
                  cfg: BundleBuildConfig = BundleBuildConfig(), progress: bool = True, log=print) -> dict:
     vl = load_vl(vl_spec)
@@ -145,16 +163,21 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
     space_files = shape_space_files(category)
     space_key = hashlib.sha256(json.dumps(space_files, sort_keys=True).encode()).hexdigest()[:12]
     z = _stage(workdir / f"z-{space_key}.npy", lambda: shape_codes(space, grids))
-    pairs = MapperPairs(np.concatenate([c_clean, c_hand]).astype(np.float32), np.concatenate([z, z]).astype(np.float32))
+    names = attributes(category)
+    labels = ss.attrs[:, : len(names)]
+    normals, gaps, pair_info = pair_directions([c_clean, c_hand], labels, ss.partner, ss.toggled, names)
     mcfg = MapperTrainConfig(**{**cfg.mapper.__dict__, "mapper": type(cfg.mapper.mapper)(**{**cfg.mapper.mapper.__dict__, "in_dim": vl.dim, "out_dim": z.shape[1]})})
+    c_in, z_out = [c_clean, c_hand], [z, z]
+    if mcfg.edit_pairs:
+        c_edit, z_edit = edit_pair_rows([c_clean, c_hand], z, labels, ss.partner, ss.toggled, normals * gaps[:, None])
+        c_in.append(c_edit)
+        z_out.append(z_edit)
+    pairs = MapperPairs(np.concatenate(c_in).astype(np.float32), np.concatenate(z_out).astype(np.float32))
     # one thread: a 512-wide MLP on batches of 256 gains little from a second core and
     # crawls when anything else runs (measured: 60 -> 2 steps/s)
     with torch_threads(1):
         mapper, curve, seconds = train_mapper(mcfg, pairs, workdir / f"mapper-{mcfg.key()}-{space_key}", progress=progress, desc=f"mapper {category}")
-    names = attributes(category)
-    labels = ss.attrs[:, : len(names)]
     svm_normals, svm_gaps, offsets, svm_info = svm_directions(c_clean, labels, names, cfg.svm_per_class, cfg.svm_c, cfg.seed)
-    normals, gaps, pair_info = pair_directions([c_clean, c_hand], labels, ss.partner, ss.toggled, names)
     for name in names:
         pair_info[name]["cos_svm"] = float(normals[names.index(name)] @ svm_normals[names.index(name)])
     rng = np.random.default_rng([cfg.seed, 19])

@@ -67,6 +67,14 @@ def pick_alpha(scores: dict[float, float], tolerance: float = CALIBRATION_TOLERA
     return float(min(al for al, v in scores.items() if v >= top - tolerance))
 
 
+def pick_basis(scores: dict, tolerance: float = CALIBRATION_TOLERANCE):
+    """The attribute basis to keep, from each basis's {α: score}: bases whose best score is within
+    ``tolerance`` of the best tie, as α do, and the one whose :func:`pick_alpha` is smaller wins
+    (then the toggle pairs)."""
+    level = max(max(v.values()) for v in scores.values()) - tolerance
+    return min((b for b, v in scores.items() if max(v.values()) >= level), key=lambda b: (pick_alpha(scores[b], tolerance), b != "pairs"))
+
+
 def calibrate_alphas(ex: Explorer, n: int = 50, grid: dict = ALPHA_GRID, tolerance: float = CALIBRATION_TOLERANCE) -> dict:
     """Default α per mode: the grid value with the best mean success × preservation on validation cases.
 
@@ -77,8 +85,9 @@ def calibrate_alphas(ex: Explorer, n: int = 50, grid: dict = ALPHA_GRID, toleran
     to 0.08-0.31). Of the α whose score is within ``tolerance`` of the best, the smallest wins.
 
     Attribute mode is scored on each of the bundle's direction bases (``Explorer.attribute_bases``)
-    and keeps the one with the higher best score (ties: the toggle pairs); ``alphas.attribute``
-    then holds its ``basis`` and every basis's table (``by_basis``).
+    and keeps the one with the higher best score; bases within ``tolerance`` of each other tie,
+    and the one whose α is smaller wins (then the toggle pairs). ``alphas.attribute`` holds its
+    ``basis`` and every basis's table (``by_basis``).
     """
     bases = ex.attribute_bases
     rows = {(m, b): {a: [] for a in grid[m]} for m in grid for b in (bases if m == "attribute" else (None,))}
@@ -107,7 +116,8 @@ def calibrate_alphas(ex: Explorer, n: int = 50, grid: dict = ALPHA_GRID, toleran
     out = {}
     for m in grid:
         keys = [k for k in tables if k[0] == m]
-        key = max(keys, key=lambda k: (top(k), k[1] == "pairs"))
+        basis = pick_basis({k[1]: {al: v["score"] for al, v in tables[k].items()} for k in keys}, tolerance)
+        key = (m, basis)
         table = tables[key]
         best = pick_alpha({al: v["score"] for al, v in table.items()}, tolerance)
         out[m] = {"alpha": best, "by_alpha": {str(al): v for al, v in table.items()}, "cases": 2 * n, "split": "val"}

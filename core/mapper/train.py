@@ -33,6 +33,8 @@ class MapperTrainConfig:
     final_lr: float = 1e-5
     warmup: int = 100
     code_noise: float = 0.01  # Gaussian noise on c: F stays smooth off the training codes
+    # rows c(S) ± Δ_A → z(toggle(S, A)) for the training set's toggle pairs (core.explore.build.edit_pair_rows)
+    edit_pairs: bool = False
     log_every: int = 100
     checkpoint_every: int = 1000
     seed: int = 0
@@ -40,6 +42,8 @@ class MapperTrainConfig:
     def to_json(self) -> dict:
         d = asdict(self)
         d["mapper"] = self.mapper.to_json()
+        if not self.edit_pairs:  # the key of every mapper trained before the option existed
+            del d["edit_pairs"]
         return d
 
     def key(self) -> str:

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from core.explore import BUNDLES_DIR
-from core.explore.build import calibrate_bundle, evaluate_bundle, pair_directions
-from core.explore.evaluate import pick_alpha
+from core.explore.build import calibrate_bundle, edit_pair_rows, evaluate_bundle, pair_directions
+from core.explore.evaluate import CALIBRATION_TOLERANCE, pick_alpha, pick_basis
 from core.explore.explorer import load_explorer
 from core.shapes.dataset import build_dataset
 
@@ -34,6 +34,15 @@ def test_the_default_alpha_is_the_smallest_within_the_tolerance_of_the_best():
     assert pick_alpha({1.0: 0.2, 1.5: 0.6}, tolerance=0.02) == 1.5
 
 
+def test_the_attribute_basis_is_the_better_one_and_ties_go_to_the_smaller_alpha():
+    svm = {1.0: 0.78, 1.25: 0.817}
+    assert pick_basis({"svm": svm, "pairs": {1.0: 0.70, 1.25: 0.72}}) == "svm"
+    assert pick_basis({"svm": svm, "pairs": {1.0: 0.816, 1.25: 0.80}}) == "pairs"  # a tie: α 1.0 against 1.25
+    assert pick_basis({"svm": {1.0: 0.8}, "pairs": {1.0: 0.79}}) == "pairs"  # a tie at the same α
+    assert pick_basis({"svm": {1.0: 0.8}, "pairs": {1.0: 0.79}}, tolerance=0.0) == "svm"
+    assert pick_basis({"svm": svm}) == "svm"
+
+
 def test_calibration_writes_alphas_the_engine_then_uses(tmp_path):
     folder = tmp_path / "chair"
     shutil.copytree(BUNDLES_DIR / "chair", folder)
@@ -47,7 +56,7 @@ def test_calibration_writes_alphas_the_engine_then_uses(tmp_path):
         assert all(0.0 <= s <= 1.0 for s in scores)
     attr = manifest["alphas"]["attribute"]
     assert set(attr["by_basis"]) == {"svm", "pairs"}  # both bases scored, the better one kept
-    assert attr["by_basis"][attr["basis"]]["best_score"] == max(v["best_score"] for v in attr["by_basis"].values())
+    assert attr["by_basis"][attr["basis"]]["best_score"] >= max(v["best_score"] for v in attr["by_basis"].values()) - CALIBRATION_TOLERANCE
     assert attr["by_alpha"] == attr["by_basis"][attr["basis"]]["by_alpha"]
     ex = load_explorer("chair", folder=folder)
     assert ex.attribute_basis == attr["basis"]
@@ -83,3 +92,18 @@ def test_toggle_pair_directions_find_the_attributes_own_effect_where_unpaired_co
     assert abs(unpaired @ u) / (np.linalg.norm(unpaired) * np.linalg.norm(u)) > 0.5
     with pytest.raises(ValueError, match="no toggle pairs of b"):
         pair_directions([codes], np.c_[labels, labels], partner, toggled, ("a", "b"))
+
+
+def test_edit_pair_rows_step_each_pair_toward_its_partner():
+    # two pairs of attribute 0: anchor 0 lacks it (its partner 2 has it), anchor 1 has it
+    codes = [np.arange(8, dtype=np.float32).reshape(4, 2), 10 + np.arange(8, dtype=np.float32).reshape(4, 2)]
+    z = np.array([[0.0], [1.0], [2.0], [3.0]], np.float32)
+    labels = np.array([[0.0], [1.0], [1.0], [0.0]], np.float32)
+    partner, toggled = np.array([2, 3, 0, 1]), np.zeros(4, np.int64)
+    delta = np.array([[0.5, -0.5]], np.float32)
+    c, t = edit_pair_rows(codes, z, labels, partner, toggled, delta)
+    assert c.shape == (8, 2) and t.shape == (8, 1)
+    # clean sketches: c(0) + Δ → z(2), c(1) − Δ → z(3) (1 has it, 3 does not), then the way back
+    np.testing.assert_array_equal(c[:4], [codes[0][0] + delta[0], codes[0][1] - delta[0], codes[0][2] - delta[0], codes[0][3] + delta[0]])
+    np.testing.assert_array_equal(t[:4, 0], [2.0, 3.0, 0.0, 1.0])
+    np.testing.assert_array_equal(c[4:], [codes[1][0] + delta[0], codes[1][1] - delta[0], codes[1][2] - delta[0], codes[1][3] + delta[0]])
