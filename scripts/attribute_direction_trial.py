@@ -32,7 +32,7 @@ def paired_directions(category: str, ex) -> dict[str, tuple[np.ndarray, np.ndarr
     """{name: (unit normals (A, m), gaps (A,))} for the paired directions."""
     from sklearn.svm import LinearSVC
 
-    from core.explore.build import BundleBuildConfig, pair_directions
+    from core.explore.build import BundleBuildConfig, pair_directions, toggle_pairs
     from core.shapes.dataset import cache_root
     from core.vl.data import training_set
 
@@ -43,17 +43,17 @@ def paired_directions(category: str, ex) -> dict[str, tuple[np.ndarray, np.ndarr
     labels = ss.attrs[:, : len(ex.attributes)]
     mean_normals, mean_gaps, _ = pair_directions(codes, labels, ss.partner, ss.toggled, ex.attributes)
     svm_normals, svm_gaps = ex._bases["svm"]
+    first, second, slot, first_has = toggle_pairs(labels, ss.partner, ss.toggled)
+    with_a, without = np.where(first_has, first, second), np.where(first_has, second, first)
     normals, gaps = [], []
     for k, name in enumerate(ex.attributes):
-        first = [i for i in range(len(ss.partner)) if ss.toggled[i] == k and ss.partner[i] > i]
-        has = [(i, ss.partner[i]) if labels[i, k] > 0.5 else (ss.partner[i], i) for i in first]
-        pos = np.concatenate([c[[h for h, _ in has]] for c in codes])
-        neg = np.concatenate([c[[n for _, n in has]] for c in codes])
+        pos = np.concatenate([c[with_a[slot == k]] for c in codes])
+        neg = np.concatenate([c[without[slot == k]] for c in codes])
         svm = LinearSVC(C=1.0, max_iter=20000, random_state=0).fit(np.r_[pos, neg], np.r_[np.ones(len(pos)), np.zeros(len(neg))])
         w = svm.coef_[0] / np.linalg.norm(svm.coef_[0])
         normals.append(w)
         gaps.append(float((pos @ w).mean() - (neg @ w).mean()))
-        print(name, len(has), "pairs; cos(svm, paired_mean)", round(float(svm_normals[k] @ mean_normals[k]), 3),
+        print(name, int((slot == k).sum()), "pairs; cos(svm, paired_mean)", round(float(svm_normals[k] @ mean_normals[k]), 3),
               "cos(svm, paired_svm)", round(float(svm_normals[k] @ w), 3),
               "gaps", round(float(svm_gaps[k]), 3), round(float(mean_gaps[k]), 3), round(gaps[-1], 3), flush=True)
     return {"paired_mean": (mean_normals, mean_gaps), "paired_svm": (np.stack(normals).astype(np.float32), np.array(gaps, np.float32))}

@@ -93,6 +93,14 @@ def svm_directions(codes: np.ndarray, labels: np.ndarray, names: tuple[str, ...]
     return np.stack(normals), np.array(gaps, np.float32), np.array(offsets, np.float32), info
 
 
+def toggle_pairs(labels: np.ndarray, partner: np.ndarray, toggled: np.ndarray):
+    """The training set's toggle pairs (S, toggle(S, A)), each once: (first rows, their partners,
+    the attribute slot toggled, whether the first row has it), in row order."""
+    first = np.flatnonzero((partner > np.arange(len(partner))) & (toggled >= 0))
+    k = toggled[first]
+    return first, partner[first], k, labels[first, k] > 0.5
+
+
 def pair_directions(codes: list[np.ndarray], labels: np.ndarray, partner: np.ndarray, toggled: np.ndarray,
                     names: tuple[str, ...]):
     """Per attribute A: the mean of c(S with A) − c(S without A) over the training set's toggle
@@ -104,20 +112,18 @@ def pair_directions(codes: list[np.ndarray], labels: np.ndarray, partner: np.nda
     else held; an SVM on unpaired codes also learns what merely goes with A in the data (on tables
     its normal is 0.77 cosine to this one for stretchers, and it adds fewer of them: docs/explore.md).
     """
+    first, second, slot, first_has = toggle_pairs(labels, partner, toggled)
+    with_a, without = np.where(first_has, first, second), np.where(first_has, second, first)
     normals, gaps, info = [], [], {}
-    rows = np.arange(len(partner))
     for k, name in enumerate(names):
-        first = np.flatnonzero((toggled == k) & (partner > rows))
-        if not len(first):
+        sel = slot == k
+        if not sel.any():
             raise ValueError(f"the training set has no toggle pairs of {name}: it cannot give that attribute's direction")
-        second = partner[first]
-        has = labels[first, k] > 0.5
-        with_a, without = np.where(has, first, second), np.where(has, second, first)
-        diff = np.mean([(c[with_a] - c[without]).mean(0) for c in codes], axis=0)
+        diff = np.mean([(c[with_a[sel]] - c[without[sel]]).mean(0) for c in codes], axis=0)
         gap = float(np.linalg.norm(diff))
         normals.append((diff / gap).astype(np.float32))
         gaps.append(gap)
-        info[name] = {"pairs": len(first), "class_gap": gap}
+        info[name] = {"pairs": int(sel.sum()), "class_gap": gap}
     return np.stack(normals), np.array(gaps, np.float32), info
 
 
@@ -126,12 +132,8 @@ def edit_pair_rows(codes: list[np.ndarray], z: np.ndarray, labels: np.ndarray, p
     """Mapper rows that teach F the attribute step: for each toggle pair (S, S') of attribute A,
     c(S) ± Δ_A → z(S') and c(S') ∓ Δ_A → z(S), the sign toward S' having A or not; Δ_A = ``deltas[A]``
     (the pair direction times its gap), for every sketch variant in ``codes``."""
-    rows = np.arange(len(partner))
-    first = np.flatnonzero((partner > rows) & (toggled >= 0))
-    second = partner[first]
-    k = toggled[first]
-    sign = np.where(labels[second, k] > labels[first, k], 1.0, -1.0).astype(np.float32)[:, None]
-    step = sign * deltas[k]
+    first, second, slot, first_has = toggle_pairs(labels, partner, toggled)
+    step = np.where(first_has, -1.0, 1.0).astype(np.float32)[:, None] * deltas[slot]
     c_out = [x for c in codes for x in (c[first] + step, c[second] - step)]
     z_out = [x for _ in codes for x in (z[second], z[first])]
     return np.concatenate(c_out), np.concatenate(z_out)
@@ -178,8 +180,8 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
     with torch_threads(1):
         mapper, curve, seconds = train_mapper(mcfg, pairs, workdir / f"mapper-{mcfg.key()}-{space_key}", progress=progress, desc=f"mapper {category}")
     svm_normals, svm_gaps, offsets, svm_info = svm_directions(c_clean, labels, names, cfg.svm_per_class, cfg.svm_c, cfg.seed)
-    for name in names:
-        pair_info[name]["cos_svm"] = float(normals[names.index(name)] @ svm_normals[names.index(name)])
+    for k, name in enumerate(names):
+        pair_info[name]["cos_svm"] = float(normals[k] @ svm_normals[k])
     rng = np.random.default_rng([cfg.seed, 19])
     sample = c_clean[rng.choice(len(c_clean), min(cfg.code_sample, len(c_clean)), replace=False)]
     ds = build_dataset(category, cfg.data.dataset_n, seed=cfg.data.dataset_seed)

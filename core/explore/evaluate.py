@@ -112,16 +112,13 @@ def calibrate_alphas(ex: Explorer, n: int = 50, grid: dict = ALPHA_GRID, toleran
             }
             for alpha, js in by_alpha.items()
         }
-    top = lambda key: max(v["score"] for v in tables[key].values())
     out = {}
     for m in grid:
-        keys = [k for k in tables if k[0] == m]
-        basis = pick_basis({k[1]: {al: v["score"] for al, v in tables[k].items()} for k in keys}, tolerance)
-        key = (m, basis)
-        table = tables[key]
-        best = pick_alpha({al: v["score"] for al, v in table.items()}, tolerance)
-        out[m] = {"alpha": best, "by_alpha": {str(al): v for al, v in table.items()}, "cases": 2 * n, "split": "val"}
+        scores = {b: {al: v["score"] for al, v in tables[mode, b].items()} for mode, b in tables if mode == m}
+        basis = pick_basis(scores, tolerance)
+        by_alpha = lambda b, m=m: {str(al): v for al, v in tables[m, b].items()}
+        out[m] = {"alpha": pick_alpha(scores[basis], tolerance), "by_alpha": by_alpha(basis), "cases": 2 * n, "split": "val"}
         if m == "attribute":
-            out[m]["basis"] = key[1]
-            out[m]["by_basis"] = {k[1]: {"best_score": top(k), "by_alpha": {str(al): v for al, v in tables[k].items()}} for k in keys}
+            out[m]["basis"] = basis
+            out[m]["by_basis"] = {b: {"best_score": max(sc.values()), "by_alpha": by_alpha(b)} for b, sc in scores.items()}
     return out
