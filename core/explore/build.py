@@ -9,6 +9,7 @@ metrics on held-out shapes. Every stage caches its output under
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import time
@@ -39,7 +40,7 @@ class BundleBuildConfig:
     data: VLDataConfig = field(default_factory=VLDataConfig)
     # F also learns the attribute step, c(S) ± Δ_A → z(toggle(S, A)) (edit_pair_rows): on 100 validation
     # cases it lifted table attribute success × preservation 0.64 → 0.76 and chair 0.72 → 0.82 (docs/explore.md)
-    mapper: MapperTrainConfig = field(default_factory=lambda: MapperTrainConfig(edit_pairs=True))
+    mapper: MapperTrainConfig = field(default_factory=lambda: MapperTrainConfig(edit_pairs=True, coopt_rows=True))
     svm_per_class: int = 1200  # balanced: this many positive and negative codes (paper: > 1,000 each)
     svm_c: float = 1.0
     code_sample: int = 1024  # training codes kept for the confidence figure
@@ -139,6 +140,27 @@ def edit_pair_rows(codes: list[np.ndarray], z: np.ndarray, labels: np.ndarray, p
     return np.concatenate(c_out), np.concatenate(z_out)
 
 
+def co_optimized_rows(c_opt: np.ndarray, c_clean: np.ndarray, codes: list[np.ndarray], z: np.ndarray, labels: np.ndarray,
+                      partner: np.ndarray, toggled: np.ndarray, deltas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mapper rows that start where the engine starts, at the co-optimized code c̃(S) of each
+    training shape (``c_opt``, from its clean sketch code ``c_clean``): c̃(S) → z(S); and for each
+    toggle pair (S, S') of attribute A, both ways, the sketch step c̃(S) + (c(S') − c(S)) → z(S')
+    with c(S') from every sketch variant in ``codes`` (I' drawn clean or by hand) and the attribute
+    step c̃(S) ± Δ_A → z(S') (``deltas`` as in :func:`edit_pair_rows`).
+
+    F otherwise only sees steps from the sketch codes c, while every edit in the app steps from c̃,
+    which co-optimization moved off them along what F is most sensitive to."""
+    first, second, slot, first_has = toggle_pairs(labels, partner, toggled)
+    step = np.where(first_has, -1.0, 1.0).astype(np.float32)[:, None] * deltas[slot]
+    c_out, z_out = [c_opt], [z]
+    for c in codes:
+        c_out += [c_opt[first] + c[second] - c_clean[first], c_opt[second] + c[first] - c_clean[second]]
+        z_out += [z[second], z[first]]
+    c_out += [c_opt[first] + step, c_opt[second] - step]
+    z_out += [z[second], z[first]]
+    return np.concatenate(c_out), np.concatenate(z_out)
+
+
 def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = None, workdir: Path | None = None,
                  cfg: BundleBuildConfig = BundleBuildConfig(), progress: bool = True, log=print) -> dict:
     vl = load_vl(vl_spec)
@@ -169,16 +191,34 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
     labels = ss.attrs[:, : len(names)]
     normals, gaps, pair_info = pair_directions([c_clean, c_hand], labels, ss.partner, ss.toggled, names)
     mcfg = MapperTrainConfig(**{**cfg.mapper.__dict__, "mapper": type(cfg.mapper.mapper)(**{**cfg.mapper.mapper.__dict__, "in_dim": vl.dim, "out_dim": z.shape[1]})})
+    deltas = normals * gaps[:, None]
     c_in, z_out = [c_clean, c_hand], [z, z]
     if mcfg.edit_pairs:
-        c_edit, z_edit = edit_pair_rows([c_clean, c_hand], z, labels, ss.partner, ss.toggled, normals * gaps[:, None])
+        c_edit, z_edit = edit_pair_rows([c_clean, c_hand], z, labels, ss.partner, ss.toggled, deltas)
         c_in.append(c_edit)
         z_out.append(z_edit)
-    pairs = MapperPairs(np.concatenate(c_in).astype(np.float32), np.concatenate(z_out).astype(np.float32))
-    # one thread: a 512-wide MLP on batches of 256 gains little from a second core and
-    # crawls when anything else runs (measured: 60 -> 2 steps/s)
-    with torch_threads(1):
-        mapper, curve, seconds = train_mapper(mcfg, pairs, workdir / f"mapper-{mcfg.key()}-{space_key}", progress=progress, desc=f"mapper {category}")
+    first_cfg = dataclasses.replace(mcfg, coopt_rows=False)  # F of the first pass, whose c̃ the rows start from
+
+    def fit(train_cfg: MapperTrainConfig, c_rows: list, z_rows: list, desc: str):
+        pairs = MapperPairs(np.concatenate(c_rows).astype(np.float32), np.concatenate(z_rows).astype(np.float32))
+        # one thread: a 512-wide MLP on batches of 256 gains little from a second core and
+        # crawls when anything else runs (measured: 60 -> 2 steps/s)
+        with torch_threads(1):
+            return (*train_mapper(train_cfg, pairs, workdir / f"mapper-{train_cfg.key()}-{space_key}", progress=progress, desc=desc),
+                    len(pairs.clip_codes))
+
+    mapper, curve, seconds, n_rows = fit(first_cfg, c_in, z_out, f"mapper {category}")
+    if mcfg.coopt_rows:
+        from core.explore.explorer import co_optimize_batch
+
+        log(f"[{category}] co-optimized codes of the {len(ss)} training shapes")
+        with torch_threads(2):
+            c_opt = _stage(workdir / f"c_opt-{first_cfg.key()}-{space_key}.npy",
+                           lambda: co_optimize_batch(mapper, c_clean, z, progress=progress, desc=f"co-optimize {category}")[0])
+        c_rows, z_rows = co_optimized_rows(c_opt, c_clean, [c_clean, c_hand], z, labels, ss.partner, ss.toggled, deltas)
+        first_seconds = seconds
+        mapper, curve, seconds, n_rows = fit(mcfg, [*c_in, c_rows], [*z_out, z_rows], f"mapper {category} (from c̃)")
+        seconds += first_seconds
     svm_normals, svm_gaps, offsets, svm_info = svm_directions(c_clean, labels, names, cfg.svm_per_class, cfg.svm_c, cfg.seed)
     for k, name in enumerate(names):
         pair_info[name]["cos_svm"] = float(normals[k] @ svm_normals[k])
@@ -205,7 +245,7 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
         "vl": vl.describe(),
         "shape_space": {"folder": f"shape_space/{category}", "files": space_files},
         "mapper": {"config": mcfg.mapper.to_json(), "train": {"config": mcfg.to_json(), "seconds": round(seconds, 1), "curve": curve,
-                                                              "pairs": len(pairs.clip_codes)}},
+                                                              "pairs": n_rows}},
         "directions": list(names),
         "attribute_directions": "toggle_pairs",
         "demo_shapes": [s.to_json() for s in test[-cfg.demo_shapes:]],

@@ -558,3 +558,51 @@ def load_explorer(category: str, vl: str | VLBackend = "embedded", folder=None, 
         raise BundleError(f"the manifest of the {category} bundle has a damaged mapper configuration ({exc})") from None
     mapper = build_module(lambda: CLIP2Shape(mapper_cfg), {k: v.float() for k, v in tensors["mapper"].items()}, f"the {category} bundle")
     return Explorer(category, backend, load_shape_space(category), mapper, manifest, tensors, cfg)
+
+
+@torch.inference_mode()
+def co_optimize_batch(mapper: CLIP2Shape, codes: np.ndarray, targets: np.ndarray, cfg: ExploreConfig = ExploreConfig(),
+                      progress: bool = False, desc: str = "co-optimization") -> tuple[np.ndarray, np.ndarray]:
+    """:meth:`Explorer.co_optimize` for many codes at once: (c̃ (B, m), iterations (B,)).
+
+    Each row runs its own Adam and its own stall test, exactly as a single start would (Adam is
+    per coordinate and the rows' losses do not interact), so row i is what ``co_optimize(codes[i],
+    targets[i])`` returns up to floating-point rounding; a stopped row stays as it is while the
+    others go on. The build uses it for the co-optimized codes of the training shapes.
+    """
+    from tqdm import tqdm
+
+    grad_of = InputGradient(mapper)
+    code = torch.tensor(np.asarray(codes, np.float32))
+    target = torch.from_numpy(np.asarray(targets, np.float32))
+    n = len(code)
+    beta1, beta2, eps = 0.9, 0.999, 1e-8
+    m, v = torch.zeros_like(code), torch.zeros_like(code)
+    window, keep = cfg.co_opt_window, 1.0 - cfg.co_opt_min_gain
+    history = torch.full((cfg.co_opt_iterations, n), float("inf"))
+    best, earlier = torch.full((n,), float("inf")), torch.full((n,), float("inf"))
+    best_code, active = code.clone(), torch.ones(n, dtype=torch.bool)
+    iterations = torch.zeros(n, dtype=torch.long)
+    bar = tqdm(total=cfg.co_opt_iterations, desc=desc, unit="step", disable=not progress)
+    for it in range(cfg.co_opt_iterations):
+        value, grad = grad_of.batch(code, target)
+        if not bool(torch.isfinite(value[active]).all()):
+            raise ExploreError("co-optimization diverged (NaN loss)")
+        history[it] = value
+        iterations += active
+        better = active & (value <= best)
+        best = torch.where(better, value, best)
+        best_code[better] = code[better]
+        if it >= window:
+            earlier = torch.minimum(earlier, history[it - window])
+            active &= best <= keep * earlier
+        bar.update(1)
+        if not bool(active.any()):
+            break
+        m.mul_(beta1).add_(grad, alpha=1 - beta1)
+        v.mul_(beta2).addcmul_(grad, grad, value=1 - beta2)
+        step = it + 1
+        denom = (v / (1 - beta2**step)).sqrt_().add_(eps)
+        code.addcdiv_(m * active[:, None], denom, value=-cfg.co_opt_lr / (1 - beta1**step))
+    bar.close()
+    return best_code.numpy(), iterations.numpy()

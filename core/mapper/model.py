@@ -75,3 +75,23 @@ class InputGradient:
             g = g + w.T.mv(torch.where(mask, g, g * slope))
         g = self.w_in.T.mv(torch.where(masks[0], g, g * slope))
         return loss, g
+
+    @torch.inference_mode()
+    def batch(self, c: torch.Tensor, target: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(losses (B,), gradients (B, m)) for codes ``c`` (B, m) and targets (B, n), row by row
+        what ``__call__`` gives for each (the rows do not interact)."""
+        slope = self.slope
+        pre = torch.addmm(self.b_in, c, self.w_in.T)
+        masks = [pre > 0]
+        h = torch.where(masks[0], pre, pre * slope)
+        for w, b in self.hidden:
+            pre = torch.addmm(b, h, w.T)
+            mask = pre > 0
+            masks.append(mask)
+            h = h + torch.where(mask, pre, pre * slope)
+        residual = torch.addmm(self.b_out, h, self.w_out.T) - target
+        g = (2 * residual) @ self.w_out
+        for (w, _), mask in zip(reversed(self.hidden), reversed(masks[1:])):
+            g = g + torch.where(mask, g, g * slope) @ w
+        g = torch.where(masks[0], g, g * slope) @ self.w_in
+        return (residual * residual).sum(1), g

@@ -35,6 +35,9 @@ class MapperTrainConfig:
     code_noise: float = 0.01  # Gaussian noise on c: F stays smooth off the training codes
     # rows c(S) ± Δ_A → z(toggle(S, A)) for the training set's toggle pairs (core.explore.build.edit_pair_rows)
     edit_pairs: bool = False
+    # rows from the training shapes' co-optimized codes c̃(S) under F trained without them: c̃(S) → z(S),
+    # and from c̃ the sketch and attribute steps to toggle(S, A) (core.explore.build.co_optimized_rows)
+    coopt_rows: bool = False
     log_every: int = 100
     checkpoint_every: int = 1000
     seed: int = 0
@@ -42,8 +45,9 @@ class MapperTrainConfig:
     def to_json(self) -> dict:
         d = asdict(self)
         d["mapper"] = self.mapper.to_json()
-        if not self.edit_pairs:  # the key of every mapper trained before the option existed
-            del d["edit_pairs"]
+        for option in ("edit_pairs", "coopt_rows"):
+            if not d[option]:  # the key of every mapper trained before the option existed
+                del d[option]
         return d
 
     def key(self) -> str:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from core.explore import BUNDLES_DIR
-from core.explore.build import calibrate_bundle, edit_pair_rows, evaluate_bundle, pair_directions
+from core.explore.build import calibrate_bundle, co_optimized_rows, edit_pair_rows, evaluate_bundle, pair_directions
 from core.explore.evaluate import CALIBRATION_TOLERANCE, pick_alpha, pick_basis
 from core.explore.explorer import load_explorer
 from core.shapes.dataset import build_dataset
@@ -107,3 +107,27 @@ def test_edit_pair_rows_step_each_pair_toward_its_partner():
     np.testing.assert_array_equal(c[:4], [codes[0][0] + delta[0], codes[0][1] - delta[0], codes[0][2] - delta[0], codes[0][3] + delta[0]])
     np.testing.assert_array_equal(t[:4, 0], [2.0, 3.0, 0.0, 1.0])
     np.testing.assert_array_equal(c[4:], [codes[1][0] + delta[0], codes[1][1] - delta[0], codes[1][2] - delta[0], codes[1][3] + delta[0]])
+
+
+def test_co_optimized_rows_step_from_the_co_optimized_codes():
+    # the pairs of the test above; c̃ differs from the clean sketch codes
+    clean, hand = np.arange(8, dtype=np.float32).reshape(4, 2), 10 + np.arange(8, dtype=np.float32).reshape(4, 2)
+    c_opt = clean + np.array([[0.1, 0.2], [0.3, 0.4], [0.5, 0.6], [0.7, 0.8]], np.float32)
+    z = np.array([[0.0], [1.0], [2.0], [3.0]], np.float32)
+    labels = np.array([[0.0], [1.0], [1.0], [0.0]], np.float32)
+    partner, toggled = np.array([2, 3, 0, 1]), np.zeros(4, np.int64)
+    delta = np.array([[0.5, -0.5]], np.float32)
+    c, t = co_optimized_rows(c_opt, clean, [clean, hand], z, labels, partner, toggled, delta)
+    assert c.shape == (4 + 2 * 4 + 4, 2) and t.shape == (16, 1)
+    # every shape's own c̃ → z(S)
+    np.testing.assert_array_equal(c[:4], c_opt)
+    np.testing.assert_array_equal(t[:4, 0], [0.0, 1.0, 2.0, 3.0])
+    # the sketch step: c̃(S) + c(S') − c(S) → z(S') with I' clean, then drawn by hand
+    np.testing.assert_allclose(c[4:8], [c_opt[0] + clean[2] - clean[0], c_opt[1] + clean[3] - clean[1],
+                                        c_opt[2] + clean[0] - clean[2], c_opt[3] + clean[1] - clean[3]])
+    np.testing.assert_allclose(c[8:12], [c_opt[0] + hand[2] - clean[0], c_opt[1] + hand[3] - clean[1],
+                                         c_opt[2] + hand[0] - clean[2], c_opt[3] + hand[1] - clean[3]])
+    np.testing.assert_array_equal(t[4:12, 0], [2.0, 3.0, 0.0, 1.0] * 2)
+    # the attribute step from c̃, toward the partner having A or not
+    np.testing.assert_allclose(c[12:], [c_opt[0] + delta[0], c_opt[1] - delta[0], c_opt[2] - delta[0], c_opt[3] + delta[0]])
+    np.testing.assert_array_equal(t[12:, 0], [2.0, 3.0, 0.0, 1.0])

@@ -60,6 +60,20 @@ def test_co_optimization_stops_once_the_loss_stalls(chair, started):
     assert started.fit["reconstruction_iou"] >= 0.95 * started.fit["encoder_iou"]
 
 
+def test_batched_co_optimization_is_each_starts_own(chair, started):
+    # the build co-optimizes the training shapes' codes together; each row must be what its own
+    # start gives: the same stop and the same code
+    from core.explore.explorer import co_optimize_batch
+
+    other = chair.start(chair.demo_shapes(3)[2])
+    codes = np.stack([started.clip_code, other.clip_code])
+    targets = np.stack([started.shape_code, other.shape_code])
+    c_opt, iterations = co_optimize_batch(chair.mapper, codes, targets, chair.cfg)
+    assert abs(int(iterations[0]) - started.iterations) <= 5 and abs(int(iterations[1]) - other.iterations) <= 5
+    np.testing.assert_allclose(c_opt[0], started.clip_code_opt, atol=2e-3)
+    np.testing.assert_allclose(c_opt[1], other.clip_code_opt, atol=2e-3)
+
+
 def test_start_reports_progress_and_can_be_cancelled(chair):
     import threading
 

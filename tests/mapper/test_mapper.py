@@ -63,3 +63,18 @@ def test_input_gradient_equals_autograd():
     value, grad = InputGradient(f)(c, target)
     assert value == pytest.approx(float(loss.detach()), rel=1e-5)
     torch.testing.assert_close(grad, x.grad, rtol=1e-4, atol=1e-5)
+
+
+def test_input_gradient_of_a_batch_is_each_rows_own():
+    from core.mapper.model import InputGradient
+
+    torch.manual_seed(1)
+    f = CLIP2Shape(MapperConfig(in_dim=32, out_dim=16, width=64)).eval()
+    grad_of = InputGradient(f)
+    c, target = torch.randn(5, 32), torch.randn(5, 16)
+    values, grads = grad_of.batch(c, target)
+    assert values.shape == (5,) and grads.shape == (5, 32)
+    for i in range(5):
+        value, grad = grad_of(c[i], target[i])
+        assert float(values[i]) == pytest.approx(value, rel=1e-5)
+        torch.testing.assert_close(grads[i], grad, rtol=1e-4, atol=1e-5)
