@@ -39,7 +39,9 @@ EVAL_RESOLUTION = 65  # "IoU at 64³", as the shape space reports it
 class BundleBuildConfig:
     data: VLDataConfig = field(default_factory=VLDataConfig)
     # F also learns the attribute step, c(S) ± Δ_A → z(toggle(S, A)) (edit_pair_rows): on 100 validation
-    # cases it lifted table attribute success × preservation 0.64 → 0.76 and chair 0.72 → 0.82 (docs/explore.md)
+    # cases it lifted table attribute success × preservation 0.64 → 0.76 and chair 0.72 → 0.82 (docs/explore.md);
+    # and then the steps from the co-optimized codes c̃ (co_optimized_rows): chair attribute 0.82 → 0.89, airplane
+    # 0.80 → 0.88, text 0.80 → 0.89 / 0.70 → 0.80, co-optimized IoU ratio 0.97-0.998 → 0.99-1.00 (table flat at 0.76)
     mapper: MapperTrainConfig = field(default_factory=lambda: MapperTrainConfig(edit_pairs=True, coopt_rows=True))
     svm_per_class: int = 1200  # balanced: this many positive and negative codes (paper: > 1,000 each)
     svm_c: float = 1.0
