@@ -108,6 +108,8 @@ def report(path: str) -> None:
         print(data["category"], name, len(rows), "cases")
         print("  best      ", pick(name, lambda m: -np.array(m["gt"])))
         print("  full      ", pick(name, lambda m: arr(m, "full")))
+        alphas = np.array(data["alphas"])
+        print("  fixed α 1 ", pick(name, lambda m: np.abs(alphas - 1.0)))
         for lam in (0.0, 0.25, 0.5, 1.0, 2.0):
             print(f"  in+{lam:<4}out", pick(name, lambda m, lam=lam: arr(m, "inside") + lam * arr(m, "outside")))
         for lam in (0.25, 0.5):
