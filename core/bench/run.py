@@ -12,7 +12,8 @@ it); the ground truth is toggle(S, A). From one start (co-optimization) per case
   exploration) and against ours from c instead of c̃ (no co-optimization);
 - sketch: ours with the automatic α (the candidate whose rendered drawing is nearest I'),
   against ours with the paper's pick (nearest in E_I), F(E_I(I')) (reconstruction from the
-  edited sketch alone) and ours without co-optimization.
+  edited sketch alone) and ours without co-optimization; beside them the unedited D_S(F(c̃))
+  (``no_edit``), the reference for what keeping S scores.
 
 Every method is judged at its default α and at its best α among ``alphas`` candidates
 along the trajectory (the candidate a user would pick: best success × preservation, in
@@ -49,10 +50,13 @@ MODES = ("attribute", "text", "sketch")
 METHODS = {
     "attribute": ("ours", "ours_other_basis", "svm_shape_space", "pairs_shape_space"),
     "text": ("ours", "mapper_direct", "no_coopt"),
-    "sketch": ("ours", "ours_vl_pick", "edited_sketch_recon", "no_coopt"),
+    "sketch": ("ours", "ours_vl_pick", "edited_sketch_recon", "no_coopt", "no_edit"),
 }
 # ours with the attribute basis the calibration did not choose: an ablation, not a baseline to lead
 ABLATIONS = {"ours_other_basis"}
+# D_S(F(c̃)) unedited: what the whole-shape gt_iou gives for keeping S (a part is a small share of the
+# volume, so not editing scores high: chairs 0.754 on the issue's protocol), a reference, not a baseline
+REFERENCES = {"no_edit"}
 TARGETS = {"attribute": {"success": 0.85, "preservation": 0.85, "gt_iou": 0.75}, "text": {"success": 0.75}, "sketch": {"gt_iou": 0.80}}
 
 
@@ -190,6 +194,7 @@ def run_case(ex: Explorer, svm: ShapeSpaceSVM, case: Case, cfg: BenchConfig) -> 
         "ours_vl_pick": run.trajectory("sketch", ours, auto.candidates[int(np.argmax(auto.similarities))].alpha, grid_s),
         "edited_sketch_recon": run.single(F(target_sketch)),
         "no_coopt": run.trajectory("sketch", lambda al: F(st.clip_code + al * d.vector), auto_raw.alpha, grid_s),
+        "no_edit": run.single(F(st.clip_code_opt)),
     }
 
     # CLIP similarity and the embeddings the Fréchet distance needs (default and best α)
@@ -312,7 +317,7 @@ def targets_met(categories: dict) -> dict:
             key = "gt_iou" if mode == "sketch" else "success_x_preservation"
             t[mode]["ahead_of_baselines"] = {
                 m: {"ours": ours[key], "baseline": res[mode][m][key], "ahead": bool(ours[key] > res[mode][m][key])}
-                for m in METHODS[mode] if m != "ours" and m not in ABLATIONS}
+                for m in METHODS[mode] if m != "ours" and m not in ABLATIONS | REFERENCES}
         out[cat] = t
     return out
 

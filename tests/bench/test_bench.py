@@ -10,7 +10,7 @@ from scipy import linalg
 
 from app.launcher import main
 from core.bench.measures import FrechetReference
-from core.bench.run import METHODS, MODES, BenchConfig, run_case
+from core.bench.run import METHODS, MODES, BenchConfig, run_case, targets_met
 from core.errors import ShapeError
 from core.explore import BUNDLES_DIR
 from core.explore.evaluate import cases
@@ -93,6 +93,21 @@ def test_frechet_distance_matches_scipy_and_is_zero_on_the_reference():
     assert ref.distance(x) == pytest.approx(0.0, abs=1e-9)
     assert ref.distance(x[:3]) > 0  # few samples, singular covariance: still a finite number
     assert np.isfinite(ref.distance(x[:3]))
+
+
+def test_ours_must_lead_the_baselines_but_not_the_ablation_or_the_unedited_reference():
+    def scores(**by_method):
+        return {m: {"success": 0.9, "preservation": 0.9, "gt_iou": v, "success_x_preservation": v} for m, v in by_method.items()}
+
+    res = {"attribute": scores(ours=0.8, ours_other_basis=0.85, svm_shape_space=0.5, pairs_shape_space=0.7),
+           "text": scores(ours=0.8, mapper_direct=0.4, no_coopt=0.6),
+           "sketch": scores(ours=0.7, ours_vl_pick=0.6, edited_sketch_recon=0.5, no_coopt=0.55, no_edit=0.75)}
+    t = targets_met({"chair": res})["chair"]
+    assert set(t["attribute"]["ahead_of_baselines"]) == {"svm_shape_space", "pairs_shape_space"}
+    assert set(t["sketch"]["ahead_of_baselines"]) == {"ours_vl_pick", "edited_sketch_recon", "no_coopt"}
+    assert all(v["ahead"] for mode in MODES for v in t[mode]["ahead_of_baselines"].values())
+    res["sketch"]["no_coopt"]["gt_iou"] = 0.71  # a baseline ahead of ours is reported
+    assert not targets_met({"chair": res})["chair"]["sketch"]["ahead_of_baselines"]["no_coopt"]["ahead"]
 
 
 @needs_bundles
