@@ -351,8 +351,8 @@ class Explorer:
         (``co_opt_min_gain`` over ``co_opt_window`` steps).
 
         The gradient comes from :class:`core.mapper.model.InputGradient` and the Adam step is
-        written out (torch.optim.Adam's defaults: β = (0.9, 0.999), ε = 1e-8): for a single
-        code, bookkeeping is most of a step's cost.
+        written out (``_adam_step``, shared with :func:`co_optimize_batch`): for a single code,
+        bookkeeping is most of a step's cost.
         """
         code = torch.tensor(np.asarray(c, np.float32))
         target = torch.from_numpy(np.asarray(z_bar, np.float32))
@@ -361,7 +361,6 @@ class Explorer:
 
     def _co_optimize_loop(self, code, target, progress, cancel):
         cfg = self.cfg
-        beta1, beta2, eps = 0.9, 0.999, 1e-8
         m = torch.zeros_like(code)
         v = torch.zeros_like(code)
         curve: list[float] = []
@@ -381,13 +380,9 @@ class Explorer:
                 earlier = min(earlier, curve[it - window])
                 if best > keep * earlier:
                     break  # stalled: it fell by less than co_opt_min_gain in co_opt_window steps
-            m.mul_(beta1).add_(grad, alpha=1 - beta1)
-            v.mul_(beta2).addcmul_(grad, grad, value=1 - beta2)
-            step = it + 1
-            denom = (v / (1 - beta2**step)).sqrt_().add_(eps)
-            code.addcdiv_(m, denom, value=-cfg.co_opt_lr / (1 - beta1**step))
-            if progress is not None and step % cfg.progress_every == 0:
-                progress(step, cfg.co_opt_iterations, value)
+            _adam_step(code, grad, m, v, it + 1, cfg.co_opt_lr)
+            if progress is not None and (it + 1) % cfg.progress_every == 0:
+                progress(it + 1, cfg.co_opt_iterations, value)
         if progress is not None:
             progress(len(curve), len(curve), curve[-1])
         return best_code.numpy(), curve
@@ -560,6 +555,18 @@ def load_explorer(category: str, vl: str | VLBackend = "embedded", folder=None, 
     return Explorer(category, backend, load_shape_space(category), mapper, manifest, tensors, cfg)
 
 
+def _adam_step(code: torch.Tensor, grad: torch.Tensor, m: torch.Tensor, v: torch.Tensor, step: int, lr: float,
+               rows: torch.Tensor | None = None) -> None:
+    """One Adam update of ``code`` in place (torch.optim.Adam's defaults: β = (0.9, 0.999), ε = 1e-8),
+    ``step`` counted from 1; ``rows`` (B,) bool moves only those rows of a batch (the moments still
+    advance for all)."""
+    beta1, beta2, eps = 0.9, 0.999, 1e-8
+    m.mul_(beta1).add_(grad, alpha=1 - beta1)
+    v.mul_(beta2).addcmul_(grad, grad, value=1 - beta2)
+    denom = (v / (1 - beta2**step)).sqrt_().add_(eps)
+    code.addcdiv_(m if rows is None else m * rows[:, None], denom, value=-lr / (1 - beta1**step))
+
+
 @torch.inference_mode()
 def co_optimize_batch(mapper: CLIP2Shape, codes: np.ndarray, targets: np.ndarray, cfg: ExploreConfig = ExploreConfig(),
                       progress: bool = False, desc: str = "co-optimization") -> tuple[np.ndarray, np.ndarray]:
@@ -576,7 +583,6 @@ def co_optimize_batch(mapper: CLIP2Shape, codes: np.ndarray, targets: np.ndarray
     code = torch.tensor(np.asarray(codes, np.float32))
     target = torch.from_numpy(np.asarray(targets, np.float32))
     n = len(code)
-    beta1, beta2, eps = 0.9, 0.999, 1e-8
     m, v = torch.zeros_like(code), torch.zeros_like(code)
     window, keep = cfg.co_opt_window, 1.0 - cfg.co_opt_min_gain
     history = torch.full((cfg.co_opt_iterations, n), float("inf"))
@@ -599,10 +605,6 @@ def co_optimize_batch(mapper: CLIP2Shape, codes: np.ndarray, targets: np.ndarray
         bar.update(1)
         if not bool(active.any()):
             break
-        m.mul_(beta1).add_(grad, alpha=1 - beta1)
-        v.mul_(beta2).addcmul_(grad, grad, value=1 - beta2)
-        step = it + 1
-        denom = (v / (1 - beta2**step)).sqrt_().add_(eps)
-        code.addcdiv_(m * active[:, None], denom, value=-cfg.co_opt_lr / (1 - beta1**step))
+        _adam_step(code, grad, m, v, it + 1, cfg.co_opt_lr, rows=active)
     bar.close()
     return best_code.numpy(), iterations.numpy()

@@ -94,13 +94,18 @@ def test_toggle_pair_directions_find_the_attributes_own_effect_where_unpaired_co
         pair_directions([codes], np.c_[labels, labels], partner, toggled, ("a", "b"))
 
 
-def test_edit_pair_rows_step_each_pair_toward_its_partner():
-    # two pairs of attribute 0: anchor 0 lacks it (its partner 2 has it), anchor 1 has it
-    codes = [np.arange(8, dtype=np.float32).reshape(4, 2), 10 + np.arange(8, dtype=np.float32).reshape(4, 2)]
+def _two_pairs():
+    """Two toggle pairs of attribute 0: anchor 0 lacks it (its partner 2 has it), anchor 1 has it
+    (3 does not); (z, labels, partner, toggled, Δ)."""
     z = np.array([[0.0], [1.0], [2.0], [3.0]], np.float32)
     labels = np.array([[0.0], [1.0], [1.0], [0.0]], np.float32)
     partner, toggled = np.array([2, 3, 0, 1]), np.zeros(4, np.int64)
-    delta = np.array([[0.5, -0.5]], np.float32)
+    return z, labels, partner, toggled, np.array([[0.5, -0.5]], np.float32)
+
+
+def test_edit_pair_rows_step_each_pair_toward_its_partner():
+    codes = [np.arange(8, dtype=np.float32).reshape(4, 2), 10 + np.arange(8, dtype=np.float32).reshape(4, 2)]
+    z, labels, partner, toggled, delta = _two_pairs()
     c, t = edit_pair_rows(codes, z, labels, partner, toggled, delta)
     assert c.shape == (8, 2) and t.shape == (8, 1)
     # clean sketches: c(0) + Δ → z(2), c(1) − Δ → z(3) (1 has it, 3 does not), then the way back
@@ -110,13 +115,10 @@ def test_edit_pair_rows_step_each_pair_toward_its_partner():
 
 
 def test_co_optimized_rows_step_from_the_co_optimized_codes():
-    # the pairs of the test above; c̃ differs from the clean sketch codes
+    # c̃ differs from the clean sketch codes
     clean, hand = np.arange(8, dtype=np.float32).reshape(4, 2), 10 + np.arange(8, dtype=np.float32).reshape(4, 2)
     c_opt = clean + np.array([[0.1, 0.2], [0.3, 0.4], [0.5, 0.6], [0.7, 0.8]], np.float32)
-    z = np.array([[0.0], [1.0], [2.0], [3.0]], np.float32)
-    labels = np.array([[0.0], [1.0], [1.0], [0.0]], np.float32)
-    partner, toggled = np.array([2, 3, 0, 1]), np.zeros(4, np.int64)
-    delta = np.array([[0.5, -0.5]], np.float32)
+    z, labels, partner, toggled, delta = _two_pairs()
     c, t = co_optimized_rows(c_opt, clean, [clean, hand], z, labels, partner, toggled, delta)
     assert c.shape == (4 + 2 * 4 + 4, 2) and t.shape == (16, 1)
     # every shape's own c̃ → z(S)
