@@ -49,7 +49,7 @@ def _parser() -> argparse.ArgumentParser:
     build.add_argument("--out", dest="bundle_out", metavar="DIR", type=Path, default=None, help="bundle folder (default: resources/bundles/CATEGORY)")
     build.add_argument("--mapper-steps", metavar="N", type=int, default=None, help="mapper training steps (default: the shipped schedule)")
     build.add_argument("--calibrate-only", action="store_true",
-                       help="only calibrate the existing bundle's default α on validation cases (about 2 minutes)")
+                       help="only calibrate the existing bundle's default α and each attribute's gain on validation cases (about 4-5 minutes)")
     build.set_defaults(func=_cmd_build_bundle)
     what = build.add_subparsers(dest="model", metavar="MODEL")
     ss = what.add_parser("shape-space", help="train, evaluate and export E_S/D_S of a category")

@@ -48,7 +48,7 @@ class BundleBuildConfig:
     code_sample: int = 1024  # training codes kept for the confidence figure
     demo_shapes: int = 24
     eval_shapes: int = 50
-    calibration_cases: int = 50  # validation additions and as many removals for the default α (0: none)
+    calibration_cases: int = 80  # validation additions and as many removals for the default α (0: none)
     seed: int = 0
 
 
@@ -263,7 +263,7 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
     return manifest
 
 
-def calibrate_bundle(category: str, vl: str | VLBackend = "embedded", folder: Path | None = None, n: int = 50) -> dict:
+def calibrate_bundle(category: str, vl: str | VLBackend = "embedded", folder: Path | None = None, n: int = 80) -> dict:
     """Calibrate the default α of each mode on validation cases and write them into the
     bundle's manifest (``alphas``); the weights are untouched. Returns the new manifest."""
     from core.explore.evaluate import calibrate_alphas

@@ -109,3 +109,14 @@ def _check_manifest(manifest: dict, tensors: dict, category: str, vl: VLBackend,
     for mode, calibrated in manifest.get("alphas", {}).items():
         if not math.isfinite(float(calibrated["alpha"])):
             raise BundleError(f"the bundle at {folder} has a calibrated α for {mode} that is not a number; rebuild it")
+    for a, signs in manifest.get("alphas", {}).get("attribute", {}).get("by_attribute", {}).items():
+        try:
+            fine = a in names and set(signs) <= {"add", "remove"} \
+                and all(math.isfinite(float(v["gain"])) and float(v["gain"]) > 0 for v in signs.values()) \
+                and all(v.get("basis", "svm") in ("svm", "pairs") for v in signs.values()) \
+                and (manifest.get("attribute_directions") == "toggle_pairs" or all(v.get("basis") != "pairs" for v in signs.values()))
+        except (KeyError, TypeError, ValueError, AttributeError):
+            fine = False
+        if not fine:
+            raise BundleError(f"the bundle at {folder} has a calibrated gain for {a!r} that is not a positive number "
+                              f"on a basis it holds, or not one of its attributes; recalibrate it: clipxplore build --category {category} --calibrate-only")

@@ -54,8 +54,10 @@ def cases(category: str, n_add: int, n_remove: int, dataset_n: int = 5000, seed:
     return out
 
 
-# the slider's ranges: attribute (-1.5, 1.5), text (0, 2)
-ALPHA_GRID = {"attribute": (0.5, 0.75, 1.0, 1.25, 1.5), "text": (0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0)}
+# the slider's ranges: attribute (-1.5, 1.5), text (0, 2); an attribute's own α may go past the
+# slider's end (its gain stretches the direction: at α 1.5 a gain of 2 is 3 class gaps)
+ALPHA_GRID = {"attribute": (0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0), "text": (0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0)}
+MIN_ATTRIBUTE_CASES = 4  # fewer validation cases of an attribute and sign than this: it keeps the mode's α
 
 
 CALIBRATION_TOLERANCE = 0.02  # two cases in 100: closer scores are noise, the smaller α keeps more of the shape
@@ -75,7 +77,58 @@ def pick_basis(scores: dict, tolerance: float = CALIBRATION_TOLERANCE):
     return min((b for b, v in scores.items() if max(v.values()) >= level), key=lambda b: (pick_alpha(scores[b], tolerance), b != "pairs"))
 
 
-def calibrate_alphas(ex: Explorer, n: int = 50, grid: dict = ALPHA_GRID, tolerance: float = CALIBRATION_TOLERANCE) -> dict:
+def pick_attribute_alphas(rows, mode_alpha: float, mode_basis: str, tolerance: float = CALIBRATION_TOLERANCE,
+                          min_cases: int = MIN_ATTRIBUTE_CASES) -> dict:
+    """Each attribute's own basis and α per sign, from ``rows`` of (attribute, add, {basis: {α:
+    score}}) (one per validation case): of the (basis, α) whose mean score over its cases is within
+    ``tolerance`` of the best, the mode's basis and then the smaller α win; where it has fewer than
+    ``min_cases`` cases it keeps ``mode_basis`` and ``mode_alpha``. The gain is that α over
+    ``mode_alpha``: the engine stretches the attribute's step on that basis by it, so at the
+    mode's default α each attribute moves as far as suits it.
+    Returns {attribute: {"add" | "remove": {"basis", "alpha", "gain", "cases", "by_alpha",
+    "best_by_basis"}}}, ``by_alpha`` the mean scores on the chosen basis."""
+    groups: dict = {}
+    for attribute, add, scores in rows:
+        groups.setdefault((attribute, bool(add)), []).append(scores)
+    out: dict = {}
+    for (attribute, add), group in sorted(groups.items()):
+        means = {b: {al: float(np.mean([g[b][al] for g in group])) for al in by} for b, by in group[0].items()}
+        basis, alpha = mode_basis, float(mode_alpha)
+        if len(group) >= min_cases:
+            top = max(v for by in means.values() for v in by.values())
+            basis, alpha = min(((b, al) for b, by in means.items() for al, v in by.items() if v >= top - tolerance),
+                               key=lambda o: (o[0] != mode_basis, o[1]))
+        out.setdefault(attribute, {})["add" if add else "remove"] = {
+            "basis": basis, "alpha": float(alpha), "gain": float(alpha) / float(mode_alpha), "cases": len(group),
+            "by_alpha": {str(al): v for al, v in means[basis].items()},
+            "best_by_basis": {b: max(by.values()) for b, by in means.items()}}
+    return out
+
+
+def validation_judgements(ex: Explorer, n: int, grid: dict = ALPHA_GRID) -> tuple[list, dict]:
+    """The judge's verdict on ``n`` validation additions and ``n`` removals at every α of ``grid``
+    (its modes: "attribute", on every basis without the calibrated gains, and "text"). Returns
+    the (attribute, add) of each case and {(mode, basis or None): {α: [verdict per case]}}."""
+    bases = ex.attribute_bases
+    rows = {(m, b): {a: [] for a in grid[m]} for m in grid for b in (bases if m == "attribute" else (None,))}
+    keys = []
+    for case in cases(ex.category, n, n, split="val"):
+        a = case.attribute
+        judge = CaseJudge(case.shape, a)
+        st = ex.start(case.shape)
+        keys.append((a, case.add))
+        directions = {("attribute", b): ex.attribute_direction({a: 1.0 if case.add else -1.0}, basis=b)
+                      for b in bases if "attribute" in grid}
+        if "text" in grid:
+            pos, neg = attribute_prompt_pair(ex.category, a)
+            directions["text", None] = ex.text_direction(*((pos, neg) if case.add else (neg, pos)), start=st)
+        for (m, b), d in directions.items():
+            for alpha in grid[m]:
+                rows[m, b][alpha].append(judge.judge(ex.space.decode_grid(ex.map(ex.code_at(st, d, alpha)), JUDGE_RESOLUTION)))
+    return keys, rows
+
+
+def calibrate_alphas(ex: Explorer, n: int = 80, grid: dict = ALPHA_GRID, tolerance: float = CALIBRATION_TOLERANCE) -> dict:
     """Default α per mode: the grid value with the best mean success × preservation on validation cases.
 
     Validation shapes only (never test): ``n`` additions and ``n`` removals. The score is the
@@ -87,20 +140,16 @@ def calibrate_alphas(ex: Explorer, n: int = 50, grid: dict = ALPHA_GRID, toleran
     Attribute mode is scored on each of the bundle's direction bases (``Explorer.attribute_bases``)
     and keeps the one with the higher best score; bases within ``tolerance`` of each other tie,
     and the one whose α is smaller wins (then the toggle pairs). ``alphas.attribute`` holds its
-    ``basis`` and every basis's table (``by_basis``).
+    ``basis`` and every basis's table (``by_basis``). The mode's α is picked among the grid values
+    the slider reaches; then each attribute and sign gets its own basis and α
+    (:func:`pick_attribute_alphas`, ``alphas.attribute.by_attribute``), since one step suits some
+    parts and not others (2026-12-15, these 80 + 80 validation tables, each case's choice made on
+    the other cases of its attribute and sign: additions 0.79 → 0.90, success × preservation
+    0.747 → 0.807; table shelves are added along the SVM normal by two class gaps, stretchers
+    along the pairs by 1.5, and removing stretchers takes less than one).
     """
     bases = ex.attribute_bases
-    rows = {(m, b): {a: [] for a in grid[m]} for m in grid for b in (bases if m == "attribute" else (None,))}
-    for case in cases(ex.category, n, n, split="val"):
-        s, a = case.shape, case.attribute
-        judge = CaseJudge(s, a)
-        st = ex.start(s)
-        pos, neg = attribute_prompt_pair(ex.category, a)
-        directions = {("attribute", b): ex.attribute_direction({a: 1.0 if case.add else -1.0}, basis=b) for b in bases}
-        directions["text", None] = ex.text_direction(*((pos, neg) if case.add else (neg, pos)), start=st)
-        for (m, b), d in directions.items():
-            for alpha in grid[m]:
-                rows[m, b][alpha].append(judge.judge(ex.space.decode_grid(ex.map(ex.code_at(st, d, alpha)), JUDGE_RESOLUTION)))
+    keys, rows = validation_judgements(ex, n, grid)
     tables = {}
     for key, by_alpha in rows.items():
         tables[key] = {
@@ -114,11 +163,15 @@ def calibrate_alphas(ex: Explorer, n: int = 50, grid: dict = ALPHA_GRID, toleran
         }
     out = {}
     for m in grid:
-        scores = {b: {al: v["score"] for al, v in tables[mode, b].items()} for mode, b in tables if mode == m}
+        top = ex.alpha_range(m)[1]
+        scores = {b: {al: v["score"] for al, v in tables[mode, b].items() if al <= top} for mode, b in tables if mode == m}
         basis = pick_basis(scores, tolerance)
         by_alpha = lambda b, m=m: {str(al): v for al, v in tables[m, b].items()}
         out[m] = {"alpha": pick_alpha(scores[basis], tolerance), "by_alpha": by_alpha(basis), "cases": 2 * n, "split": "val"}
         if m == "attribute":
             out[m]["basis"] = basis
             out[m]["by_basis"] = {b: {"best_score": max(sc.values()), "by_alpha": by_alpha(b)} for b, sc in scores.items()}
+            per_case = [(a, add, {b: {al: js[i]["success"] * js[i]["preservation"] for al, js in rows[m, b].items()} for b in bases})
+                        for i, (a, add) in enumerate(keys)]
+            out[m]["by_attribute"] = pick_attribute_alphas(per_case, out[m]["alpha"], basis, tolerance)
     return out

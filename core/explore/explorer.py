@@ -3,7 +3,9 @@
 Units of α. Attribute directions are the SVM's unit normal times that attribute's *class
 gap* (the distance between the mean codes of shapes with and without it, along the
 normal), so α = 1 moves a code by about what separates the two groups; a negative weight
-removes the part. Text directions E_T(T') - E_T(T) are rescaled to the bundle's median
+removes the part. Each attribute and sign has its calibrated basis and gain
+(``attribute_calibration``: the basis and α that suited it on validation shapes, the gain that α
+over the mode's), so at the default α every attribute moves as suits it. Text directions E_T(T') - E_T(T) are rescaled to the bundle's median
 class gap, so α means the same as in attribute mode. Sketch directions
 E_I(I') - E_I(I) are used as they are: α = 1 moves c̃ by exactly the edit.
 """
@@ -147,6 +149,11 @@ class Explorer:
         if manifest.get("attribute_directions") == "toggle_pairs":
             self._bases["pairs"] = (arr("normals"), arr("gaps"))
         self.attribute_basis: str = manifest.get("alphas", {}).get("attribute", {}).get("basis") or ("pairs" if "pairs" in self._bases else "svm")
+        # each attribute's calibrated basis and gain per sign (alphas.attribute.by_attribute): the gain
+        # is its own α over the mode's, so the mode's default α moves each attribute by its own
+        self._gains = {(a, sign == "add"): (v.get("basis", self.attribute_basis), float(v["gain"]))
+                       for a, signs in manifest.get("alphas", {}).get("attribute", {}).get("by_attribute", {}).items()
+                       for sign, v in signs.items()}
         # n·c + offset is a code's signed distance to each SVM hyperplane (svm_positions)
         offsets = d.get("svm_offsets", d.get("offsets"))
         self._offsets = offsets.float().numpy() if offsets is not None else np.zeros(len(self.attributes), np.float32)
@@ -389,14 +396,14 @@ class Explorer:
 
     # --- directions ----------------------------------------------------------------------
     def attribute_direction(self, weights: dict[str, float] | str, basis: str | None = None) -> Direction:
-        """Σ w_A · gap_A · n_A; a positive weight adds the part, a negative one removes it.
+        """Σ w_A · g_A · gap_A · n_A; a positive weight adds the part, a negative one removes it.
 
-        ``basis`` picks the directions: ``"pairs"`` (toggle pairs) or ``"svm"`` (the SVM normals,
-        the paper's); by default the one the bundle's calibration chose (``attribute_basis``)."""
-        basis = basis or self.attribute_basis
-        if basis not in self._bases:
+        By default each attribute steps along its calibrated basis for the weight's sign, stretched
+        by its gain g_A (:meth:`attribute_calibration`). ``basis`` forces one for all, uncalibrated
+        (g = 1, one class gap per unit): ``"pairs"`` (toggle pairs) or ``"svm"`` (the SVM normals,
+        the paper's)."""
+        if basis is not None and basis not in self._bases:
             raise ExploreError(f"the {self.category} bundle has no {basis!r} attribute directions: it has {', '.join(self._bases)}")
-        normals, gaps = self._bases[basis]
         if isinstance(weights, str):
             weights = {weights: 1.0}
         if not weights:
@@ -408,11 +415,19 @@ class Explorer:
             if not np.isfinite(w):
                 raise ExploreError(f"the strength of {a} is not a number")
             k = self.attributes.index(a)
-            vec += float(w) * gaps[k] * normals[k]
+            b, gain = self.attribute_calibration(a, w > 0) if basis is None else (basis, 1.0)
+            normals, gaps = self._bases[b]
+            vec += float(w) * gain * gaps[k] * normals[k]
         if not np.any(vec):
             raise ExploreError("the attribute strengths add up to no change: give a non-zero strength")
         label = " + ".join(f"{'+' if w > 0 else '−'}{a}" + (f"×{abs(w):g}" if abs(w) != 1 else "") for a, w in weights.items() if w)
         return Direction(vec, "attribute", label)
+
+    def attribute_calibration(self, attribute: str, add: bool) -> tuple[str, float]:
+        """The basis adding (or removing) ``attribute`` steps along and its gain, how much further
+        than the mode's α it goes (its calibrated α over the mode's); (``attribute_basis``, 1)
+        where the bundle has none."""
+        return self._gains.get((attribute, bool(add)), (self.attribute_basis, 1.0))
 
     @property
     def attribute_bases(self) -> tuple[str, ...]:

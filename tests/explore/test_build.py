@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 
 import numpy as np
 import pytest
 
+from core.bundle import update_manifest
 from core.explore import BUNDLES_DIR
 from core.explore.build import calibrate_bundle, co_optimized_rows, edit_pair_rows, evaluate_bundle, pair_directions
-from core.explore.evaluate import CALIBRATION_TOLERANCE, pick_alpha, pick_basis
+from core.explore.bundle import BundleError
+from core.explore.evaluate import CALIBRATION_TOLERANCE, pick_alpha, pick_attribute_alphas, pick_basis
 from core.explore.explorer import load_explorer
 from core.shapes.dataset import build_dataset
 
@@ -43,6 +46,53 @@ def test_the_attribute_basis_is_the_better_one_and_ties_go_to_the_smaller_alpha(
     assert pick_basis({"svm": svm}) == "svm"
 
 
+def test_each_attribute_gets_its_own_basis_and_alpha_and_a_gain_over_the_modes():
+    grid = lambda a, b, c: {1.0: a, 1.5: b, 2.0: c}
+    flat = {"svm": grid(0.0, 0.0, 0.0)}
+    rows = [("shelf", True, {**flat, "pairs": grid(0.0, 0.5, 1.0)})] * 3 + [("shelf", True, {**flat, "pairs": grid(0.0, 1.0, 0.9)})] \
+        + [("shelf", False, {"pairs": grid(1.0, 0.5, 0.0), "svm": grid(1.0, 1.0, 1.0)})] * 4 \
+        + [("legs", True, {"pairs": grid(0.2, 0.2, 0.2), "svm": grid(0.2, 0.9, 0.9)})] * 4 \
+        + [("drawer", True, {"pairs": grid(1.0, 1.0, 1.0), "svm": grid(0.0, 0.0, 0.0)})] * 2
+    out = pick_attribute_alphas(rows, mode_alpha=1.0, mode_basis="pairs", min_cases=4)
+    shelf = out["shelf"]["add"]
+    assert (shelf["basis"], shelf["alpha"], shelf["gain"]) == ("pairs", 2.0, 2.0)  # mean 0.975 against 0.625
+    assert shelf["cases"] == 4 and shelf["by_alpha"]["1.5"] == pytest.approx(0.625) and shelf["best_by_basis"]["svm"] == 0.0
+    assert (out["shelf"]["remove"]["basis"], out["shelf"]["remove"]["alpha"]) == ("pairs", 1.0)  # a tie: the mode's basis
+    assert (out["legs"]["add"]["basis"], out["legs"]["add"]["alpha"]) == ("svm", 1.5)  # the other basis, its smaller α
+    assert out["legs"]["add"]["by_alpha"]["1.5"] == pytest.approx(0.9)
+    assert (out["drawer"]["add"]["basis"], out["drawer"]["add"]["alpha"], out["drawer"]["add"]["cases"]) == ("pairs", 1.0, 2)  # too few
+    halved = pick_attribute_alphas(rows, mode_alpha=1.0, mode_basis="pairs", min_cases=4, tolerance=0.5)
+    assert halved["shelf"]["add"]["alpha"] == 1.5  # within the tolerance of the best, the smaller
+    few = pick_attribute_alphas(rows, mode_alpha=1.5, mode_basis="svm", min_cases=1)["drawer"]["add"]
+    assert few["basis"] == "pairs" and few["gain"] == pytest.approx(1 / 1.5)
+
+
+def test_an_attributes_basis_and_gain_apply_to_its_own_sign_unless_a_basis_is_forced(tmp_path):
+    folder = tmp_path / "chair"
+    shutil.copytree(BUNDLES_DIR / "chair", folder)
+    attr = json.loads((folder / "manifest.json").read_text())["alphas"]["attribute"]
+    ex = load_explorer("chair", folder=folder)
+    a, b = ex.attributes[:2]
+    mode, other = ex.attribute_basis, next(x for x in ex.attribute_bases if x != ex.attribute_basis)
+    raw = {(x, w, basis): ex.attribute_direction({x: w}, basis=basis).vector for x in (a, b) for w in (1.0, -1.0) for basis in (mode, other)}
+    attr = {**attr, "by_attribute": {a: {"add": {"basis": other, "gain": 2.0}, "remove": {"basis": mode, "gain": 0.5}}}}
+    alphas = {**ex.manifest["alphas"], "attribute": attr}
+    update_manifest(folder, alphas=alphas)
+    ex = load_explorer("chair", folder=folder)
+    assert ex.attribute_calibration(a, True) == (other, 2.0) and ex.attribute_calibration(a, False) == (mode, 0.5)
+    assert ex.attribute_calibration(b, True) == (mode, 1.0)  # none calibrated: the mode's basis, no gain
+    np.testing.assert_allclose(ex.attribute_direction(a).vector, 2.0 * raw[a, 1.0, other], rtol=1e-6)
+    np.testing.assert_allclose(ex.attribute_direction({a: -1.0}).vector, 0.5 * raw[a, -1.0, mode], rtol=1e-6)
+    np.testing.assert_allclose(ex.attribute_direction({a: 1.0, b: -1.0}).vector, 2.0 * raw[a, 1.0, other] + raw[b, -1.0, mode], rtol=1e-5, atol=1e-7)
+    for basis in (mode, other):  # a forced basis is uncalibrated
+        np.testing.assert_allclose(ex.attribute_direction(a, basis=basis).vector, raw[a, 1.0, basis])
+    for bad in ({a: {"add": {"gain": float("nan")}}}, {a: {"add": {"gain": -1.0}}}, {"wings": {"add": {"gain": 1.0}}},
+                {a: {"sideways": {"gain": 1.0}}}, {a: {"add": {}}}, {a: "2"}, {a: {"add": {"gain": 1.0, "basis": "pca"}}}):
+        update_manifest(folder, alphas={**alphas, "attribute": {**attr, "by_attribute": bad}})
+        with pytest.raises(BundleError, match="calibrated gain.*--calibrate-only"):
+            load_explorer("chair", folder=folder)
+
+
 def test_calibration_writes_alphas_the_engine_then_uses(tmp_path):
     folder = tmp_path / "chair"
     shutil.copytree(BUNDLES_DIR / "chair", folder)
@@ -58,6 +108,10 @@ def test_calibration_writes_alphas_the_engine_then_uses(tmp_path):
     assert set(attr["by_basis"]) == {"svm", "pairs"}  # both bases scored, the better one kept
     assert attr["by_basis"][attr["basis"]]["best_score"] >= max(v["best_score"] for v in attr["by_basis"].values()) - CALIBRATION_TOLERANCE
     assert attr["by_alpha"] == attr["by_basis"][attr["basis"]]["by_alpha"]
+    assert attr["alpha"] <= 1.5  # the mode's α is one the slider reaches
+    for a, signs in attr["by_attribute"].items():  # one add and one remove case: too few for an α of its own
+        assert a in manifest["directions"]
+        assert all(v["gain"] == 1.0 and v["cases"] == 1 and v["basis"] == attr["basis"] for v in signs.values())
     ex = load_explorer("chair", folder=folder)
     assert ex.attribute_basis == attr["basis"]
     assert ex.default_alpha("attribute") == manifest["alphas"]["attribute"]["alpha"]
