@@ -19,6 +19,12 @@ Usage: .venv/bin/python scripts/attribute_alpha_trial.py chair 30 /tmp/attr_chai
 beats a fixed α by more than a case in 60 (docs/explore.md has the table); the best α per case
 reaches 0.83 / 0.73 of chair / table additions, lost on chair stretchers and table shelf and
 stretchers, which no α adds.
+Session 11, 60 + 60 cases on the session-10 mappers, with the bundle's own basis and a per-attribute
+policy (each case's α picked on the other cases of its attribute and sign, leave one out): table
+s×p 0.761 → 0.800 (additions 0.78 → 0.87), chair 0.864 → 0.902 (0.80 → 0.90) on the grid 0.5-2.0;
+so the calibration now gives every attribute and sign its own α, and its own basis too
+(evaluate.pick_attribute_alphas; scripts/attribute_calibration_trial.py scores that choice on the
+calibration's own cases).
 """
 import json
 import sys
@@ -45,7 +51,7 @@ def collect(category: str, n: int, out: str) -> None:
         sign = 1.0 if case.add else -1.0
         k = ex.attributes.index(case.attribute)
         d_opt, d_raw = (float(ex.svm_positions(c)[k]) * sign for c in (st.clip_code_opt, st.clip_code))
-        d = ex.attribute_direction({case.attribute: sign}, basis="svm")
+        d = ex.attribute_direction({case.attribute: sign})  # the bundle's calibrated basis
         zs = [ex.map(ex.code_at(st, d, float(a))) for a in GRID]
         verdicts = [judge.judge(ex.space.decode_grid(z, JUDGE_RESOLUTION)) for z in zs]
         kz = z_svm.names.index(case.attribute)
@@ -86,6 +92,25 @@ def report(path: str) -> None:
                 ok = [a for a, p in zip(grid, r["z_pos"]) if p >= t and a <= hi + 1e-9]
                 return ok[0] if ok else hi
             print(f"z-read {t:<5} ≤{hi}", score(first))
+    # per attribute and sign: the grid α with the best mean s×p over the *other* cases of that
+    # attribute and sign (leave one out, so the row's own verdict never picks its α)
+    sxp = lambda r, i: r["verdicts"][i]["success"] * r["verdicts"][i]["preservation"]
+    for coarse in (None, (0.5, 0.75, 1.0, 1.25, 1.5), (0.5, 0.75, 1.0, 1.25, 1.5, 2.0), (0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0)):
+        allowed = [i for i, a in enumerate(grid) if coarse is None or a in coarse]
+        def per_attr(r, allowed=allowed):
+            peers = [q for q in rows if q is not r and q["attribute"] == r["attribute"] and q["add"] == r["add"]]
+            if not peers:
+                return 1.0
+            means = {i: np.mean([sxp(q, i) for q in peers]) for i in allowed}
+            top = max(means.values())
+            return grid[min(i for i in allowed if means[i] >= top - 0.02)]
+        print(f"per-attr LOO {coarse or 'fine'}", score(per_attr))
+    for a in sorted({r["attribute"] for r in rows}):
+        for add in (True, False):
+            rs = [r for r in rows if r["attribute"] == a and r["add"] == add]
+            if rs:
+                succ = [np.mean([r["verdicts"][i]["success"] for r in rs]) for i in range(len(grid))]
+                print(f"  {a:<12} {'add' if add else 'rem'} n={len(rs)}", " ".join(f"{g:g}:{v:.2f}" for g, v in zip(grid, succ) if g in (0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 2.5)))
     best = lambda r: max(range(len(grid)), key=lambda i: (r["verdicts"][i]["success"] * r["verdicts"][i]["preservation"], -i))
     print("oracle     ", score(lambda r: grid[best(r)]))
 

@@ -11,8 +11,13 @@ Usage: .venv/bin/python scripts/sketch_pick_trial.py chair 10 /tmp/sk_chair.json
 2026-12-15 on the kernel-4 models, 10 + 10 cases each (about 6 min per category): no measure
 picks better than the whole drawing distance (gt IoU chair / table 0.640 / 0.682, best α 0.730 /
 0.729); the edited region alone 0.580 / 0.608 (docs/explore.md lists them all).
+Session 11 (15 + 15 tables, ``TRAJECTORIES=clip``, with the judge's success at each pick): a prior
+toward small α (drawing distance + λ·α px) lifts gt IoU 0.671 → 0.72 for λ 1-5, but only by
+picking candidates that do not show the edit (success 0.87 → 0.40), so it does not ship; the best
+gt IoU among candidates that do show it is 0.707 ("best shown").
 """
 import json
+import os
 import sys
 
 import cv2
@@ -20,6 +25,7 @@ import numpy as np
 import torch
 
 EDIT_PAD = 6
+TRAJECTORIES = os.environ.get("TRAJECTORIES", "clip,clip16,zbar").split(",")  # which to record
 PROJECT_AXES = 16  # a third trajectory: Δ kept to the sketch codes' top principal axes (as text directions are)
 
 
@@ -72,11 +78,15 @@ def collect(category: str, n: int, out: str) -> None:
                "k": attributes(category).index(case.attribute), "c_src": c_read(st.clip_code),
                "c_edit": c_read(st.clip_code + d.vector), "z_bar": z_read(st.shape_code)}
         for name, z_of in trajectories(ex, st, d).items():
-            m = {"gt": [], "full": [], "inside": [], "outside": [], "to_source": [], "z_read": []}
+            if name not in TRAJECTORIES:
+                continue
+            m = {"gt": [], "success": [], "full": [], "inside": [], "outside": [], "to_source": [], "z_read": []}
             for a in alphas:
                 z = z_of(float(a))
                 m["z_read"].append(z_read(z))
-                m["gt"].append(judge.gt_iou(ex.space.decode_grid(z, JUDGE_RESOLUTION)))
+                verdict = judge.judge(ex.space.decode_grid(z, JUDGE_RESOLUTION))
+                m["gt"].append(verdict["gt_iou"])
+                m["success"].append(float(verdict["success"]))
                 mesh = ex.space.extract_mesh(z, "preview")
                 sketch = ex.render_sketch(mesh) if len(mesh.faces) else np.full_like(edited, 255)  # blank: inf below
                 ink = ink_mask(sketch)
@@ -86,7 +96,7 @@ def collect(category: str, n: int, out: str) -> None:
                 m["to_source"].append(drawing_distance(sketch, st.sketch))
             row[name] = m
         rows.append(row)
-        print(len(rows), case.attribute, case.add, round(max(row["clip"]["gt"]), 3), round(max(row["zbar"]["gt"]), 3), flush=True)
+        print(len(rows), case.attribute, case.add, *(round(max(row[t]["gt"]), 3) for t in TRAJECTORIES), flush=True)
     with open(out, "w") as f:
         json.dump({"category": category, "alphas": alphas.tolist(), "rows": rows}, f)
 
@@ -101,17 +111,33 @@ def report(path: str) -> None:
         return np.nan_to_num(np.array(m[key], float), posinf=1e9)
 
     def pick(name: str, rule) -> str:
-        gts = np.array([r[name]["gt"][int(np.argmin(rule(r[name])))] for r in rows])
-        return f"{gts.mean():.3f} (add {gts[add].mean():.3f} remove {gts[~add].mean():.3f})"
+        at = [int(np.argmin(rule(r[name]))) for r in rows]
+        gts = np.array([r[name]["gt"][i] for r, i in zip(rows, at)])
+        out = f"{gts.mean():.3f} (add {gts[add].mean():.3f} remove {gts[~add].mean():.3f})"
+        if "success" in rows[0][name]:  # whether the pick shows the edit (the judge's part-region test)
+            ok = np.array([r[name]["success"][i] for r, i in zip(rows, at)])
+            out += f" success add {ok[add].mean():.2f} remove {ok[~add].mean():.2f}"
+        return out
 
+    alphas = np.array(data["alphas"])
     for name in (k for k in rows[0] if isinstance(rows[0][k], dict)):
         print(data["category"], name, len(rows), "cases")
         print("  best      ", pick(name, lambda m: -np.array(m["gt"])))
+        if "success" in rows[0][name]:
+            print("  best shown", pick(name, lambda m: -np.array(m["gt"]) - np.array(m["success"])))
         print("  full      ", pick(name, lambda m: arr(m, "full")))
-        alphas = np.array(data["alphas"])
-        print("  fixed α 1 ", pick(name, lambda m: np.abs(alphas - 1.0)))
+        for fixed in (0.25, 0.5, 0.75, 1.0):
+            print(f"  fixed α {fixed:<4}", pick(name, lambda m, fixed=fixed: np.abs(alphas - fixed)))
         for lam in (0.0, 0.25, 0.5, 1.0, 2.0):
             print(f"  in+{lam:<4}out", pick(name, lambda m, lam=lam: arr(m, "inside") + lam * arr(m, "outside")))
+        # a prior toward small α (the validation gt IoU falls along the trajectory): the smallest α
+        # whose drawing distance is within a fraction of the smallest, or distance + λ·α
+        for frac in (0.02, 0.05, 0.1, 0.2):
+            print(f"  within {frac:<4}", pick(name, lambda m, frac=frac: np.where(arr(m, "full") <= arr(m, "full").min() * (1 + frac), alphas, 1e9)))
+        for lam in (0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0, 5.0):
+            print(f"  full+{lam:<4}α", pick(name, lambda m, lam=lam: arr(m, "full") + lam * alphas))
+        for lam in (0.1, 0.2, 0.3, 0.5):  # relative: distance × (1 + λα)
+            print(f"  full×(1+{lam}α)", pick(name, lambda m, lam=lam: arr(m, "full") * (1 + lam * alphas)))
         for lam in (0.25, 0.5):
             print(f"  full-{lam}src", pick(name, lambda m, lam=lam: arr(m, "full") - lam * arr(m, "to_source")))
 

@@ -1,0 +1,70 @@
+"""Trial of the attribute calibration's policies, leave one out, on its own validation cases.
+
+``collect`` judges the calibration's cases (``core.explore.evaluate.validation_judgements``: 80
+validation additions and 80 removals, both bases, α 0.5-2.0, no gains) into a JSON file;
+``--report`` scores, for each case, the choice made on the *other* cases of its attribute and
+sign (so no case picks its own α): one α for all, an α per attribute on the mode's basis, a basis
+and an α per attribute (what ``pick_attribute_alphas`` ships), a basis per attribute at α = 1.
+
+Usage: .venv/bin/python scripts/attribute_calibration_trial.py table /tmp/calib_table.json
+       .venv/bin/python scripts/attribute_calibration_trial.py --report /tmp/calib_table.json
+2026-12-15 (session 11, the session-10 mappers), additions / removals, success × preservation:
+table (pairs) fixed 0.79 / 0.88, 0.747; α per attribute 0.83 / 0.84, 0.755; basis and α per
+attribute 0.90 / 0.88, 0.807; chair (svm) 0.79 / 0.99, 0.858; 0.84 / 0.96, 0.864; 0.86 / 0.96, 0.881.
+About 4 min per category.
+"""
+import json
+import sys
+
+import numpy as np
+import torch
+
+from core.explore.evaluate import ALPHA_GRID, CALIBRATION_TOLERANCE
+
+
+def collect(category: str, out: str, n: int = 80) -> None:
+    from core.explore.evaluate import validation_judgements
+    from core.explore.explorer import load_explorer
+
+    torch.set_num_threads(2)
+    ex = load_explorer(category)
+    keys, rows = validation_judgements(ex, n, {"attribute": ALPHA_GRID["attribute"]})
+    verdicts = {b: {str(a): [{k: float(v) for k, v in j.items()} for j in js] for a, js in by.items()} for (_m, b), by in rows.items()}
+    with open(out, "w") as f:
+        json.dump({"category": category, "mode_basis": ex.attribute_basis, "keys": keys, "rows": verdicts}, f)
+
+
+def report(path: str) -> None:
+    with open(path) as f:
+        data = json.load(f)
+    keys, rows, mode_basis = [tuple(k) for k in data["keys"]], data["rows"], data["mode_basis"]
+    alphas = list(rows[mode_basis])
+    sxp = lambda b, a, i: rows[b][a][i]["success"] * rows[b][a][i]["preservation"]
+
+    def score(policy) -> str:
+        v = [rows[b][a][i] for i, (b, a) in ((i, policy(i)) for i in range(len(keys)))]
+        add = [x["success"] for x, k in zip(v, keys) if k[1]]
+        rem = [x["success"] for x, k in zip(v, keys) if not k[1]]
+        return (f"add {np.mean(add):.3f} remove {np.mean(rem):.3f} s×p {np.mean([x['success'] * x['preservation'] for x in v]):.3f}"
+                f" gt {np.mean([x['gt_iou'] for x in v]):.3f}")
+
+    def leave_one_out(options):
+        def policy(i):
+            peers = [j for j in range(len(keys)) if j != i and keys[j] == keys[i]]
+            means = {(b, a): np.mean([sxp(b, a, j) for j in peers]) for b, a in options}
+            top = max(means.values())
+            return min((o for o in options if means[o] >= top - CALIBRATION_TOLERANCE), key=lambda o: (o[0] != mode_basis, float(o[1])))
+        return policy
+
+    print(data["category"], len(keys), "cases, mode basis", mode_basis)
+    print("  fixed α 1           ", score(lambda i: (mode_basis, "1.0")))
+    print("  α per attribute     ", score(leave_one_out([(mode_basis, a) for a in alphas])))
+    print("  basis and α per attr", score(leave_one_out([(b, a) for b in rows for a in alphas])))
+    print("  basis per attr, α 1 ", score(leave_one_out([(b, "1.0") for b in rows])))
+
+
+if __name__ == "__main__":
+    if sys.argv[1] == "--report":
+        report(sys.argv[2])
+    else:
+        collect(sys.argv[1], sys.argv[2])
