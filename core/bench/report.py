@@ -162,8 +162,9 @@ def markdown(bench: dict, figures: dict[str, list[str]]) -> str:
     for cat, res in bench["categories"].items():
         lines += [f"## {cat}", ""]
         if "attribute_basis" in res:
-            lines += [(f"Attribute mode, ours: the {res['attribute_basis']} directions (the bundle's calibration chose them); "
-                       "ours_other_basis: the other basis, an ablation."), ""]
+            lines += [(f"Attribute mode, ours: each attribute's calibrated basis and gain per sign, mostly the {res['attribute_basis']} "
+                       "directions (the bundle's calibration chose them); ours_other_basis: the other basis for every attribute, "
+                       "one class gap per unit of α, an ablation."), ""]
         lines += ["Sketch mode, no_edit: D_S(F(c̃)) unedited, a reference for gt_iou (it does not make the edit), not a baseline.", ""]
         lines += ["| mode | method | α | success | preservation | s × p | gt_iou | clip_s | fd | best α: s × p | best α: gt_iou |",
                   "|---|---|---|---|---|---|---|---|---|---|---|"]

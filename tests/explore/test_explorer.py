@@ -107,7 +107,8 @@ def test_attribute_directions_are_the_toggle_pairs_with_the_svm_kept_beside(chai
     assert chair.attribute_bases == ("svm", "pairs") and chair.manifest["attribute_directions"] == "toggle_pairs"
     assert chair.attribute_basis == chair.manifest["alphas"]["attribute"]["basis"]  # the calibration's choice
     pairs, svm = chair.attribute_direction("stretchers", basis="pairs"), chair.attribute_direction("stretchers", basis="svm")
-    assert np.array_equal(chair.attribute_direction("stretchers").vector, (pairs if chair.attribute_basis == "pairs" else svm).vector)
+    basis, gain = chair.attribute_calibration("stretchers", True)  # the calibration's choice for adding them
+    np.testing.assert_allclose(chair.attribute_direction("stretchers").vector, gain * {"pairs": pairs, "svm": svm}[basis].vector, rtol=1e-6)
     cos = float(pairs.vector @ svm.vector) / (pairs.norm * svm.norm)
     assert 0.8 < cos < 0.9999  # close to the SVM's normal, not the same
     k = chair.attributes.index("stretchers")
