@@ -89,8 +89,11 @@ def run_explore(category: str, shape: str, out: Path, *, attribute: list[str] | 
     cv2.imwrite(str(out / "sketch.png"), start.sketch)
     files.append("sketch.png")
     edited = None
+    calibration = None
     if mode == "attribute":
-        direction = ex.attribute_direction(attribute_weights(ex, start, attribute))
+        weights = attribute_weights(ex, start, attribute)
+        direction = ex.attribute_direction(weights)
+        calibration = {a: dict(zip(("basis", "gain"), ex.attribute_calibration(a, w > 0))) for a, w in weights.items()}
     elif mode == "text":
         if len(text) not in (1, 2):
             raise ExploreError("--text takes the target description, or the input and target descriptions")
@@ -115,6 +118,8 @@ def run_explore(category: str, shape: str, out: Path, *, attribute: list[str] | 
         "confidence": start.confidence.to_json(),
         "fit": start.fit,
     }
+    if calibration is not None:  # what a unit of α means for each attribute: its basis and gain (docs/explore.md)
+        summary["direction"]["calibration"] = calibration
     if not shape.startswith("seed:"):
         summary["orientation"] = {"up": obj.metadata.get("up", up), "up_asked": up, "quarter_turns": start.turns}
     t1 = time.perf_counter()

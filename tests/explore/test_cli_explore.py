@@ -36,6 +36,8 @@ def test_attribute_mode_with_candidates_and_json(tmp_path, capsys):
     assert summary["mode"] == "attribute" and len(summary["candidates"]) == 3
     assert summary["co_optimization"]["loss_last"] <= summary["co_optimization"]["loss_first"]
     assert summary["direction"]["norm"] > 0 and "code_distance" in summary["confidence"]
+    (name, cal), = summary["direction"]["calibration"].items()  # what α means for the attribute it edits
+    assert name == "armrests" and cal["basis"] in ("svm", "pairs") and cal["gain"] > 0
     for c in summary["candidates"]:
         assert (out / c["mesh"]).is_file()
     _check_outputs(out, summary)
