@@ -5,8 +5,9 @@ gap* (the distance between the mean codes of shapes with and without it, along t
 normal), so α = 1 moves a code by about what separates the two groups; a negative weight
 removes the part. Each attribute and sign has its calibrated basis and gain
 (``attribute_calibration``: the basis and α that suited it on validation shapes, the gain that α
-over the mode's), so at the default α every attribute moves as suits it. Text directions E_T(T') - E_T(T) are rescaled to the bundle's median
-class gap, so α means the same as in attribute mode. Sketch directions
+over the mode's), so at the default α every attribute moves as suits it. Text directions
+E_T(T') - E_T(T) are rescaled to the bundle's median class gap, so α means the same as in
+attribute mode. Sketch directions
 E_I(I') - E_I(I) are used as they are: α = 1 moves c̃ by exactly the edit.
 """
 
@@ -151,7 +152,7 @@ class Explorer:
         self.attribute_basis: str = manifest.get("alphas", {}).get("attribute", {}).get("basis") or ("pairs" if "pairs" in self._bases else "svm")
         # each attribute's calibrated basis and gain per sign (alphas.attribute.by_attribute): the gain
         # is its own α over the mode's, so the mode's default α moves each attribute by its own
-        self._gains = {(a, sign == "add"): (v.get("basis", self.attribute_basis), float(v["gain"]))
+        self._attribute_calibrations = {(a, sign == "add"): (v.get("basis", self.attribute_basis), float(v["gain"]))
                        for a, signs in manifest.get("alphas", {}).get("attribute", {}).get("by_attribute", {}).items()
                        for sign, v in signs.items()}
         # n·c + offset is a code's signed distance to each SVM hyperplane (svm_positions)
@@ -427,7 +428,7 @@ class Explorer:
         """The basis adding (or removing) ``attribute`` steps along and its gain, how much further
         than the mode's α it goes (its calibrated α over the mode's); (``attribute_basis``, 1)
         where the bundle has none."""
-        return self._gains.get((attribute, bool(add)), (self.attribute_basis, 1.0))
+        return self._attribute_calibrations.get((attribute, bool(add)), (self.attribute_basis, 1.0))
 
     @property
     def attribute_bases(self) -> tuple[str, ...]:
