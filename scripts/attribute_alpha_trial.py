@@ -68,6 +68,8 @@ def _at(row, grid, alpha):
 
 
 def report(path: str) -> None:
+    from core.explore.evaluate import pick_alpha
+
     with open(path) as f:
         data = json.load(f)
     grid, rows = np.array(data["grid"]), data["rows"]
@@ -101,9 +103,7 @@ def report(path: str) -> None:
             peers = [q for q in rows if q is not r and q["attribute"] == r["attribute"] and q["add"] == r["add"]]
             if not peers:
                 return 1.0
-            means = {i: np.mean([sxp(q, i) for q in peers]) for i in allowed}
-            top = max(means.values())
-            return grid[min(i for i in allowed if means[i] >= top - 0.02)]
+            return pick_alpha({grid[i]: np.mean([sxp(q, i) for q in peers]) for i in allowed})  # the calibration's rule
         print(f"per-attr LOO {coarse or 'fine'}", score(per_attr))
     for a in sorted({r["attribute"] for r in rows}):
         for add in (True, False):

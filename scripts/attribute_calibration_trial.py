@@ -19,7 +19,7 @@ import sys
 import numpy as np
 import torch
 
-from core.explore.evaluate import ALPHA_GRID, CALIBRATION_TOLERANCE
+from core.explore.evaluate import ALPHA_GRID, pick_attribute_alphas
 
 
 def collect(category: str, out: str, n: int = 80) -> None:
@@ -38,29 +38,31 @@ def report(path: str) -> None:
     with open(path) as f:
         data = json.load(f)
     keys, rows, mode_basis = [tuple(k) for k in data["keys"]], data["rows"], data["mode_basis"]
-    alphas = list(rows[mode_basis])
-    sxp = lambda b, a, i: rows[b][a][i]["success"] * rows[b][a][i]["preservation"]
+    alphas = [float(a) for a in rows[mode_basis]]
+    sxp = lambda b, a, i: rows[b][str(a)][i]["success"] * rows[b][str(a)][i]["preservation"]
 
     def score(policy) -> str:
-        v = [rows[b][a][i] for i, (b, a) in ((i, policy(i)) for i in range(len(keys)))]
+        v = [rows[b][str(a)][i] for i, (b, a) in ((i, policy(i)) for i in range(len(keys)))]
         add = [x["success"] for x, k in zip(v, keys) if k[1]]
         rem = [x["success"] for x, k in zip(v, keys) if not k[1]]
         return (f"add {np.mean(add):.3f} remove {np.mean(rem):.3f} s×p {np.mean([x['success'] * x['preservation'] for x in v]):.3f}"
                 f" gt {np.mean([x['gt_iou'] for x in v]):.3f}")
 
-    def leave_one_out(options):
+    def leave_one_out(bases, grid):
+        """The calibration's own rule (pick_attribute_alphas) on the other cases of i's group."""
         def policy(i):
-            peers = [j for j in range(len(keys)) if j != i and keys[j] == keys[i]]
-            means = {(b, a): np.mean([sxp(b, a, j) for j in peers]) for b, a in options}
-            top = max(means.values())
-            return min((o for o in options if means[o] >= top - CALIBRATION_TOLERANCE), key=lambda o: (o[0] != mode_basis, float(o[1])))
+            (attribute, add) = keys[i]
+            peers = [(attribute, add, {b: {a: sxp(b, a, j) for a in grid} for b in bases})
+                     for j in range(len(keys)) if j != i and keys[j] == keys[i]]
+            chosen = pick_attribute_alphas(peers, mode_alpha=1.0, mode_basis=mode_basis, min_cases=1)[attribute]["add" if add else "remove"]
+            return chosen["basis"], chosen["alpha"]
         return policy
 
     print(data["category"], len(keys), "cases, mode basis", mode_basis)
-    print("  fixed α 1           ", score(lambda i: (mode_basis, "1.0")))
-    print("  α per attribute     ", score(leave_one_out([(mode_basis, a) for a in alphas])))
-    print("  basis and α per attr", score(leave_one_out([(b, a) for b in rows for a in alphas])))
-    print("  basis per attr, α 1 ", score(leave_one_out([(b, "1.0") for b in rows])))
+    print("  fixed α 1           ", score(lambda i: (mode_basis, 1.0)))
+    print("  α per attribute     ", score(leave_one_out([mode_basis], alphas)))
+    print("  basis and α per attr", score(leave_one_out(list(rows), alphas)))
+    print("  basis per attr, α 1 ", score(leave_one_out(list(rows), [1.0])))
 
 
 if __name__ == "__main__":

@@ -117,8 +117,9 @@ def validation_judgements(ex: Explorer, n: int, grid: dict = ALPHA_GRID) -> tupl
         judge = CaseJudge(case.shape, a)
         st = ex.start(case.shape)
         keys.append((a, case.add))
-        directions = {("attribute", b): ex.attribute_direction({a: 1.0 if case.add else -1.0}, basis=b)
-                      for b in bases if "attribute" in grid}
+        directions = {}
+        if "attribute" in grid:
+            directions.update({("attribute", b): ex.attribute_direction({a: 1.0 if case.add else -1.0}, basis=b) for b in bases})
         if "text" in grid:
             pos, neg = attribute_prompt_pair(ex.category, a)
             directions["text", None] = ex.text_direction(*((pos, neg) if case.add else (neg, pos)), start=st)

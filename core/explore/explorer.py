@@ -152,9 +152,10 @@ class Explorer:
         self.attribute_basis: str = manifest.get("alphas", {}).get("attribute", {}).get("basis") or ("pairs" if "pairs" in self._bases else "svm")
         # each attribute's calibrated basis and gain per sign (alphas.attribute.by_attribute): the gain
         # is its own α over the mode's, so the mode's default α moves each attribute by its own
-        self._attribute_calibrations = {(a, sign == "add"): (v.get("basis", self.attribute_basis), float(v["gain"]))
-                       for a, signs in manifest.get("alphas", {}).get("attribute", {}).get("by_attribute", {}).items()
-                       for sign, v in signs.items()}
+        self._attribute_calibrations = {
+            (a, sign == "add"): (v.get("basis", self.attribute_basis), float(v["gain"]))
+            for a, signs in manifest.get("alphas", {}).get("attribute", {}).get("by_attribute", {}).items()
+            for sign, v in signs.items()}
         # n·c + offset is a code's signed distance to each SVM hyperplane (svm_positions)
         offsets = d.get("svm_offsets", d.get("offsets"))
         self._offsets = offsets.float().numpy() if offsets is not None else np.zeros(len(self.attributes), np.float32)
