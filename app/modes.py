@@ -170,7 +170,7 @@ class ModePanel(QWidget):
         layout = QVBoxLayout(page)
         layout.addWidget(_help(
             "Edit the sketch on the left: draw what you want added, erase (right button) what should go. "
-            "Then use it, or let Auto α pick the step along the way."
+            "The shape changes where your drawing does. Then use it, or let Auto α pick the step along the way."
         ))
         row = QHBoxLayout()
         self.sketch_button = QPushButton("Use my sketch")

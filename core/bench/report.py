@@ -165,7 +165,9 @@ def markdown(bench: dict, figures: dict[str, list[str]]) -> str:
             lines += [(f"Attribute mode, ours: each attribute's calibrated basis and gain per sign, mostly the {res['attribute_basis']} "
                        "directions (the bundle's calibration chose them); ours_other_basis: the other basis for every attribute, "
                        "one class gap per unit of α, an ablation."), ""]
-        lines += ["Sketch mode, no_edit: D_S(F(c̃)) unedited, a reference for gt_iou (it does not make the edit), not a baseline.", ""]
+        lines += [("Sketch mode, ours: the edit decoded where the drawing changed (F(c̃ + αΔ)'s features there, F(c̃)'s elsewhere); "
+                   "ours_global: the paper's D_S(F(c̃ + αΔ)) everywhere, with its own automatic α, an ablation; "
+                   "no_edit: D_S(F(c̃)) unedited, a reference for gt_iou (it does not make the edit), not a baseline."), ""]
         lines += ["| mode | method | α | success | preservation | s × p | gt_iou | clip_s | fd | best α: s × p | best α: gt_iou |",
                   "|---|---|---|---|---|---|---|---|---|---|---|"]
         for mode in MODES:

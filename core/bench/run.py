@@ -11,9 +11,11 @@ it); the ground truth is toggle(S, A). From one start (co-optimization) per case
 - text: ours, c̃ + α·(E_T(T') − E_T(T)), against F(E_T(T')) (the CLIP-Forge-like route, no
   exploration) and against ours from c instead of c̃ (no co-optimization);
 - sketch: ours with the automatic α (the candidate whose rendered drawing is nearest I'),
-  against ours with the paper's pick (nearest in E_I), F(E_I(I')) (reconstruction from the
-  edited sketch alone) and ours without co-optimization; beside them the unedited D_S(F(c̃))
-  (``no_edit``), the reference for what keeping S scores.
+  changing the shape only where the drawing changed (core.explore.local), against ours with
+  the paper's pick (nearest in E_I), F(E_I(I')) (reconstruction from the edited sketch alone)
+  and ours without co-optimization; beside them ours decoded everywhere (``ours_global``, the
+  paper's straight D_S(F(c̃ + αΔ)), an ablation) and the unedited D_S(F(c̃)) (``no_edit``),
+  the reference for what keeping S scores.
 
 Every method is judged at its default α and at its best α among ``alphas`` candidates
 along the trajectory (the candidate a user would pick: best success × preservation, in
@@ -50,10 +52,11 @@ MODES = ("attribute", "text", "sketch")
 METHODS = {
     "attribute": ("ours", "ours_other_basis", "svm_shape_space", "pairs_shape_space"),
     "text": ("ours", "mapper_direct", "no_coopt"),
-    "sketch": ("ours", "ours_vl_pick", "edited_sketch_recon", "no_coopt", "no_edit"),
+    "sketch": ("ours", "ours_global", "ours_vl_pick", "edited_sketch_recon", "no_coopt", "no_edit"),
 }
-# ours with the attribute basis the calibration did not choose: an ablation, not a baseline to lead
-ABLATIONS = {"ours_other_basis"}
+# ours with the attribute basis the calibration did not choose, and sketch edits decoded everywhere
+# rather than where the drawing changed: ablations, not baselines to lead
+ABLATIONS = {"ours_other_basis", "ours_global"}
 # D_S(F(c̃)) unedited: what the whole-shape gt_iou gives for keeping S (a part is a small share of the
 # volume, so not editing scores high: chairs 0.754 on the issue's protocol), a reference, not a baseline
 REFERENCES = {"no_edit"}
@@ -111,6 +114,9 @@ class _CaseRun:
         self.start_s = time.perf_counter() - t0
 
     def grid(self, z: np.ndarray) -> np.ndarray:
+        """D_S(z) at the judge's resolution, cached; a (R, R, R) array is a decoded grid already."""
+        if np.ndim(z) == 3:
+            return z
         key = np.asarray(z, np.float32).tobytes()
         if key not in self._grids:
             self._grids[key] = self.ex.space.decode_grid(z, JUDGE_RESOLUTION)
@@ -188,12 +194,15 @@ def run_case(ex: Explorer, svm: ShapeSpaceSVM, case: Case, cfg: BenchConfig) -> 
     out["auto_alpha_s"] = time.perf_counter() - t0
     st_raw = dataclasses.replace(st, clip_code_opt=st.clip_code)
     auto_raw = ex.auto_alpha(st_raw, d, edited, n=cfg.auto_n)
-    ours = lambda al: F(st.clip_code_opt + al * d.vector)
+    d_global = dataclasses.replace(d, region=None)
+    auto_global = ex.auto_alpha(st, d_global, edited, n=cfg.auto_n)
+    ours = lambda al: ex.grid_at(st, d, al, JUDGE_RESOLUTION)
     results["sketch"] = {
         "ours": run.trajectory("sketch", ours, auto.alpha, grid_s),
+        "ours_global": run.trajectory("sketch", lambda al: F(st.clip_code_opt + al * d.vector), auto_global.alpha, grid_s),
         "ours_vl_pick": run.trajectory("sketch", ours, auto.candidates[int(np.argmax(auto.similarities))].alpha, grid_s),
         "edited_sketch_recon": run.single(F(target_sketch)),
-        "no_coopt": run.trajectory("sketch", lambda al: F(st.clip_code + al * d.vector), auto_raw.alpha, grid_s),
+        "no_coopt": run.trajectory("sketch", lambda al: ex.grid_at(st_raw, d, al, JUDGE_RESOLUTION), auto_raw.alpha, grid_s),
         "no_edit": run.single(F(st.clip_code_opt)),
     }
 

@@ -8,11 +8,13 @@ removes the part. Each attribute and sign has its calibrated basis and gain
 over the mode's), so at the default α every attribute moves as suits it. Text directions
 E_T(T') - E_T(T) are rescaled to the bundle's median class gap, so α means the same as in
 attribute mode. Sketch directions
-E_I(I') - E_I(I) are used as they are: α = 1 moves c̃ by exactly the edit.
+E_I(I') - E_I(I) are used as they are: α = 1 moves c̃ by exactly the edit, and the shape changes
+only where the drawing did (``local_sketch_edits``, core.explore.local).
 """
 
 from __future__ import annotations
 
+import hashlib
 import threading
 import time
 from collections import OrderedDict
@@ -28,12 +30,14 @@ from core.errors import ExploreCancelled, ExploreError, VLError
 from core.explore.bundle import load_explorer_bundle
 from core.explore.confidence import Calibration, Confidence, ConfidenceConfig, calibrate
 from core.explore.confidence import confidence as confidence_figure
+from core.explore.local import edit_region, region_weights
 from core.mapper.model import CLIP2Shape, InputGradient, MapperConfig
 from core.shape_space.metrics import iou
 from core.shape_space.space import ShapeSpaceModel, load_shape_space
 from core.shapes import CATEGORIES, Shape, sdf_grid
 from core.shapes.mesh import MeshSDFConfig, mesh_to_sdf_grid
 from core.sketch import drawing_distance, render_sketch
+from core.sketch.views import canonical_view
 from core.threads import torch_threads
 from core.vl import load as load_vl
 from core.vl.base import VLBackend, check_sketches, clean_text
@@ -74,6 +78,14 @@ class ExploreConfig:
     # 0.80 -> 0.70/0.60/0.75/0.80, IoU with the true edit 0.435/0.322/0.485/0.764 -> 0.467/0.320/
     # 0.525/0.818 (chair/table/airplane/car; 16, 32 or 64 axes gained less).
     text_axes: int = 8
+    # a sketch edit changes the shape where the drawing changed: D_S reads F(c̃ + αΔ)'s features
+    # on the voxels seen through the edited region (the changed strokes widened by
+    # sketch_region_pad px and what they enclose) and F(c̃)'s elsewhere (core.explore.local). On 50
+    # validation edits per category, IoU with the true edit at the automatic α 0.704/0.654/0.756/0.925
+    # -> 0.830/0.763/0.844/0.948 (chair/table/airplane/car; tables at 4 px 0.766, 12 px 0.756, with
+    # fewer additions shown: 0.72 and 0.76 against 0.84)
+    local_sketch_edits: bool = True
+    sketch_region_pad: int = 8
     confidence: ConfidenceConfig = field(default_factory=ConfidenceConfig)
 
 
@@ -104,10 +116,17 @@ class Direction:
     vector: np.ndarray
     mode: str
     label: str
+    # a local sketch edit's weights m over D_S's feature volume (V³, 1 where the edit applies); None: everywhere
+    region: np.ndarray | None = field(default=None, compare=False, repr=False)
 
     @property
     def norm(self) -> float:
         return float(np.linalg.norm(self.vector))
+
+    @property
+    def region_fraction(self) -> float:
+        """Share of the shape space's cube the direction may change (1 without a region)."""
+        return 1.0 if self.region is None else float(np.mean(self.region))
 
 
 @dataclass
@@ -165,6 +184,7 @@ class Explorer:
         self._input_gradient = InputGradient(self.mapper)
         self._lock = threading.RLock()
         self._cache: OrderedDict = OrderedDict()
+        self._keep_volumes: OrderedDict = OrderedDict()  # V(F(c̃)) of recent starts, for local edits
         self._last_start: StartResult | None = None
         self._category_codes: np.ndarray | None = None
         self._pair_codes: np.ndarray | None = None
@@ -222,12 +242,34 @@ class Explorer:
     def decode(self, clip_code: np.ndarray, resolution: str | int = "preview") -> trimesh.Trimesh:
         """D_S(F(c)) as a mesh, cached by (code, resolution)."""
         code = np.asarray(clip_code, np.float32)
-        key = (code.tobytes(), str(resolution))
+        return self._cached((code.tobytes(), str(resolution)), lambda: self.space.extract_mesh(self.map(code), resolution))
+
+    def decode_local(self, clip_code: np.ndarray, base_code: np.ndarray, region: np.ndarray,
+                     resolution: str | int = "preview") -> trimesh.Trimesh:
+        """D_S of F(c)'s features where ``region`` is 1 and F(``base_code``)'s elsewhere
+        (core.explore.local), as a mesh, cached by (code, base, region, resolution)."""
+        code = np.asarray(clip_code, np.float32)
+        key = (code.tobytes(), str(resolution), np.asarray(base_code, np.float32).tobytes(), _digest(region))
+        return self._cached(key, lambda: self.space.extract_mesh(None, resolution, volume=self._local_volume(code, base_code, region)))
+
+    def _local_volume(self, code: np.ndarray, base_code: np.ndarray, region: np.ndarray) -> torch.Tensor:
+        base = np.asarray(base_code, np.float32)
+        with self._lock:
+            keep = self._keep_volumes.get(base.tobytes())
+        if keep is None:
+            keep = self.space.volume(self.map(base))
+            with self._lock:
+                self._keep_volumes[base.tobytes()] = keep
+                while len(self._keep_volumes) > 4:
+                    self._keep_volumes.popitem(last=False)
+        return self.space.blend(self.map(code), keep, region)
+
+    def _cached(self, key, make: Callable[[], trimesh.Trimesh]) -> trimesh.Trimesh:
         with self._lock:
             if key in self._cache:
                 self._cache.move_to_end(key)
                 return self._cache[key]
-        mesh = self.space.extract_mesh(self.map(code), resolution)
+        mesh = make()
         with self._lock:
             self._cache[key] = mesh
             while len(self._cache) > self.cfg.cache_size:
@@ -491,7 +533,12 @@ class Explorer:
         diff = (c_edit - start.clip_code).astype(np.float32)
         if float(np.linalg.norm(diff)) < 1e-6:
             raise ExploreError("the edited sketch is the same as the rendered one: draw a change first")
-        return Direction(diff, "sketch", "sketch edit")
+        region = None
+        if self.cfg.local_sketch_edits:
+            drawn = edit_region(check_sketches(start.sketch)[0], check_sketches(edited_sketch)[0], self.cfg.sketch_region_pad)
+            if drawn.any():
+                region = region_weights(drawn, canonical_view(self.category), self.space.config.volume_resolution)
+        return Direction(diff, "sketch", "sketch edit", region=region if region is not None and region.any() else None)
 
     # --- trajectory ------------------------------------------------------------------------
     def code_at(self, start: StartResult, direction: Direction, alpha: float) -> np.ndarray:
@@ -500,7 +547,19 @@ class Explorer:
         return (start.clip_code_opt + float(alpha) * direction.vector).astype(np.float32)
 
     def mesh_at(self, start: StartResult, direction: Direction, alpha: float, resolution: str | int = "preview") -> trimesh.Trimesh:
-        return self.decode(self.code_at(start, direction, alpha), resolution)
+        return self._mesh_of(start, direction, self.code_at(start, direction, alpha), resolution)
+
+    def _mesh_of(self, start: StartResult, direction: Direction, code: np.ndarray, resolution: str | int) -> trimesh.Trimesh:
+        if direction.region is None:
+            return self.decode(code, resolution)
+        return self.decode_local(code, start.clip_code_opt, direction.region, resolution)
+
+    def grid_at(self, start: StartResult, direction: Direction, alpha: float, resolution: str | int = "preview") -> np.ndarray:
+        """The SDF grid of the shape at α (what ``mesh_at`` meshes), uncached: for judging results."""
+        code = self.code_at(start, direction, alpha)
+        if direction.region is None:
+            return self.space.decode_grid(self.map(code), resolution)
+        return self.space.decode_grid(None, resolution, volume=self._local_volume(code, start.clip_code_opt, direction.region))
 
     def candidate_alphas(self, mode: str, n: int) -> np.ndarray:
         hi = self.alpha_range(mode)[1]
@@ -513,7 +572,7 @@ class Explorer:
         out = []
         for a in self.candidate_alphas(direction.mode, int(n)):
             code = self.code_at(start, direction, a)
-            out.append(Candidate(float(a), self.decode(code, resolution), code))
+            out.append(Candidate(float(a), self._mesh_of(start, direction, code, resolution), code))
         return out
 
     def auto_alpha(self, start: StartResult, direction: Direction, edited_sketch: np.ndarray, n: int = 16,
@@ -625,3 +684,7 @@ def co_optimize_batch(mapper: CLIP2Shape, codes: np.ndarray, targets: np.ndarray
         _adam_step(code, grad, m, v, it + 1, cfg.co_opt_lr, rows=active)
     bar.close()
     return best_code.numpy(), iterations.numpy()
+
+
+def _digest(array: np.ndarray) -> bytes:
+    return hashlib.blake2b(np.ascontiguousarray(array).tobytes(), digest_size=16).digest()

@@ -120,6 +120,8 @@ def run_explore(category: str, shape: str, out: Path, *, attribute: list[str] | 
     }
     if calibration is not None:  # what a unit of α means for each attribute: its basis and gain (docs/explore.md)
         summary["direction"]["calibration"] = calibration
+    if mode == "sketch":  # a local edit changes the share of the shape space's cube seen through the changed strokes
+        summary["direction"].update(local=direction.region is not None, region_fraction=direction.region_fraction)
     if not shape.startswith("seed:"):
         summary["orientation"] = {"up": obj.metadata.get("up", up), "up_asked": up, "quarter_turns": start.turns}
     t1 = time.perf_counter()

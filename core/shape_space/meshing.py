@@ -177,8 +177,10 @@ def _reaches(res: int, target: int) -> bool:
 
 
 @torch.inference_mode()
-def decode_grid(decoder, z: torch.Tensor, resolution: int, config: MeshingConfig = MeshingConfig()) -> tuple[np.ndarray, dict]:
-    """D_S(z) on a ``resolution``-point grid over the unit cube, coarse to fine.
+def decode_grid(decoder, z: torch.Tensor | None, resolution: int, config: MeshingConfig = MeshingConfig(),
+                volume: torch.Tensor | None = None) -> tuple[np.ndarray, dict]:
+    """D_S(z) on a ``resolution``-point grid over the unit cube, coarse to fine; or the field of
+    a feature ``volume`` (``decoder.volume(z)``, or a blend of such volumes) in place of z's.
 
     ``resolution`` must be ``config.coarse`` refined k times (33, 65, 129, 257), or smaller
     than it (a full grid). The grid starts at ``config.first`` (17) when that refines to
@@ -186,8 +188,8 @@ def decode_grid(decoder, z: torch.Tensor, resolution: int, config: MeshingConfig
     fewer points for a preview, the same surface: tests/shape_space/test_meshing.py). The
     returned stats say how many decoder evaluations each level needed.
     """
-    z = torch.as_tensor(z, dtype=torch.float32).reshape(1, -1)
-    volume = decoder.volume(z)
+    if volume is None:
+        volume = decoder.volume(torch.as_tensor(z, dtype=torch.float32).reshape(1, -1))
     rows = volume_rows(volume) if _GridQuery.fits(decoder, volume) else None
     if resolution < config.coarse:
         grid = _full(decoder, volume, resolution, config.chunk, rows)
@@ -206,7 +208,8 @@ def decode_grid(decoder, z: torch.Tensor, resolution: int, config: MeshingConfig
     return grid.numpy(), stats
 
 
-def extract_mesh(decoder, z, resolution: int, config: MeshingConfig = MeshingConfig()) -> trimesh.Trimesh:
+def extract_mesh(decoder, z, resolution: int, config: MeshingConfig = MeshingConfig(),
+                 volume: torch.Tensor | None = None) -> trimesh.Trimesh:
     """Mesh of D_S(z): coarse-to-fine grid, then scikit-image marching cubes.
 
     The mesh is :func:`core.shapes.mesh.grid_to_mesh`'s, and it carries vertex normals:
@@ -214,7 +217,7 @@ def extract_mesh(decoder, z, resolution: int, config: MeshingConfig = MeshingCon
     two of trimesh's angle-weighted face normals on decoded chairs). The viewport shades
     with them, so a slider frame does not compute them again.
     """
-    grid, _ = decode_grid(decoder, z, resolution, config)
+    grid, _ = decode_grid(decoder, z, resolution, config, volume)
     return grid_mesh_with_normals(grid)
 
 

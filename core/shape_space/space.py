@@ -58,13 +58,27 @@ class ShapeSpaceModel:
             return getattr(self.meshing, which)
         return int(which)
 
-    def decode_grid(self, z: np.ndarray, resolution: str | int = "preview") -> np.ndarray:
-        grid, _ = decode_grid(self.net.decoder, z, self.resolution(resolution), self.meshing)
+    @torch.inference_mode()
+    def volume(self, z: np.ndarray) -> torch.Tensor:
+        """D_S's feature volume V(z), (1, C, V, V, V) over the unit cube."""
+        return self.net.decoder.volume(torch.as_tensor(np.asarray(z, np.float32)).reshape(1, -1))
+
+    @torch.inference_mode()
+    def blend(self, z: np.ndarray, keep: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+        """m · V(z) + (1 − m) · ``keep``: z's features where ``weights`` (V³ or (1, 1, V, V, V))
+        is 1, the volume ``keep``'s where it is 0 (core.explore.local)."""
+        m = torch.as_tensor(weights, dtype=torch.float32).reshape(1, 1, *keep.shape[2:])
+        return torch.lerp(keep, self.volume(z), m)
+
+    def decode_grid(self, z: np.ndarray | None, resolution: str | int = "preview", volume: torch.Tensor | None = None) -> np.ndarray:
+        """D_S(z) on a grid, or the field of a feature ``volume`` (:meth:`blend`) in place of z's."""
+        grid, _ = decode_grid(self.net.decoder, z, self.resolution(resolution), self.meshing, volume)
         return grid
 
-    def extract_mesh(self, z: np.ndarray, resolution: str | int = "preview") -> trimesh.Trimesh:
-        """Mesh of D_S(z): ``preview`` (65³ near the surface) for the slider, ``final`` (129³) for export."""
-        return extract_mesh(self.net.decoder, z, self.resolution(resolution), self.meshing)
+    def extract_mesh(self, z: np.ndarray | None, resolution: str | int = "preview", volume: torch.Tensor | None = None) -> trimesh.Trimesh:
+        """Mesh of D_S(z) (or of a feature ``volume``): ``preview`` (65³ near the surface) for the
+        slider, ``final`` (129³) for export."""
+        return extract_mesh(self.net.decoder, z, self.resolution(resolution), self.meshing, volume)
 
 
 def export_bundle(model: ShapeSpace, folder: Path, manifest: dict, dtype: torch.dtype = torch.float16) -> Path:

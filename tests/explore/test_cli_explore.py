@@ -66,6 +66,8 @@ def test_sketch_mode_with_auto_alpha_and_a_mesh_file(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out)
     auto = summary["auto_alpha"]
     assert len(auto["candidates"]) == 4 and summary["alpha"] == auto["alpha"]
+    # the edit changes the shape where the drawing changed: the back, a part of the cube
+    assert summary["direction"]["local"] and 0.0 < summary["direction"]["region_fraction"] < 0.8
     assert (out / "edited.png").is_file()
     _check_outputs(out, summary)
 
