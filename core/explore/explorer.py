@@ -536,9 +536,9 @@ class Explorer:
         region = None
         if self.cfg.local_sketch_edits:
             drawn = edit_region(check_sketches(start.sketch)[0], check_sketches(edited_sketch)[0], self.cfg.sketch_region_pad)
-            if drawn.any():
-                region = region_weights(drawn, canonical_view(self.category), self.space.config.volume_resolution)
-        return Direction(diff, "sketch", "sketch edit", region=region if region is not None and region.any() else None)
+            weights = region_weights(drawn, canonical_view(self.category), self.space.config.volume_resolution)
+            region = weights if weights.any() else None  # nothing changed in view: the edit applies everywhere
+        return Direction(diff, "sketch", "sketch edit", region=region)
 
     # --- trajectory ------------------------------------------------------------------------
     def code_at(self, start: StartResult, direction: Direction, alpha: float) -> np.ndarray:
