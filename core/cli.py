@@ -48,6 +48,8 @@ def _parser() -> argparse.ArgumentParser:
     build.add_argument("--vl", default="embedded", help='vision-language model: "embedded" or "openai-clip:PATH"')
     build.add_argument("--out", dest="bundle_out", metavar="DIR", type=Path, default=None, help="bundle folder (default: resources/bundles/CATEGORY)")
     build.add_argument("--mapper-steps", metavar="N", type=int, default=None, help="mapper training steps (default: the shipped schedule)")
+    build.add_argument("--extra-anchors", metavar="N", type=int, default=None,
+                       help="train the mapper on N more training shapes (and toggled partners) than the VL model saw (default 0)")
     build.add_argument("--calibrate-only", action="store_true",
                        help="only calibrate the existing bundle's default α and each attribute's gain on validation cases (about 4-5 minutes)")
     build.set_defaults(func=_cmd_build_bundle)
@@ -122,6 +124,8 @@ def _cmd_build_bundle(args: argparse.Namespace) -> int:
     cfg = BundleBuildConfig()
     if args.mapper_steps:
         cfg = replace(cfg, mapper=replace(cfg.mapper, steps=int(args.mapper_steps)))
+    if args.extra_anchors:
+        cfg = replace(cfg, mapper=replace(cfg.mapper, extra_anchors=int(args.extra_anchors)))
     manifest = build_bundle(args.bundle_category, args.vl, out=args.bundle_out, cfg=cfg)
     print(json.dumps(manifest["metrics"], indent=2))
     return 0

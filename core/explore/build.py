@@ -30,7 +30,7 @@ from core.shapes.dataset import build_dataset, cache_root, compute_grids
 from core.threads import torch_threads
 from core.vl import load as load_vl
 from core.vl.base import VLBackend
-from core.vl.data import VLDataConfig, training_set
+from core.vl.data import VLDataConfig, concatenate, extension_set, training_set
 
 EVAL_RESOLUTION = 65  # "IoU at 64³", as the shape space reports it
 
@@ -176,19 +176,29 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
         log(f"[{category}] no shipped shape space: training one first")
         build_shape_space(category)
     space = load_shape_space(category)
-    log(f"[{category}] sketches of the training shapes")
-    ss = training_set(cfg.data, category)
-    log(f"[{category}] vision-language codes of {2 * len(ss)} sketches")
-    c_clean = _stage(workdir / "c_clean.npy", lambda: clip_codes(vl, ss.clean))
-    c_hand = _stage(workdir / "c_hand.npy", lambda: clip_codes(vl, ss.hand))
-    log(f"[{category}] shape codes of {len(ss)} shapes")
-    r = space.config.input_resolution
-    grids = _stage(workdir / f"grids{r}.npy", lambda: compute_grids(ss.shapes, r, workers=2, progress=progress))
     # the shape codes and the mapper depend on the shape space: their stages are keyed by its
     # weights, so a retrained shape space never meets the codes or the mapper of the one before
     space_files = shape_space_files(category)
     space_key = hashlib.sha256(json.dumps(space_files, sort_keys=True).encode()).hexdigest()[:12]
-    z = _stage(workdir / f"z-{space_key}.npy", lambda: shape_codes(space, grids))
+    r = space.config.input_resolution
+
+    def codes_of(ss, tag: str):
+        """Clean and hand-drawn sketch codes and shape codes of a sketch set, each stage cached."""
+        log(f"[{category}] vision-language codes of {2 * len(ss)} sketches{tag}")
+        c_clean = _stage(workdir / f"c_clean{tag}.npy", lambda: clip_codes(vl, ss.clean))
+        c_hand = _stage(workdir / f"c_hand{tag}.npy", lambda: clip_codes(vl, ss.hand))
+        log(f"[{category}] shape codes of {len(ss)} shapes{tag}")
+        grids = _stage(workdir / f"grids{r}{tag}.npy", lambda: compute_grids(ss.shapes, r, workers=2, progress=progress))
+        return c_clean, c_hand, _stage(workdir / f"z-{space_key}{tag}.npy", lambda: shape_codes(space, grids))
+
+    log(f"[{category}] sketches of the training shapes")
+    ss = training_set(cfg.data, category)
+    c_clean, c_hand, z = codes_of(ss, "")
+    if cfg.mapper.extra_anchors:  # more shapes for F alone, after the VL training set's
+        extra = extension_set(cfg.data, category, cfg.mapper.extra_anchors)
+        more = codes_of(extra, f"-extension{cfg.mapper.extra_anchors}")
+        ss = concatenate(ss, extra)
+        c_clean, c_hand, z = (np.concatenate(pair) for pair in zip((c_clean, c_hand, z), more))
     names = attributes(category)
     labels = ss.attrs[:, : len(names)]
     normals, gaps, pair_info = pair_directions([c_clean, c_hand], labels, ss.partner, ss.toggled, names)

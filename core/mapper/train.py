@@ -38,6 +38,9 @@ class MapperTrainConfig:
     # rows from the training shapes' co-optimized codes c̃(S) under F trained without them: c̃(S) → z(S),
     # and from c̃ the sketch and attribute steps to toggle(S, A) (core.explore.build.co_optimized_rows)
     coopt_rows: bool = False
+    # training anchors beyond the VL training set's, each with a toggled partner, in F's rows and the
+    # bundle's directions (core.vl.data.extension_set): shapes E_I never saw, as the user's are
+    extra_anchors: int = 0
     log_every: int = 100
     checkpoint_every: int = 1000
     seed: int = 0
@@ -45,7 +48,7 @@ class MapperTrainConfig:
     def to_json(self) -> dict:
         d = asdict(self)
         d["mapper"] = self.mapper.to_json()
-        for option in ("edit_pairs", "coopt_rows"):
+        for option in ("edit_pairs", "coopt_rows", "extra_anchors"):
             if not d[option]:  # the key of every mapper trained before the option existed
                 del d[option]
         return d

@@ -224,6 +224,41 @@ def training_set(cfg: VLDataConfig, category: str, workers: int = 2) -> SketchSe
     return _cached(data_root(cfg) / f"train-{category}", make)
 
 
+def extension_set(cfg: VLDataConfig, category: str, count: int, workers: int = 2) -> SketchSet:
+    """The ``count`` training anchors after the training set's (the shape-space training split
+    from ``train_per_category`` on) with toggled partners of their own, sketched as the training
+    set is: shapes E_I never saw, for the mapper only (``MapperTrainConfig.extra_anchors``).
+    Partner indices point inside this set."""
+
+    def make() -> SketchSet:
+        ds = build_dataset(category, cfg.dataset_n, seed=cfg.dataset_seed)
+        anchors = ds.shapes("train")[cfg.train_per_category : cfg.train_per_category + count]
+        if len(anchors) < count:
+            raise ValueError(f"the {category} training split holds {cfg.train_per_category + len(anchors)} shapes: "
+                             f"it has no {count} beyond the training set's {cfg.train_per_category}")
+        rng = np.random.default_rng([cfg.seed, CATEGORIES.index(category), 12])
+        pairs = _pairs(anchors, rng)
+        n = len(anchors)
+        shapes = anchors + [p for p, _ in pairs]
+        seeds = [int(x) for x in rng.integers(0, 2**31, len(shapes))]
+        clean, hand = render_set(shapes, seeds, cfg, workers, desc=f"{category} extension sketches")
+        partner = list(range(n, 2 * n)) + list(range(n))
+        return _assemble(shapes, partner, [k for _, k in pairs] * 2, clean, hand, cfg.captions_per_shape)
+
+    return _cached(data_root(cfg) / f"extension-{category}-{count}", make)
+
+
+def concatenate(a: SketchSet, b: SketchSet) -> SketchSet:
+    """``a`` then ``b``, with ``b``'s partner indices moved past ``a``'s rows."""
+    partner = np.where(b.partner >= 0, b.partner + len(a), -1)
+    return SketchSet(
+        shapes=a.shapes + b.shapes, clean=np.concatenate([a.clean, b.clean]), hand=np.concatenate([a.hand, b.hand]),
+        category=np.concatenate([a.category, b.category]), attrs=np.concatenate([a.attrs, b.attrs]),
+        attr_mask=np.concatenate([a.attr_mask, b.attr_mask]), partner=np.concatenate([a.partner, partner]),
+        toggled=np.concatenate([a.toggled, b.toggled]), captions=a.captions + b.captions,
+    )
+
+
 def test_set(cfg: VLDataConfig, category: str, workers: int = 2) -> SketchSet:
     """Held-out test shapes, then for every attribute ``pairs_per_attribute`` (S, toggle(S, A))
     pairs with S lacking A (the coupling measure), from the test split."""

@@ -185,3 +185,26 @@ def test_tiny_configuration_trains_and_resumes_bit_for_bit(tmp_path, monkeypatch
     assert [e["loss"] for e in curve] == [e["loss"] for e in curve_b]
     for a, b in zip(resumed.state_dict().values(), straight.state_dict().values()):
         assert torch.equal(a, b)
+
+
+def test_the_mappers_extension_set_takes_the_training_anchors_after_the_training_sets(tmp_path, monkeypatch):
+    from core.shapes.dataset import build_dataset
+    from core.vl.data import VLDataConfig, concatenate, extension_set, training_set
+
+    monkeypatch.setenv("CLIPXPLORE_CACHE", str(tmp_path / "cache"))
+    cfg = VLDataConfig(dataset_n=40, train_per_category=8, test_per_category=2, pairs_per_attribute=1)
+    base, extra = training_set(cfg, "table", workers=1), extension_set(cfg, "table", 5, workers=1)
+    train = build_dataset("table", 40, seed=0).shapes("train")
+    assert [s.seed for s in extra.shapes[:5]] == [s.seed for s in train[8:13]]  # after the training set's anchors
+    assert not {s.seed for s in extra.shapes[:5]} & {s.seed for s in base.shapes[:8]}
+    names = attributes("table")
+    for i in range(5):  # each anchor's partner differs from it by the one toggled attribute
+        j, k = extra.partner[i], extra.toggled[i]
+        assert extra.partner[j] == i and extra.toggled[j] == k
+        assert extra.shapes[j].attributes[names[k]] != extra.shapes[i].attributes[names[k]]
+    both = concatenate(base, extra)
+    assert len(both) == len(base) + len(extra) and both.partner[len(base)] == len(base) + extra.partner[0]
+    assert both.partner[both.partner[: len(base)]].tolist() == list(range(len(base)))
+    np.testing.assert_array_equal(both.clean[len(base):], extra.clean)
+    with pytest.raises(ValueError, match="no 40 beyond"):
+        extension_set(cfg, "table", 40, workers=1)
