@@ -525,7 +525,8 @@ class Explorer:
     def sketch_direction(self, start: StartResult, edited_sketch: np.ndarray) -> Direction:
         """E_I(I') − E_I(I) for the rendered sketch I and the user's edit I'."""
         try:
-            if len(check_sketches(edited_sketch)) != 1:
+            checked = check_sketches(edited_sketch)
+            if len(checked) != 1:
                 raise VLError("give one edited sketch, not a stack of them")
             c_edit = self.vl.encode_images(edited_sketch)[0]
         except VLError as exc:
@@ -535,7 +536,7 @@ class Explorer:
             raise ExploreError("the edited sketch is the same as the rendered one: draw a change first")
         region = None
         if self.cfg.local_sketch_edits:
-            drawn = edit_region(check_sketches(start.sketch)[0], check_sketches(edited_sketch)[0], self.cfg.sketch_region_pad)
+            drawn = edit_region(check_sketches(start.sketch)[0], checked[0], self.cfg.sketch_region_pad)
             weights = region_weights(drawn, canonical_view(self.category), self.space.config.volume_resolution)
             region = weights if weights.any() else None  # nothing changed in view: the edit applies everywhere
         return Direction(diff, "sketch", "sketch edit", region=region)

@@ -188,16 +188,31 @@ def data_root(cfg: VLDataConfig) -> Path:
     return cache_root() / "vl" / f"data-{cfg.key()}"
 
 
-def _training_shapes(cfg: VLDataConfig, category: str):
+def _anchored(cfg: VLDataConfig, category: str, first: int, count: int, stream: int):
+    """Training anchors ``first`` to ``first + count`` of the shape-space dataset, then a toggled
+    partner for each (random stream ``stream``): shapes, partner and toggled slot per row, and the
+    stream's generator, left where the partners' draws end."""
     ds = build_dataset(category, cfg.dataset_n, seed=cfg.dataset_seed)
-    anchors = ds.shapes("train")[: cfg.train_per_category]
-    rng = np.random.default_rng([cfg.seed, CATEGORIES.index(category), 11])
+    anchors = ds.shapes("train")[first : first + count]
+    rng = np.random.default_rng([cfg.seed, CATEGORIES.index(category), stream])
     pairs = _pairs(anchors, rng)
     n = len(anchors)
     shapes = anchors + [p for p, _ in pairs]
     partner = list(range(n, 2 * n)) + list(range(n))
     toggled = [k for _, k in pairs] * 2
     return shapes, partner, toggled, rng
+
+
+def _training_shapes(cfg: VLDataConfig, category: str):
+    return _anchored(cfg, category, 0, cfg.train_per_category, 11)
+
+
+def _sketched(cfg: VLDataConfig, category: str, anchored, workers: int, desc: str) -> SketchSet:
+    """An :func:`_anchored` set with its sketches (hand-drawn seeds from the same stream) and labels."""
+    shapes, partner, toggled, rng = anchored
+    seeds = [int(x) for x in rng.integers(0, 2**31, len(shapes))]
+    clean, hand = render_set(shapes, seeds, cfg, workers, desc=f"{category} {desc} sketches")
+    return _assemble(shapes, partner, toggled, clean, hand, cfg.captions_per_shape)
 
 
 def training_shapes(cfg: VLDataConfig, category: str) -> tuple[list[Shape], np.ndarray]:
@@ -215,13 +230,7 @@ def training_pairs(cfg: VLDataConfig, category: str) -> tuple[np.ndarray, np.nda
 def training_set(cfg: VLDataConfig, category: str, workers: int = 2) -> SketchSet:
     """Anchors (first training shapes of the shape-space dataset) and their toggled partners."""
 
-    def make() -> SketchSet:
-        shapes, partner, toggled, rng = _training_shapes(cfg, category)
-        seeds = [int(x) for x in rng.integers(0, 2**31, len(shapes))]
-        clean, hand = render_set(shapes, seeds, cfg, workers, desc=f"{category} training sketches")
-        return _assemble(shapes, partner, toggled, clean, hand, cfg.captions_per_shape)
-
-    return _cached(data_root(cfg) / f"train-{category}", make)
+    return _cached(data_root(cfg) / f"train-{category}", lambda: _sketched(cfg, category, _training_shapes(cfg, category), workers, "training"))
 
 
 def extension_set(cfg: VLDataConfig, category: str, count: int, workers: int = 2) -> SketchSet:
@@ -231,19 +240,12 @@ def extension_set(cfg: VLDataConfig, category: str, count: int, workers: int = 2
     Partner indices point inside this set."""
 
     def make() -> SketchSet:
-        ds = build_dataset(category, cfg.dataset_n, seed=cfg.dataset_seed)
-        anchors = ds.shapes("train")[cfg.train_per_category : cfg.train_per_category + count]
-        if len(anchors) < count:
-            raise ValueError(f"the {category} training split holds {cfg.train_per_category + len(anchors)} shapes: "
+        anchored = _anchored(cfg, category, cfg.train_per_category, count, 12)
+        if len(anchored[0]) < 2 * count:
+            held = cfg.train_per_category + len(anchored[0]) // 2
+            raise ValueError(f"the {category} training split holds {held} shapes: "
                              f"it has no {count} beyond the training set's {cfg.train_per_category}")
-        rng = np.random.default_rng([cfg.seed, CATEGORIES.index(category), 12])
-        pairs = _pairs(anchors, rng)
-        n = len(anchors)
-        shapes = anchors + [p for p, _ in pairs]
-        seeds = [int(x) for x in rng.integers(0, 2**31, len(shapes))]
-        clean, hand = render_set(shapes, seeds, cfg, workers, desc=f"{category} extension sketches")
-        partner = list(range(n, 2 * n)) + list(range(n))
-        return _assemble(shapes, partner, [k for _, k in pairs] * 2, clean, hand, cfg.captions_per_shape)
+        return _sketched(cfg, category, anchored, workers, "extension")
 
     return _cached(data_root(cfg) / f"extension-{category}-{count}", make)
 
