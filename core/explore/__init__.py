@@ -9,23 +9,30 @@ by F and decoded by D_S into meshes. ``api.md`` beside this file is the app's co
 
 from core.errors import ExploreCancelled, ExploreError
 from core.explore.bundle import BUNDLES_DIR, bundle_dir, load_explorer_bundle
-from core.explore.explorer import (
+from core.explore.contract import (
+    MODES,
     AutoAlpha,
     Candidate,
     Direction,
-    Explorer,
+    DirectionSpec,
+    ExplorerProtocol,
+    Mode,
     StartResult,
-    load_explorer,
 )
+from core.explore.explorer import Explorer, load_explorer
 
 __all__ = [
     "BUNDLES_DIR",
+    "MODES",
     "AutoAlpha",
     "Candidate",
     "Direction",
+    "DirectionSpec",
     "ExploreCancelled",
     "ExploreError",
     "Explorer",
+    "ExplorerProtocol",
+    "Mode",
     "StartResult",
     "bundle_dir",
     "load_explorer",

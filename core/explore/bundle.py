@@ -14,6 +14,7 @@ import math
 import os
 from pathlib import Path
 
+from core.resources import RESOURCES
 from core.bundle import BundleError, load_bundle, read_manifest
 from core.shape_space.space import SHAPE_SPACE_DIR
 from core.shapes import attributes, generate
@@ -21,7 +22,6 @@ from core.vl.base import VLBackend
 
 KIND = "explorer"
 VERSION = "1.0.0"
-RESOURCES = Path(__file__).resolve().parents[2] / "resources"
 BUNDLES_DIR = RESOURCES / "bundles"
 
 

@@ -30,6 +30,7 @@ from core.errors import ExploreCancelled, ExploreError, VLError
 from core.explore.bundle import load_explorer_bundle
 from core.explore.confidence import Calibration, Confidence, ConfidenceConfig, calibrate
 from core.explore.confidence import confidence as confidence_figure
+from core.explore.contract import MODES, AutoAlpha, Candidate, Direction, DirectionSpec, StartResult
 from core.explore.local import edit_region, region_weights
 from core.mapper.model import CLIP2Shape, InputGradient, MapperConfig
 from core.shape_space.metrics import iou
@@ -43,7 +44,6 @@ from core.vl import load as load_vl
 from core.vl.base import VLBackend, check_sketches, clean_text
 from core.vl.prompts import attribute_prompt_pair, category_prompt, describe_attributes
 
-MODES = ("attribute", "text", "sketch")
 
 
 @dataclass(frozen=True)
@@ -87,63 +87,6 @@ class ExploreConfig:
     local_sketch_edits: bool = True
     sketch_region_pad: int = 8
     confidence: ConfidenceConfig = field(default_factory=ConfidenceConfig)
-
-
-@dataclass
-class StartResult:
-    """Everything ``start`` found about the input; the app keeps it for the session."""
-
-    source: object  # the Shape or trimesh.Trimesh given
-    sketch: np.ndarray  # I, (S, S) uint8
-    clip_code: np.ndarray  # c = E_I(I)
-    clip_code_opt: np.ndarray  # c̃
-    shape_code: np.ndarray  # z̄ = E_S(S)
-    loss_curve: list[float]
-    iterations: int
-    seconds: float
-    input_mesh: trimesh.Trimesh
-    reconstruction: trimesh.Trimesh  # D_S(F(c̃)), preview resolution
-    description: str  # T proposed for the text mode
-    present: dict[str, bool]  # attributes: generator labels for Shapes, zero-shot guesses for meshes
-    timings: dict = field(default_factory=dict)
-    turns: int = 0  # quarter turns about the up axis given to a mesh to face the shape space's front
-    fit: dict = field(default_factory=dict)  # reconstruction and encoder IoU with the input's grid, code distances
-    confidence: Confidence | None = None  # how far to trust this start (core.explore.confidence)
-
-
-@dataclass(frozen=True)
-class Direction:
-    vector: np.ndarray
-    mode: str
-    label: str
-    # a local sketch edit's weights m over D_S's feature volume (V³, 1 where the edit applies); None: everywhere
-    region: np.ndarray | None = field(default=None, compare=False, repr=False)
-
-    @property
-    def norm(self) -> float:
-        return float(np.linalg.norm(self.vector))
-
-    @property
-    def region_fraction(self) -> float:
-        """Share of the shape space's cube the direction may change (1 without a region)."""
-        return 1.0 if self.region is None else float(np.mean(self.region))
-
-
-@dataclass
-class Candidate:
-    alpha: float
-    mesh: trimesh.Trimesh
-    code: np.ndarray  # c(α)
-
-
-@dataclass
-class AutoAlpha:
-    alpha: float
-    index: int
-    candidates: list[Candidate]
-    similarities: list[float]  # cos(E_I(sketch of the candidate), E_I(I')); -1 for an empty candidate
-    distances: list[float] = field(default_factory=list)  # drawing_distance(sketch of the candidate, I') in px
-    measure: str = "drawing"  # which of the two picked ``index``
 
 
 class Explorer:
@@ -439,6 +382,19 @@ class Explorer:
         return best_code.numpy(), curve
 
     # --- directions ----------------------------------------------------------------------
+    def direction(self, spec: DirectionSpec, start: StartResult | None = None) -> Direction:
+        """The direction ``spec`` asks for: attribute weights, a text pair or a sketch edit of ``start``."""
+        if spec.mode == "attribute":
+            return self.attribute_direction(dict(spec.weights))
+        if spec.mode == "text":
+            return self.text_direction(spec.target, spec.source or None, start)
+        if spec.mode == "sketch":
+            start = start or self._last_start
+            if start is None or spec.sketch is None:
+                raise ExploreError("a sketch direction needs a started shape and its edited sketch")
+            return self.sketch_direction(start, spec.sketch)
+        raise ExploreError(f"unknown mode {spec.mode!r}: choose one of {', '.join(MODES)}")
+
     def attribute_direction(self, weights: dict[str, float] | str, basis: str | None = None) -> Direction:
         """Σ w_A · g_A · gap_A · n_A; a positive weight adds the part, a negative one removes it.
 

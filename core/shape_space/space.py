@@ -8,13 +8,13 @@ import numpy as np
 import torch
 import trimesh
 
+from core.resources import RESOURCES
 from core.bundle import BundleError, build_module, load_bundle, save_bundle
 from core.shape_space.meshing import MeshingConfig, decode_grid, extract_mesh
 from core.shape_space.model import ShapeSpace, ShapeSpaceConfig
 from core.shape_space.train import KIND, VERSION
 from core.shapes import Shape, sdf_grid
 
-RESOURCES = Path(__file__).resolve().parents[2] / "resources"
 SHAPE_SPACE_DIR = RESOURCES / "shape_space"
 
 

@@ -16,6 +16,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from core.resources import RESOURCES
 from core.bundle import BundleError, build_module, load_bundle, save_bundle
 from core.errors import VLError
 from core.vl.base import VLBackend
@@ -24,7 +25,6 @@ from core.vl.text_tower import PINNED_SHA256, TEXT_DIM, TextTower
 
 KIND = "vl-embedded"
 VERSION = "1.0.0"
-RESOURCES = Path(__file__).resolve().parents[2] / "resources"
 EMBEDDED_DIR = RESOURCES / "vl" / "embedded"
 
 

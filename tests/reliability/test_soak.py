@@ -1,14 +1,14 @@
 """Long sessions: the engine through thousands of α changes, the window through a burst of
 slider moves and strokes, on the shipped bundles.
 
-Engine soak (scripts/soak_engine.py's ``run_soak``, the same code the standalone script
+Engine soak (scripts/bench/soak_engine.py's ``run_soak``, the same code the standalone script
 runs): chair and table explorers, two demo shapes each, 2,000 α changes through
 ``mesh_at`` and 200 mode switches (attribute, text and sketch directions in turn, over the
 four starts). Each block's first α is decoded at the preview resolution (65³), the others
 on a 33³ grid to keep the run short. No call fails, every decode cache stays within its
 bound, and the process's memory after warm-up (200 changes) and at the end differ by
 under 50 MB: anonymous resident memory after ``gc.collect()`` and ``malloc_trim(0)``
-(scripts/soak_engine.py says why; total RSS and the untrimmed figures are printed beside
+(scripts/bench/soak_engine.py says why; total RSS and the untrimmed figures are printed beside
 it). The memory curve is written as JSON under the test's tmp folder and printed.
 
 Window soak (pytest-qt, the real window on the real chair engine): 300 rapid slider moves

@@ -30,7 +30,7 @@ import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 TARGETS = {"cold_start_s": 5.0, "frame_ms": 66.0, "peak_rss_mb": 2048.0}
 COLD_DEMO = 0  # the first demo chair, as a user would click it
 SESSION_DEMO = 2  # the chair bundle's third demo: no armrests, for the "armrests" slider run

@@ -4,7 +4,7 @@
 Uses the procedural world (``core.shapes.generate``) when it is there, trimesh stand-ins
 otherwise. ``--hand-drawn`` adds the hand-drawn training augmentation of each sketch.
 
-    .venv/bin/python scripts/sketch_sheet.py [--seeds 0 1 2] [--hand-drawn] [--out PATH]
+    .venv/bin/python scripts/figures/sketch_sheet.py [--seeds 0 1 2] [--hand-drawn] [--out PATH]
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "tests" / "sketch"))
 

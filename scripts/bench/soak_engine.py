@@ -19,8 +19,8 @@ counts the free heap pages glibc keeps for reuse: they grew 14-54 MB over the fi
 hundred changes of a run, then stayed put), glibc's heap in use and free, and the
 number of Python objects. Output: a JSON record and the curve as a PNG.
 
-    .venv/bin/python scripts/soak_engine.py                  # docs/reliability_soak.json + .png
-    .venv/bin/python scripts/soak_engine.py --alpha-changes 400 --mode-switches 40 --json /tmp/s.json
+    .venv/bin/python scripts/bench/soak_engine.py                  # docs/reliability_soak.json + .png
+    .venv/bin/python scripts/bench/soak_engine.py --alpha-changes 400 --mode-switches 40 --json /tmp/s.json
 
 tests/reliability/test_soak.py runs the same soak (``run_soak``) and checks its figures.
 """
@@ -40,7 +40,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 MODES = ("attribute", "text", "sketch")
 MAX_GROWTH_MB = 50.0
 

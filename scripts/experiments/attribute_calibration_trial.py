@@ -6,8 +6,8 @@ validation additions and 80 removals, both bases, α 0.5-2.0, no gains) into a J
 sign (so no case picks its own α): one α for all, an α per attribute on the mode's basis, a basis
 and an α per attribute (what ``pick_attribute_alphas`` ships), a basis per attribute at α = 1.
 
-Usage: .venv/bin/python scripts/attribute_calibration_trial.py table /tmp/calib_table.json
-       .venv/bin/python scripts/attribute_calibration_trial.py --report /tmp/calib_table.json
+Usage: .venv/bin/python scripts/experiments/attribute_calibration_trial.py table /tmp/calib_table.json
+       .venv/bin/python scripts/experiments/attribute_calibration_trial.py --report /tmp/calib_table.json
 2026-12-15 (session 11, the session-10 mappers), additions / removals, success × preservation:
 table (pairs) fixed 0.79 / 0.88, 0.747; α per attribute 0.83 / 0.84, 0.755; basis and α per
 attribute 0.90 / 0.88, 0.807; chair (svm) 0.79 / 0.99, 0.858; 0.84 / 0.96, 0.864; 0.86 / 0.96, 0.881.

@@ -6,8 +6,8 @@ Targets (docs/sketch.md): one 256 px sketch of a 50k-triangle mesh in <= 30 ms (
 measured on ``--batch`` shapes (500 by default, pool start-up included) and
 extrapolated linearly to 5,000; the table says so.
 
-    .venv/bin/python scripts/bench_sketch.py            # table
-    .venv/bin/python scripts/bench_sketch.py --json     # machine-readable
+    .venv/bin/python scripts/bench/bench_sketch.py            # table
+    .venv/bin/python scripts/bench/bench_sketch.py --json     # machine-readable
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "tests" / "sketch"))  # stand-in shapes when core.shapes is absent
 

@@ -6,8 +6,8 @@ the top ``PROJECT_AXES`` principal axes, and z̄ + α (F(E_I(I')) − F(E_I(I)))
 sketch_directions_trial.py) it records the gt IoU and measures of the candidate's sketch against I': the whole drawing distance, the distance inside the edited region (where I and I'
 differ, widened by ``EDIT_PAD`` px) and outside it. ``--report`` scores pick rules on the file.
 
-Usage: .venv/bin/python scripts/sketch_pick_trial.py chair 10 /tmp/sk_chair.json
-       .venv/bin/python scripts/sketch_pick_trial.py --report /tmp/sk_chair.json
+Usage: .venv/bin/python scripts/experiments/sketch_pick_trial.py chair 10 /tmp/sk_chair.json
+       .venv/bin/python scripts/experiments/sketch_pick_trial.py --report /tmp/sk_chair.json
 2026-12-15 on the kernel-4 models, 10 + 10 cases each (about 6 min per category): no measure
 picks better than the whole drawing distance (gt IoU chair / table 0.640 / 0.682, best α 0.730 /
 0.729); the edited region alone 0.580 / 0.608 (docs/explore.md lists them all).

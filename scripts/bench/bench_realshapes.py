@@ -11,7 +11,7 @@ Errors are recorded per step, never raised. A few held-out procedural shapes and
 shapes no category has (a sphere, a torus) are run the same way, as references for the
 confidence figure. Writes docs/realshapes.md and docs/realshapes.json.
 
-    .venv/bin/python scripts/bench_realshapes.py [--folder ../shared/realshapes] [--limit N]
+    .venv/bin/python scripts/bench/bench_realshapes.py [--folder ../shared/realshapes] [--limit N]
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ import cv2
 import numpy as np
 import trimesh
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from core.explore import load_explorer
@@ -217,7 +217,7 @@ def write_markdown(result: dict, summary: dict, path: Path) -> None:
         "# Real meshes: load, start, explore",
         "",
         "Every mesh in `../shared/realshapes` (40 files from public repositories, see its MANIFEST.tsv; not copied",
-        "into this project) through the whole engine, by `scripts/bench_realshapes.py` (machine: the project's",
+        "into this project) through the whole engine, by `scripts/bench/bench_realshapes.py` (machine: the project's",
         "2-core test box, shared with other jobs while this ran, so times are upper bounds). Up axis: `load_mesh(up=\"auto\")`",
         "against the truth in `tests/reliability/realshapes_up.json`. Turn: the quarter turn about the up axis the",
         "engine gave the mesh to face the shape space's front (`Explorer.face_front`). IoU at 64³ against the input's",

@@ -13,8 +13,8 @@ file. ``--report`` then scores policies on that file:
                  training shapes, as the bench's baseline) reads F(c(α)) as past t class gaps on
                  the edit's side; the cap if none is
 
-Usage: .venv/bin/python scripts/attribute_alpha_trial.py chair 30 /tmp/attr_chair.json
-       .venv/bin/python scripts/attribute_alpha_trial.py --report /tmp/attr_chair.json
+Usage: .venv/bin/python scripts/experiments/attribute_alpha_trial.py chair 30 /tmp/attr_chair.json
+       .venv/bin/python scripts/experiments/attribute_alpha_trial.py --report /tmp/attr_chair.json
 2026-12-15 on the kernel-4 models, 30 + 30 cases each (about 4 min per category): neither rule
 beats a fixed α by more than a case in 60 (docs/explore.md has the table); the best α per case
 reaches 0.83 / 0.73 of chair / table additions, lost on chair stretchers and table shelf and
@@ -23,7 +23,7 @@ Session 11, 60 + 60 cases on the session-10 mappers, with the bundle's own basis
 policy (each case's α picked on the other cases of its attribute and sign, leave one out): table
 s×p 0.761 → 0.800 (additions 0.78 → 0.87), chair 0.864 → 0.902 (0.80 → 0.90) on the grid 0.5-2.0;
 so the calibration now gives every attribute and sign its own α, and its own basis too
-(evaluate.pick_attribute_alphas; scripts/attribute_calibration_trial.py scores that choice on the
+(evaluate.pick_attribute_alphas; scripts/experiments/attribute_calibration_trial.py scores that choice on the
 calibration's own cases).
 """
 import json

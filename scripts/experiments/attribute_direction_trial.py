@@ -12,8 +12,8 @@ For each case (a validation shape, an attribute to add or remove) and each direc
 judge's verdict at every α of a grid. ``--report`` prints success / preservation per direction at
 fixed α and at the best α per case.
 
-Usage: .venv/bin/python scripts/attribute_direction_trial.py table 30 /tmp/dir_table.json
-       .venv/bin/python scripts/attribute_direction_trial.py --report /tmp/dir_table.json
+Usage: .venv/bin/python scripts/experiments/attribute_direction_trial.py table 30 /tmp/dir_table.json
+       .venv/bin/python scripts/experiments/attribute_direction_trial.py --report /tmp/dir_table.json
 2026-12-15 on the mappers of then (about 2 min per category): at α = 1 the pairs add more table
 parts (0.60 → 0.70) and car parts (0.80 → 0.87) than the SVM, chairs and airplanes alike (their
 normals are 0.95-0.995 cosine to the pairs); the SVM on pairs does no better than the SVM

@@ -5,7 +5,7 @@ the automatic α (the drawing measure, 16 candidates) and at the best of those �
   B_zfc   the edit moved to shape space: F(c̃) + α (F(E_I(I')) − F(E_I(I)))
   D_zbar  the same from the shape's own code: z̄ + α (F(E_I(I')) − F(E_I(I)))
 
-Usage: .venv/bin/python scripts/sketch_directions_trial.py chair 10   (10 additions + 10 removals)
+Usage: .venv/bin/python scripts/experiments/sketch_directions_trial.py chair 10   (10 additions + 10 removals)
 2026-12-15 on the kernel-4 models, 20 cases each: chair auto 0.640 / 0.680 / 0.692, best 0.730 /
 0.773 / 0.785; table auto 0.682 / 0.670 / 0.656, best 0.729 / 0.760 / 0.770.
 """
