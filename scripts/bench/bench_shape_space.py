@@ -3,6 +3,8 @@
 
 Medians over held-out test shapes, float32 on the CPU. Targets (issue "Shape space"):
 preview ≤ 50 ms (65³ near the surface), final 129³ ≤ 300 ms, E_S ≤ 20 ms.
+
+    .venv/bin/python scripts/bench/bench_shape_space.py [--shapes N] [--threads 2] [--json OUT.json]
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from functools import partial
 
 import numpy as np
 import torch
@@ -31,7 +34,7 @@ def _median_ms(fn, items, repeats=3) -> float:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--shapes", type=int, default=10)
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--json", default=None)
@@ -49,15 +52,17 @@ def main() -> None:
         evaluated = [decode_grid(space.net.decoder, z, space.meshing.preview, space.meshing)[1]["evaluated"] for z in codes]
         r = {
             "encode_ms": _median_ms(space.encode_grids, grids),
-            "preview_ms": _median_ms(lambda z: space.extract_mesh(z, "preview"), codes),
-            "final_ms": _median_ms(lambda z: space.extract_mesh(z, "final"), codes, repeats=1),
+            "preview_ms": _median_ms(partial(space.extract_mesh, resolution="preview"), codes),
+            "final_ms": _median_ms(partial(space.extract_mesh, resolution="final"), codes, repeats=1),
             "preview_resolution": space.meshing.preview,
             "final_resolution": space.meshing.final,
             "preview_decoder_points_median": int(np.median(evaluated)),
         }
         results[category] = r
-        print(f"{category:9s} E_S {r['encode_ms']:6.1f} ms   preview {r['preview_ms']:6.1f} ms   final {r['final_ms']:6.1f} ms   "
-              f"(preview decodes {r['preview_decoder_points_median']} of {space.meshing.preview ** 3} points)")
+        print(
+            f"{category:9s} E_S {r['encode_ms']:6.1f} ms   preview {r['preview_ms']:6.1f} ms   final {r['final_ms']:6.1f} ms   "
+            f"(preview decodes {r['preview_decoder_points_median']} of {space.meshing.preview**3} points)"
+        )
     if args.json:
         with open(args.json, "w") as f:
             json.dump(results, f, indent=2)

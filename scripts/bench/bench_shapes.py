@@ -3,6 +3,8 @@
 
 Prints medians (these machines are noisy); ``--json`` writes them to a file as well.
 Targets (issue "Foundation"): one 64³ grid ≤ 20 ms; 5,000 shapes at 64³ ≤ 5 minutes.
+
+    .venv/bin/python scripts/bench/bench_shapes.py [--resolution 64] [--many 5000] [--json OUT.json]
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ def one_grid(category: str, shapes: int, repeats: int, resolution: int) -> float
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--resolution", type=int, default=64)
     parser.add_argument("--many", type=int, default=5000, help="shapes in the throughput run")
     parser.add_argument("--category", default="chair", help="category of the throughput run")
@@ -49,7 +51,9 @@ def main() -> None:
     compute_grids(shapes, args.resolution, workers=args.workers, progress=True)
     total = time.perf_counter() - t
     results["many"] = {"category": args.category, "shapes": len(shapes), "workers": args.workers, "seconds": round(total, 1)}
-    print(f"{len(shapes)} {args.category} grids at {args.resolution}³ with {args.workers} workers: {total:.1f} s   (target ≤ 300 s)")
+    print(
+        f"{len(shapes)} {args.category} grids at {args.resolution}³ with {args.workers} workers: {total:.1f} s   (target ≤ 300 s)"
+    )
     if args.json:
         with open(args.json, "w") as f:
             json.dump(results, f, indent=2)

@@ -23,7 +23,6 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / "tests" / "sketch"))  # stand-in shapes when core.shapes is absent
 
 import numpy as np  # noqa: E402
 import trimesh  # noqa: E402
@@ -67,15 +66,9 @@ def median_ms(fn, repeats: int) -> tuple[float, float]:
 
 
 def batch_shapes(n: int) -> tuple[list, str]:
-    try:
-        from core.shapes import CATEGORIES, generate
+    from core.shapes import CATEGORIES, generate
 
-        return [generate(CATEGORIES[i % len(CATEGORIES)], i // len(CATEGORIES)) for i in range(n)], "core.shapes"
-    except ImportError:
-        from sketch_standins import STANDINS
-
-        makers = list(STANDINS.values())
-        return [makers[i % len(makers)]() for i in range(n)], "trimesh stand-ins"
+    return [generate(CATEGORIES[i % len(CATEGORIES)], i // len(CATEGORIES)) for i in range(n)], "core.shapes"
 
 
 def _prebuilt(objs: list) -> tuple[list, list]:
@@ -94,10 +87,14 @@ def _prebuilt(objs: list) -> tuple[list, list]:
 def _batch_row(case: str, elapsed: float, n: int) -> dict:
     per = elapsed / n
     projected = per * BATCH_TARGET_COUNT
-    return {"case": case + ", pool start included", "total_s": elapsed, "per_sketch_ms": per * 1e3,
-            "projected_5000_s": projected,
-            "target": f"5000 in <= {TARGET_BATCH_S:.0f} s (measured {n}, x{BATCH_TARGET_COUNT / n:g})",
-            "ok": projected <= TARGET_BATCH_S}
+    return {
+        "case": case + ", pool start included",
+        "total_s": elapsed,
+        "per_sketch_ms": per * 1e3,
+        "projected_5000_s": projected,
+        "target": f"5000 in <= {TARGET_BATCH_S:.0f} s (measured {n}, x{BATCH_TARGET_COUNT / n:g})",
+        "ok": projected <= TARGET_BATCH_S,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -109,41 +106,71 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", action="store_true", help="print JSON instead of a table")
     args = ap.parse_args(argv)
 
-    machine = {"cpu_count": os.cpu_count(), "python": platform.python_version(), "numpy": np.__version__,
-               "load_avg_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")}
+    machine = {
+        "cpu_count": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "load_avg_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan"),
+    }
     rows = []
     mesh = big_mesh()
     med, best = median_ms(lambda: render_sketch(mesh, size=args.size), args.repeats)
-    rows.append({"case": f"one sketch, {len(mesh.faces)} triangles (torus + sphere)", "median_ms": med, "min_ms": best,
-                 "target": f"<= {TARGET_ONE_MS:.0f} ms", "ok": med <= TARGET_ONE_MS})
+    rows.append(
+        {
+            "case": f"one sketch, {len(mesh.faces)} triangles (torus + sphere)",
+            "median_ms": med,
+            "min_ms": best,
+            "target": f"<= {TARGET_ONE_MS:.0f} ms",
+            "ok": med <= TARGET_ONE_MS,
+        }
+    )
     mc = marching_cubes_mesh()
     med, best = median_ms(lambda: render_sketch(mc, size=args.size), args.repeats)
-    rows.append({"case": f"one sketch, {len(mc.faces)} triangles (marching cubes)", "median_ms": med, "min_ms": best,
-                 "target": f"<= {TARGET_ONE_MS:.0f} ms", "ok": med <= TARGET_ONE_MS})
+    rows.append(
+        {
+            "case": f"one sketch, {len(mc.faces)} triangles (marching cubes)",
+            "median_ms": med,
+            "min_ms": best,
+            "target": f"<= {TARGET_ONE_MS:.0f} ms",
+            "ok": med <= TARGET_ONE_MS,
+        }
+    )
 
     objs, source = batch_shapes(args.batch)
     one_shape = objs[0]
     med, best = median_ms(lambda: render_sketch(one_shape, size=args.size), args.repeats)
-    rows.append({"case": f"one sketch, generated {getattr(one_shape, 'category', 'stand-in')} ({source})",
-                 "median_ms": med, "min_ms": best, "target": "", "ok": True})
+    rows.append(
+        {
+            "case": f"one sketch, generated {getattr(one_shape, 'category', 'stand-in')} ({source})",
+            "median_ms": med,
+            "min_ms": best,
+            "target": "",
+            "ok": True,
+        }
+    )
     t = time.perf_counter()
     render_sketches(objs, size=args.size, workers=args.workers)
     elapsed = time.perf_counter() - t
-    rows.append(_batch_row(f"{len(objs)} sketches from Shape records, {args.workers} workers ({source}; includes "
-                           "meshing each shape)", elapsed, len(objs)))
+    rows.append(
+        _batch_row(
+            f"{len(objs)} sketches from Shape records, {args.workers} workers ({source}; includes meshing each shape)",
+            elapsed,
+            len(objs),
+        )
+    )
     meshes, views = _prebuilt(objs)
     t = time.perf_counter()
     render_sketches(meshes, views, size=args.size, workers=args.workers)
     elapsed = time.perf_counter() - t
-    rows.append(_batch_row(f"{len(objs)} sketches from prebuilt meshes, {args.workers} workers (renderer only)",
-                           elapsed, len(objs)))
+    rows.append(
+        _batch_row(f"{len(objs)} sketches from prebuilt meshes, {args.workers} workers (renderer only)", elapsed, len(objs))
+    )
 
     if args.json:
         print(json.dumps({"machine": machine, "results": rows}, indent=2))
         return 0
     load = machine["load_avg_1min"]
-    print(f"sketch renderer benchmark: {machine['cpu_count']} cores, 1-min load {load:.2f} before the runs, "
-          f"size {args.size}")
+    print(f"sketch renderer benchmark: {machine['cpu_count']} cores, 1-min load {load:.2f} before the runs, size {args.size}")
     for r in rows:
         if "median_ms" in r:
             result = f"median {r['median_ms']:.1f} ms (min {r['min_ms']:.1f})"

@@ -1,31 +1,18 @@
-"""Trial of attribute-mode α policies on validation cases (never test).
+"""Trial: can a per-shape α, or an α per attribute, beat attribute mode's fixed default α?
 
-For each case (a validation shape S, an attribute A to add or remove) it records the SVM's signed
-distance of c̃ to A's hyperplane (in units of A's class gap, positive on the side the edit goes
-to) and the judge's verdict (success, preservation, gt IoU) at every α of a fine grid, into a JSON
-file. ``--report`` then scores policies on that file:
+On validation cases (a validation shape S, an attribute A to add or remove; never test shapes)
+it records, for the bundle's calibrated direction, the signed distance of c̃ to A's VL-space
+SVM hyperplane (in class gaps) and the judge's verdict (success, preservation, gt IoU) at every
+α of a fine grid (0.25-2.5), into a JSON file. ``--report`` scores α policies on that file: a
+fixed α; "margin m" (move c̃ to m class gaps past the hyperplane); "z-read t" (the smallest α
+at which the bench's shape-space SVM reads F(c(α)) past t gaps); an α per attribute and sign,
+chosen leave one out with the calibration's own rule; and the best α per case (an oracle).
+Findings: scripts/experiments/README.md.
 
-  fixed α        the engine's default: one α for every shape
-  margin m       α = m − s·d(c̃)/gap (clipped to the grid), i.e. move c̃ to signed distance m·gap
-                 past the hyperplane whatever its start, so a shape already near the part's side
-                 moves less and one far from it more
-  z-read t       the smallest grid α at which a linear SVM on shape codes (trained on z̄ of the
-                 training shapes, as the bench's baseline) reads F(c(α)) as past t class gaps on
-                 the edit's side; the cap if none is
-
-Usage: .venv/bin/python scripts/experiments/attribute_alpha_trial.py chair 30 /tmp/attr_chair.json
-       .venv/bin/python scripts/experiments/attribute_alpha_trial.py --report /tmp/attr_chair.json
-2026-12-15 on the kernel-4 models, 30 + 30 cases each (about 4 min per category): neither rule
-beats a fixed α by more than a case in 60 (docs/explore.md has the table); the best α per case
-reaches 0.83 / 0.73 of chair / table additions, lost on chair stretchers and table shelf and
-stretchers, which no α adds.
-Session 11, 60 + 60 cases on the session-10 mappers, with the bundle's own basis and a per-attribute
-policy (each case's α picked on the other cases of its attribute and sign, leave one out): table
-s×p 0.761 → 0.800 (additions 0.78 → 0.87), chair 0.864 → 0.902 (0.80 → 0.90) on the grid 0.5-2.0;
-so the calibration now gives every attribute and sign its own α, and its own basis too
-(evaluate.pick_attribute_alphas; scripts/experiments/attribute_calibration_trial.py scores that choice on the
-calibration's own cases).
+Usage: .venv/bin/python scripts/experiments/attribute_alpha_trial.py CATEGORY N OUT.json   (N additions + N removals)
+       .venv/bin/python scripts/experiments/attribute_alpha_trial.py --report OUT.json
 """
+
 import json
 import sys
 
@@ -56,8 +43,18 @@ def collect(category: str, n: int, out: str) -> None:
         verdicts = [judge.judge(ex.space.decode_grid(z, JUDGE_RESOLUTION)) for z in zs]
         kz = z_svm.names.index(case.attribute)
         z_pos = (z_svm.positions(np.stack([st.shape_code, *zs]))[:, kz] * sign).tolist()
-        rows.append({"seed": case.shape.seed, "attribute": case.attribute, "add": case.add,
-                     "d_opt": d_opt, "d_raw": d_raw, "verdicts": verdicts, "z_bar": z_pos[0], "z_pos": z_pos[1:]})
+        rows.append(
+            {
+                "seed": case.shape.seed,
+                "attribute": case.attribute,
+                "add": case.add,
+                "d_opt": d_opt,
+                "d_raw": d_raw,
+                "verdicts": verdicts,
+                "z_bar": z_pos[0],
+                "z_pos": z_pos[1:],
+            }
+        )
         print(len(rows), case.attribute, case.add, round(rows[-1]["d_opt"], 3), sum(v["success"] for v in verdicts), flush=True)
     with open(out, "w") as f:
         json.dump({"category": category, "grid": GRID.tolist(), "rows": rows}, f)
@@ -76,46 +73,76 @@ def report(path: str) -> None:
 
     def score(pick):
         vs = [_at(r, grid, pick(r)) for r in rows]
-        add = [v for v, r in zip(vs, rows) if r["add"]]
-        rem = [v for v, r in zip(vs, rows) if not r["add"]]
-        m = lambda xs, k: float(np.mean([float(x[k]) for x in xs]))
-        sxp = float(np.mean([v["success"] * v["preservation"] for v in vs]))
-        return f"add {m(add, 'success'):.2f} remove {m(rem, 'success'):.2f} pres {m(vs, 'preservation'):.2f} s×p {sxp:.3f} gt {m(vs, 'gt_iou'):.3f}"
+        add = [v for v, r in zip(vs, rows, strict=True) if r["add"]]
+        rem = [v for v, r in zip(vs, rows, strict=True) if not r["add"]]
 
-    print(data["category"], len(rows), "cases; d(c̃)/gap add", np.round(np.percentile([r["d_opt"] for r in rows if r["add"]], [10, 50, 90]), 2),
-          "remove", np.round(np.percentile([r["d_opt"] for r in rows if not r["add"]], [10, 50, 90]), 2))
+        def m(xs, k):
+            return float(np.mean([float(x[k]) for x in xs]))
+
+        sxp = float(np.mean([v["success"] * v["preservation"] for v in vs]))
+        return (
+            f"add {m(add, 'success'):.2f} remove {m(rem, 'success'):.2f} pres {m(vs, 'preservation'):.2f} "
+            f"s×p {sxp:.3f} gt {m(vs, 'gt_iou'):.3f}"
+        )
+
+    print(
+        data["category"],
+        len(rows),
+        "cases; d(c̃)/gap add",
+        np.round(np.percentile([r["d_opt"] for r in rows if r["add"]], [10, 50, 90]), 2),
+        "remove",
+        np.round(np.percentile([r["d_opt"] for r in rows if not r["add"]], [10, 50, 90]), 2),
+    )
     for a in (0.75, 1.0, 1.25, 1.5):
         print(f"fixed {a:<5}", score(lambda r, a=a: a))
     for m in (0.25, 0.5, 0.75, 1.0, 1.25):
         print(f"margin {m:<4}", score(lambda r, m=m: float(np.clip(m - r["d_opt"], grid[0], grid[-1]))))
     for hi in (1.5, 2.0, 2.5):
         for t in (-0.25, 0.0, 0.25, 0.5, 0.75):
+
             def first(r, t=t, hi=hi):
-                ok = [a for a, p in zip(grid, r["z_pos"]) if p >= t and a <= hi + 1e-9]
+                ok = [a for a, p in zip(grid, r["z_pos"], strict=True) if p >= t and a <= hi + 1e-9]
                 return ok[0] if ok else hi
+
             print(f"z-read {t:<5} ≤{hi}", score(first))
+
     # per attribute and sign: the grid α with the best mean s×p over the *other* cases of that
     # attribute and sign (leave one out, so the row's own verdict never picks its α)
-    sxp = lambda r, i: r["verdicts"][i]["success"] * r["verdicts"][i]["preservation"]
+    def sxp(r, i):
+        return r["verdicts"][i]["success"] * r["verdicts"][i]["preservation"]
+
     for coarse in (None, (0.5, 0.75, 1.0, 1.25, 1.5), (0.5, 0.75, 1.0, 1.25, 1.5, 2.0), (0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0)):
         allowed = [i for i, a in enumerate(grid) if coarse is None or a in coarse]
+
         def per_attr(r, allowed=allowed):
             peers = [q for q in rows if q is not r and q["attribute"] == r["attribute"] and q["add"] == r["add"]]
             if not peers:
                 return 1.0
             return pick_alpha({grid[i]: np.mean([sxp(q, i) for q in peers]) for i in allowed})  # the calibration's rule
+
         print(f"per-attr LOO {coarse or 'fine'}", score(per_attr))
     for a in sorted({r["attribute"] for r in rows}):
         for add in (True, False):
             rs = [r for r in rows if r["attribute"] == a and r["add"] == add]
             if rs:
                 succ = [np.mean([r["verdicts"][i]["success"] for r in rs]) for i in range(len(grid))]
-                print(f"  {a:<12} {'add' if add else 'rem'} n={len(rs)}", " ".join(f"{g:g}:{v:.2f}" for g, v in zip(grid, succ) if g in (0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 2.5)))
-    best = lambda r: max(range(len(grid)), key=lambda i: (r["verdicts"][i]["success"] * r["verdicts"][i]["preservation"], -i))
+                print(
+                    f"  {a:<12} {'add' if add else 'rem'} n={len(rs)}",
+                    " ".join(
+                        f"{g:g}:{v:.2f}" for g, v in zip(grid, succ, strict=True) if g in (0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 2.5)
+                    ),
+                )
+
+    def best(r):
+        return max(range(len(grid)), key=lambda i: (sxp(r, i), -i))
+
     print("oracle     ", score(lambda r: grid[best(r)]))
 
 
 if __name__ == "__main__":
+    if len(sys.argv) < (3 if sys.argv[1:2] == ["--report"] else 4) or sys.argv[1] in ("-h", "--help"):
+        print(__doc__)
+        raise SystemExit(0 if sys.argv[1:2] in (["-h"], ["--help"]) else 2)
     if sys.argv[1] == "--report":
         report(sys.argv[2])
     else:

@@ -1,18 +1,16 @@
-"""Trial of the attribute calibration's policies, leave one out, on its own validation cases.
+"""Trial: how much of the attribute calibration's per-attribute choice survives new cases?
 
-``collect`` judges the calibration's cases (``core.explore.evaluate.validation_judgements``: 80
-validation additions and 80 removals, both bases, α 0.5-2.0, no gains) into a JSON file;
-``--report`` scores, for each case, the choice made on the *other* cases of its attribute and
-sign (so no case picks its own α): one α for all, an α per attribute on the mode's basis, a basis
-and an α per attribute (what ``pick_attribute_alphas`` ships), a basis per attribute at α = 1.
+``collect`` judges the calibration's own validation cases (``core.explore.evaluate.
+validation_judgements``: 80 additions and 80 removals, both bases, α 0.5-2.0, no gains) into a
+JSON file; ``--report`` scores, for each case, the choice made on the *other* cases of its
+attribute and sign (leave one out): one α for all, an α per attribute on the mode's basis, a
+basis and an α per attribute (what ``pick_attribute_alphas`` ships), a basis per attribute at
+α = 1. Findings: scripts/experiments/README.md.
 
-Usage: .venv/bin/python scripts/experiments/attribute_calibration_trial.py table /tmp/calib_table.json
-       .venv/bin/python scripts/experiments/attribute_calibration_trial.py --report /tmp/calib_table.json
-2026-12-15 (session 11, the session-10 mappers), additions / removals, success × preservation:
-table (pairs) fixed 0.79 / 0.88, 0.747; α per attribute 0.83 / 0.84, 0.755; basis and α per
-attribute 0.90 / 0.88, 0.807; chair (svm) 0.79 / 0.99, 0.858; 0.84 / 0.96, 0.864; 0.86 / 0.96, 0.881.
-About 4 min per category.
+Usage: .venv/bin/python scripts/experiments/attribute_calibration_trial.py CATEGORY OUT.json
+       .venv/bin/python scripts/experiments/attribute_calibration_trial.py --report OUT.json
 """
+
 import json
 import sys
 
@@ -29,7 +27,9 @@ def collect(category: str, out: str, n: int = 80) -> None:
     torch.set_num_threads(2)
     ex = load_explorer(category)
     keys, rows = validation_judgements(ex, n, {"attribute": ALPHA_GRID["attribute"]})
-    verdicts = {b: {str(a): [{k: float(v) for k, v in j.items()} for j in js] for a, js in by.items()} for (_m, b), by in rows.items()}
+    verdicts = {
+        b: {str(a): [{k: float(v) for k, v in j.items()} for j in js] for a, js in by.items()} for (_m, b), by in rows.items()
+    }
     with open(out, "w") as f:
         json.dump({"category": category, "mode_basis": ex.attribute_basis, "keys": keys, "rows": verdicts}, f)
 
@@ -39,23 +39,34 @@ def report(path: str) -> None:
         data = json.load(f)
     keys, rows, mode_basis = [tuple(k) for k in data["keys"]], data["rows"], data["mode_basis"]
     alphas = [float(a) for a in rows[mode_basis]]
-    sxp = lambda b, a, i: rows[b][str(a)][i]["success"] * rows[b][str(a)][i]["preservation"]
+
+    def sxp(b, a, i):
+        return rows[b][str(a)][i]["success"] * rows[b][str(a)][i]["preservation"]
 
     def score(policy) -> str:
         v = [rows[b][str(a)][i] for i, (b, a) in ((i, policy(i)) for i in range(len(keys)))]
-        add = [x["success"] for x, k in zip(v, keys) if k[1]]
-        rem = [x["success"] for x, k in zip(v, keys) if not k[1]]
-        return (f"add {np.mean(add):.3f} remove {np.mean(rem):.3f} s×p {np.mean([x['success'] * x['preservation'] for x in v]):.3f}"
-                f" gt {np.mean([x['gt_iou'] for x in v]):.3f}")
+        add = [x["success"] for x, k in zip(v, keys, strict=True) if k[1]]
+        rem = [x["success"] for x, k in zip(v, keys, strict=True) if not k[1]]
+        return (
+            f"add {np.mean(add):.3f} remove {np.mean(rem):.3f} s×p {np.mean([x['success'] * x['preservation'] for x in v]):.3f}"
+            f" gt {np.mean([x['gt_iou'] for x in v]):.3f}"
+        )
 
     def leave_one_out(bases, grid):
         """The calibration's own rule (pick_attribute_alphas) on the other cases of i's group."""
+
         def policy(i):
             (attribute, add) = keys[i]
-            peers = [(attribute, add, {b: {a: sxp(b, a, j) for a in grid} for b in bases})
-                     for j in range(len(keys)) if j != i and keys[j] == keys[i]]
-            chosen = pick_attribute_alphas(peers, mode_alpha=1.0, mode_basis=mode_basis, min_cases=1)[attribute]["add" if add else "remove"]
+            peers = [
+                (attribute, add, {b: {a: sxp(b, a, j) for a in grid} for b in bases})
+                for j in range(len(keys))
+                if j != i and keys[j] == keys[i]
+            ]
+            chosen = pick_attribute_alphas(peers, mode_alpha=1.0, mode_basis=mode_basis, min_cases=1)[attribute][
+                "add" if add else "remove"
+            ]
             return chosen["basis"], chosen["alpha"]
+
         return policy
 
     print(data["category"], len(keys), "cases, mode basis", mode_basis)
@@ -66,6 +77,9 @@ def report(path: str) -> None:
 
 
 if __name__ == "__main__":
+    if len(sys.argv) < 3 or sys.argv[1] in ("-h", "--help"):
+        print(__doc__)
+        raise SystemExit(0 if sys.argv[1:2] in (["-h"], ["--help"]) else 2)
     if sys.argv[1] == "--report":
         report(sys.argv[2])
     else:

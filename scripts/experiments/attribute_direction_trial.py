@@ -1,24 +1,17 @@
-"""Trial of attribute directions built from the training set's toggle pairs (validation cases, never test).
+"""Trial: do attribute directions built from the training set's toggle pairs edit better than the SVM normal?
 
-The VL training set pairs every anchor shape S with a partner toggle(S, A) that differs by one
-attribute, so for each attribute A there are a few hundred sketch-code pairs that differ by A alone.
-Three directions per attribute, each scaled so α = 1 is one class gap:
+The VL training set pairs every anchor S with a partner toggle(S, A), so each attribute has a few
+hundred sketch-code pairs that differ by A alone. Three directions per attribute, each scaled so
+α = 1 is one class gap: ``svm`` (the bundle's LinearSVC normal on unpaired codes), ``paired_mean``
+(the mean of c(with A) − c(without) over A's pairs, clean and hand-drawn sketches) and
+``paired_svm`` (a LinearSVC on the pairs' codes only). For each validation case and direction it
+records the judge's verdict at every α of a grid; ``--report`` prints success and preservation
+per direction at each α and at the best α per case. Findings: scripts/experiments/README.md.
 
-  svm          the bundle's: LinearSVC normal on 1,200 + 1,200 unpaired clean-sketch codes
-  paired_mean  the mean over A's pairs of c(with A) − c(without), clean and hand-drawn sketches
-  paired_svm   a LinearSVC normal on the pairs' codes only (with A vs without), clean and hand-drawn
-
-For each case (a validation shape, an attribute to add or remove) and each direction it records the
-judge's verdict at every α of a grid. ``--report`` prints success / preservation per direction at
-fixed α and at the best α per case.
-
-Usage: .venv/bin/python scripts/experiments/attribute_direction_trial.py table 30 /tmp/dir_table.json
-       .venv/bin/python scripts/experiments/attribute_direction_trial.py --report /tmp/dir_table.json
-2026-12-15 on the mappers of then (about 2 min per category): at α = 1 the pairs add more table
-parts (0.60 → 0.70) and car parts (0.80 → 0.87) than the SVM, chairs and airplanes alike (their
-normals are 0.95-0.995 cosine to the pairs); the SVM on pairs does no better than the SVM
-(docs/explore.md has the table). Hence the bundles' two bases and the calibrated choice.
+Usage: .venv/bin/python scripts/experiments/attribute_direction_trial.py CATEGORY N OUT.json   (N additions + N removals)
+       .venv/bin/python scripts/experiments/attribute_direction_trial.py --report OUT.json
 """
+
 import json
 import sys
 
@@ -53,10 +46,23 @@ def paired_directions(category: str, ex) -> dict[str, tuple[np.ndarray, np.ndarr
         w = svm.coef_[0] / np.linalg.norm(svm.coef_[0])
         normals.append(w)
         gaps.append(float((pos @ w).mean() - (neg @ w).mean()))
-        print(name, int((slot == k).sum()), "pairs; cos(svm, paired_mean)", round(float(svm_normals[k] @ mean_normals[k]), 3),
-              "cos(svm, paired_svm)", round(float(svm_normals[k] @ w), 3),
-              "gaps", round(float(svm_gaps[k]), 3), round(float(mean_gaps[k]), 3), round(gaps[-1], 3), flush=True)
-    return {"paired_mean": (mean_normals, mean_gaps), "paired_svm": (np.stack(normals).astype(np.float32), np.array(gaps, np.float32))}
+        print(
+            name,
+            int((slot == k).sum()),
+            "pairs; cos(svm, paired_mean)",
+            round(float(svm_normals[k] @ mean_normals[k]), 3),
+            "cos(svm, paired_svm)",
+            round(float(svm_normals[k] @ w), 3),
+            "gaps",
+            round(float(svm_gaps[k]), 3),
+            round(float(mean_gaps[k]), 3),
+            round(gaps[-1], 3),
+            flush=True,
+        )
+    return {
+        "paired_mean": (mean_normals, mean_gaps),
+        "paired_svm": (np.stack(normals).astype(np.float32), np.array(gaps, np.float32)),
+    }
 
 
 def collect(category: str, n: int, path: str) -> None:
@@ -75,9 +81,17 @@ def collect(category: str, n: int, path: str) -> None:
         row = {"seed": case.shape.seed, "attribute": case.attribute, "add": case.add, "verdicts": {}}
         for name in ("svm", "paired_mean", "paired_svm"):
             d = ex.attribute_direction({case.attribute: sign}, basis=name)
-            row["verdicts"][name] = [judge.judge(ex.space.decode_grid(ex.map(ex.code_at(st, d, a)), JUDGE_RESOLUTION)) for a in GRID]
+            row["verdicts"][name] = [
+                judge.judge(ex.space.decode_grid(ex.map(ex.code_at(st, d, a)), JUDGE_RESOLUTION)) for a in GRID
+            ]
         rows.append(row)
-        print(len(rows), case.attribute, case.add, {k: sum(v["success"] for v in vs) for k, vs in row["verdicts"].items()}, flush=True)
+        print(
+            len(rows),
+            case.attribute,
+            case.add,
+            {k: sum(v["success"] for v in vs) for k, vs in row["verdicts"].items()},
+            flush=True,
+        )
     with open(path, "w") as f:
         json.dump({"category": category, "grid": list(GRID), "rows": rows}, f)
 
@@ -92,12 +106,15 @@ def report(path: str) -> None:
         for a in grid:
             i = grid.index(a)
             vs = [r["verdicts"][name][i] for r in rows]
-            add = [float(v["success"]) for v, r in zip(vs, rows) if r["add"]]
-            rem = [float(v["success"]) for v, r in zip(vs, rows) if not r["add"]]
-            print(f"{name:12} α {a:<5} add {np.mean(add):.2f} remove {np.mean(rem):.2f} pres {np.mean([v['preservation'] for v in vs]):.2f} "
-                  f"gt {np.mean([v['gt_iou'] for v in vs]):.3f}")
+            add = [float(v["success"]) for v, r in zip(vs, rows, strict=True) if r["add"]]
+            rem = [float(v["success"]) for v, r in zip(vs, rows, strict=True) if not r["add"]]
+            print(
+                f"{name:12} α {a:<5} add {np.mean(add):.2f} remove {np.mean(rem):.2f} "
+                f"pres {np.mean([v['preservation'] for v in vs]):.2f} "
+                f"gt {np.mean([v['gt_iou'] for v in vs]):.3f}"
+            )
         best = [max(r["verdicts"][name], key=lambda v: v["success"] * v["preservation"]) for r in rows]
-        add = [float(v["success"]) for v, r in zip(best, rows) if r["add"]]
+        add = [float(v["success"]) for v, r in zip(best, rows, strict=True) if r["add"]]
         print(f"{name:12} oracle  add {np.mean(add):.2f} pres {np.mean([v['preservation'] for v in best]):.2f}")
         by_attr: dict[str, list[float]] = {}
         for r in rows:
@@ -107,6 +124,9 @@ def report(path: str) -> None:
 
 
 if __name__ == "__main__":
+    if len(sys.argv) < (3 if sys.argv[1:2] == ["--report"] else 4) or sys.argv[1] in ("-h", "--help"):
+        print(__doc__)
+        raise SystemExit(0 if sys.argv[1:2] in (["-h"], ["--help"]) else 2)
     if sys.argv[1] == "--report":
         report(sys.argv[2])
     else:

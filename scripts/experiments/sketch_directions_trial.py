@@ -1,14 +1,14 @@
-"""Trial of sketch-mode directions on validation cases (never test): the IoU with toggle(S, A) at
-the automatic α (the drawing measure, 16 candidates) and at the best of those α.
+"""Trial: should a sketch edit step in the VL space or in the shape space?
 
-  A_clip  the engine's: D_S(F(c̃ + αΔ)), Δ = E_I(I') − E_I(I)
-  B_zfc   the edit moved to shape space: F(c̃) + α (F(E_I(I')) − F(E_I(I)))
-  D_zbar  the same from the shape's own code: z̄ + α (F(E_I(I')) − F(E_I(I)))
+On validation cases (I' the sketch of toggle(S, A)) it compares three trajectories, decoded over
+the whole cube: ``A_clip``, the engine's D_S(F(c̃ + αΔ)) with Δ = E_I(I') − E_I(I); ``B_zfc``,
+the edit moved to shape space, F(c̃) + α (F(E_I(I')) − F(E_I(I))); ``D_zbar``, the same from the
+shape's own code z̄. It prints the IoU with toggle(S, A) at the automatic α (drawing distance over
+16 candidates) and at the best of those α. Findings: scripts/experiments/README.md.
 
-Usage: .venv/bin/python scripts/experiments/sketch_directions_trial.py chair 10   (10 additions + 10 removals)
-2026-12-15 on the kernel-4 models, 20 cases each: chair auto 0.640 / 0.680 / 0.692, best 0.730 /
-0.773 / 0.785; table auto 0.682 / 0.670 / 0.656, best 0.729 / 0.760 / 0.770.
+Usage: .venv/bin/python scripts/experiments/sketch_directions_trial.py CATEGORY N   (N additions + N removals)
 """
+
 import sys
 
 import numpy as np
@@ -59,8 +59,14 @@ def main(category: str, n: int) -> None:
             rows[name]["add"].append(case.add)
     for name, r in rows.items():
         add, auto, best = np.array(r["add"]), np.array(r["auto"]), np.array(r["best"])
-        print(f"{category} {name}: auto {auto.mean():.3f} (add {auto[add].mean():.3f}, remove {auto[~add].mean():.3f}), best {best.mean():.3f}")
+        print(
+            f"{category} {name}: auto {auto.mean():.3f} (add {auto[add].mean():.3f}, remove {auto[~add].mean():.3f}), "
+            f"best {best.mean():.3f}"
+        )
 
 
 if __name__ == "__main__":
+    if len(sys.argv) < 3 or sys.argv[1] in ("-h", "--help"):
+        print(__doc__)
+        raise SystemExit(0 if sys.argv[1:2] in (["-h"], ["--help"]) else 2)
     main(sys.argv[1], int(sys.argv[2]))

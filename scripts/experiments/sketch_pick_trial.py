@@ -1,21 +1,18 @@
-"""Trial of sketch-mode α picks on validation cases (never test).
+"""Trial: which measure should the automatic α of a sketch edit pick the candidate by?
 
-For each case (validation shape S, attribute A; I' is the sketch of toggle(S, A)) and each of
-16 candidate α on three trajectories (the engine's D_S(F(c̃ + αΔ)), the same with Δ kept to
-the top ``PROJECT_AXES`` principal axes, and z̄ + α (F(E_I(I')) − F(E_I(I))), see
-sketch_directions_trial.py) it records the gt IoU and measures of the candidate's sketch against I': the whole drawing distance, the distance inside the edited region (where I and I'
-differ, widened by ``EDIT_PAD`` px) and outside it. ``--report`` scores pick rules on the file.
+For each validation case (I' the sketch of toggle(S, A)) and each of 16 candidate α on three
+trajectories (the engine's D_S(F(c̃ + αΔ)); the same with Δ kept to the codes' top
+``PROJECT_AXES`` principal axes; z̄ + α (F(E_I(I')) − F(E_I(I)))) it records the gt IoU, the
+judge's success and measures of the candidate's sketch against I': the whole drawing distance,
+the distance inside the edited region (where I and I' differ, widened by ``EDIT_PAD`` px) and
+outside it, the distance to I, and the shape-code read-out. ``--report`` scores pick rules on
+the file. ``TRAJECTORIES=clip`` in the environment records the engine's trajectory only.
+Findings: scripts/experiments/README.md.
 
-Usage: .venv/bin/python scripts/experiments/sketch_pick_trial.py chair 10 /tmp/sk_chair.json
-       .venv/bin/python scripts/experiments/sketch_pick_trial.py --report /tmp/sk_chair.json
-2026-12-15 on the kernel-4 models, 10 + 10 cases each (about 6 min per category): no measure
-picks better than the whole drawing distance (gt IoU chair / table 0.640 / 0.682, best α 0.730 /
-0.729); the edited region alone 0.580 / 0.608 (docs/explore.md lists them all).
-Session 11 (15 + 15 tables, ``TRAJECTORIES=clip``, with the judge's success at each pick): a prior
-toward small α (drawing distance + λ·α px) lifts gt IoU 0.671 → 0.72 for λ 1-5, but only by
-picking candidates that do not show the edit (success 0.87 → 0.40), so it does not ship; the best
-gt IoU among candidates that do show it is 0.707 ("best shown").
+Usage: .venv/bin/python scripts/experiments/sketch_pick_trial.py CATEGORY N OUT.json   (N additions + N removals)
+       .venv/bin/python scripts/experiments/sketch_pick_trial.py --report OUT.json
 """
+
 import json
 import os
 import sys
@@ -45,9 +42,11 @@ def trajectories(ex, st, d) -> dict:
     dz = ex.map(st.clip_code + d.vector) - ex.map(st.clip_code)
     axes = ex.code_axes()[:PROJECT_AXES]
     d_top = axes.T @ (axes @ d.vector)
-    return {"clip": lambda a: ex.map(st.clip_code_opt + a * d.vector),
-            f"clip{PROJECT_AXES}": lambda a: ex.map(st.clip_code_opt + a * d_top),
-            "zbar": lambda a: st.shape_code + a * dz}
+    return {
+        "clip": lambda a: ex.map(st.clip_code_opt + a * d.vector),
+        f"clip{PROJECT_AXES}": lambda a: ex.map(st.clip_code_opt + a * d_top),
+        "zbar": lambda a: st.shape_code + a * dz,
+    }
 
 
 def collect(category: str, n: int, out: str) -> None:
@@ -63,8 +62,13 @@ def collect(category: str, n: int, out: str) -> None:
     ex = load_explorer(category)
     alphas = ex.candidate_alphas("sketch", 16)
     z_svm = shape_space_svm(ex)
-    z_read = lambda z: z_svm.positions(z).tolist()  # every attribute's shape-space read-out
-    c_read = lambda c: ex.svm_positions(c).tolist()  # the same in the VL space
+
+    def z_read(z):  # every attribute's shape-space read-out
+        return z_svm.positions(z).tolist()
+
+    def c_read(c):  # the same in the VL space
+        return ex.svm_positions(c).tolist()
+
     rows = []
     kernel = np.ones((2 * EDIT_PAD + 1, 2 * EDIT_PAD + 1), np.uint8)
     for case in cases(category, n, n, split="val"):
@@ -74,9 +78,16 @@ def collect(category: str, n: int, out: str) -> None:
         ink_t, ink_s = ink_mask(edited), ink_mask(st.sketch)  # ink_s only for the edited region
         edit = cv2.dilate((ink_t ^ ink_s).astype(np.uint8), kernel) > 0
         d = ex.sketch_direction(st, edited)
-        row = {"seed": case.shape.seed, "attribute": case.attribute, "add": case.add, "edit_px": int(edit.sum()),
-               "k": attributes(category).index(case.attribute), "c_src": c_read(st.clip_code),
-               "c_edit": c_read(st.clip_code + d.vector), "z_bar": z_read(st.shape_code)}
+        row = {
+            "seed": case.shape.seed,
+            "attribute": case.attribute,
+            "add": case.add,
+            "edit_px": int(edit.sum()),
+            "k": attributes(category).index(case.attribute),
+            "c_src": c_read(st.clip_code),
+            "c_edit": c_read(st.clip_code + d.vector),
+            "z_bar": z_read(st.shape_code),
+        }
         for name, z_of in trajectories(ex, st, d).items():
             if name not in TRAJECTORIES:
                 continue
@@ -112,10 +123,10 @@ def report(path: str) -> None:
 
     def pick(name: str, rule) -> str:
         at = [int(np.argmin(rule(r[name]))) for r in rows]
-        gts = np.array([r[name]["gt"][i] for r, i in zip(rows, at)])
+        gts = np.array([r[name]["gt"][i] for r, i in zip(rows, at, strict=True)])
         out = f"{gts.mean():.3f} (add {gts[add].mean():.3f} remove {gts[~add].mean():.3f})"
         if "success" in rows[0][name]:  # whether the pick shows the edit (the judge's part-region test)
-            ok = np.array([r[name]["success"][i] for r, i in zip(rows, at)])
+            ok = np.array([r[name]["success"][i] for r, i in zip(rows, at, strict=True)])
             out += f" success add {ok[add].mean():.2f} remove {ok[~add].mean():.2f}"
         return out
 
@@ -133,7 +144,10 @@ def report(path: str) -> None:
         # a prior toward small α (the validation gt IoU falls along the trajectory): the smallest α
         # whose drawing distance is within a fraction of the smallest, or distance + λ·α
         for frac in (0.02, 0.05, 0.1, 0.2):
-            print(f"  within {frac:<4}", pick(name, lambda m, frac=frac: np.where(arr(m, "full") <= arr(m, "full").min() * (1 + frac), alphas, 1e9)))
+            print(
+                f"  within {frac:<4}",
+                pick(name, lambda m, frac=frac: np.where(arr(m, "full") <= arr(m, "full").min() * (1 + frac), alphas, 1e9)),
+            )
         for lam in (0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0, 5.0):
             print(f"  full+{lam:<4}α", pick(name, lambda m, lam=lam: arr(m, "full") + lam * alphas))
         for lam in (0.1, 0.2, 0.3, 0.5):  # relative: distance × (1 + λα)
@@ -143,6 +157,9 @@ def report(path: str) -> None:
 
 
 if __name__ == "__main__":
+    if len(sys.argv) < (3 if sys.argv[1:2] == ["--report"] else 4) or sys.argv[1] in ("-h", "--help"):
+        print(__doc__)
+        raise SystemExit(0 if sys.argv[1:2] in (["-h"], ["--help"]) else 2)
     if sys.argv[1] == "--report":
         report(sys.argv[2])
     else:

@@ -14,6 +14,8 @@ headless machine) with throw-away settings, and saves:
 The 3D view is a native OpenGL window that ``QWidget.grab`` cannot see, so each picture
 is the window's grab with the plotter's own screenshot painted where the view is.
 Needs resources/bundles/chair.
+
+    xvfb-run -a -s "-screen 0 1600x1200x24" .venv/bin/python scripts/figures/app_screenshots.py [--out docs]
 """
 
 from __future__ import annotations
@@ -24,14 +26,15 @@ import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO))
-
 import numpy as np
 from PySide6.QtCore import QPoint, QRect, QSettings, Qt
 from PySide6.QtGui import QImage, QPainter
 from PySide6.QtTest import QTest
 from PySide6.QtWidgets import QApplication
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO))
+
 
 WINDOW = (1280, 800)
 DEMO_WITHOUT_ARMRESTS = 2  # the chair bundle's third demo: back hole and rockers
@@ -144,8 +147,12 @@ def attribute_scene(app, window, out: Path) -> int:
     window.strip.show_button.click()
     shown.wait(app, 0, what="the candidates")
     settle(app, window)
-    wait_final(app, window, lambda: QTest.mouseClick(
-        window.strip.list.viewport(), Qt.MouseButton.LeftButton, pos=window.strip.item_rect_center(3)), "the picked candidate")
+    wait_final(
+        app,
+        window,
+        lambda: QTest.mouseClick(window.strip.list.viewport(), Qt.MouseButton.LeftButton, pos=window.strip.item_rect_center(3)),
+        "the picked candidate",
+    )
     return save(grab(window), out)
 
 

@@ -1,4 +1,4 @@
-"""Small helpers shared by the figure scripts (contact sheets under docs/)."""
+"""Small helpers shared by the figure scripts (contact sheets under docs/); ``plt`` is pyplot on Agg."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ from pathlib import Path
 
 import matplotlib
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+matplotlib.use("Agg")  # before pyplot: the figure scripts need no display
+import matplotlib.pyplot as plt
 
 
 def picture(ax, img) -> None:

@@ -3,6 +3,8 @@
 
 Writes docs/shape_world.png (or --out). Rendered by the project's own rasteriser, so it
 needs no display.
+
+    .venv/bin/python scripts/figures/shape_sheet.py [--out docs/shape_world.png]
 """
 
 from __future__ import annotations
@@ -10,9 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from figures import picture, save  # first: selects the Agg backend
-
-import matplotlib.pyplot as plt
+from figures import picture, plt, save  # figures selects the Agg backend before pyplot loads
 
 from core.shapes import CATEGORIES, generate, primitive_mesh
 from core.sketch import canonical_view, render_shaded
@@ -31,7 +31,7 @@ def label(shape) -> str:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, default=Path("docs/shape_world.png"))
     parser.add_argument("--per-category", type=int, default=8)
     parser.add_argument("--size", type=int, default=256)

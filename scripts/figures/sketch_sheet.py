@@ -1,8 +1,8 @@
 #!/usr/bin/env python
 """Write docs/sketch_sheet.png: a few shapes per category, shaded render next to its sketch.
 
-Uses the procedural world (``core.shapes.generate``) when it is there, trimesh stand-ins
-otherwise. ``--hand-drawn`` adds the hand-drawn training augmentation of each sketch.
+Shapes of the procedural world (``core.shapes.generate``); ``--hand-drawn`` adds the hand-drawn
+training augmentation of each sketch.
 
     .venv/bin/python scripts/figures/sketch_sheet.py [--seeds 0 1 2] [--hand-drawn] [--out PATH]
 """
@@ -15,7 +15,6 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / "tests" / "sketch"))
 
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
@@ -30,12 +29,8 @@ CAPTION_GREY = (60, 60, 60)
 
 
 def _shapes(category: str, seeds: list[int]):
-    try:
-        from core.shapes import generate
-    except ImportError:
-        from sketch_standins import STANDINS
+    from core.shapes import generate
 
-        return [(f"stand-in {category}", STANDINS[category]())]
     out = []
     for seed in seeds:
         shape = generate(category, seed)
@@ -48,8 +43,7 @@ def _panel(img: np.ndarray, caption: str) -> np.ndarray:
     if img.ndim == 2:
         img = np.repeat(img[..., None], 3, axis=2)
     strip = np.full((LABEL_PX, img.shape[1], 3), 255, np.uint8)
-    cv2.putText(strip, caption[:40], (4, LABEL_PX - 7), cv2.FONT_HERSHEY_SIMPLEX, FONT_SCALE, CAPTION_GREY, 1,
-                cv2.LINE_AA)
+    cv2.putText(strip, caption[:40], (4, LABEL_PX - 7), cv2.FONT_HERSHEY_SIMPLEX, FONT_SCALE, CAPTION_GREY, 1, cv2.LINE_AA)
     return np.concatenate([img, strip], axis=0)
 
 

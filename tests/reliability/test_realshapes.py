@@ -14,15 +14,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from core.explore.bundle import BUNDLES_DIR
 from core.shapes.mesh import MeshSDFConfig, load_mesh, mesh_to_sdf_grid
 
 HERE = Path(__file__).resolve().parent
 TRUTH = json.loads((HERE / "realshapes_up.json").read_text())["files"]
-BUNDLES = HERE.parents[1] / "resources" / "bundles"
 # one file per category through the engine: a stool-like chair and a desk with a drawer
 # are as far from the procedural world as these files get; the armchair is Y up
-ENGINE_FILES = ("chair/kaolin__armchair.obj", "table/furniture__desk_mikael_1064.obj",
-                "car/gazebo_models__pickup.obj", "airplane/gazebo_models__cessna.obj")
+ENGINE_FILES = (
+    "chair/kaolin__armchair.obj",
+    "table/furniture__desk_mikael_1064.obj",
+    "car/gazebo_models__pickup.obj",
+    "airplane/gazebo_models__cessna.obj",
+)
 MIN_UP_RIGHT = 38  # of 40 (measured 39: the swivel chair has lost its base)
 
 
@@ -92,15 +96,10 @@ def explorers():
 
 @pytest.mark.parametrize("rel", ENGINE_FILES)
 def test_one_file_per_category_starts_and_explores_in_every_mode(realshapes, explorers, rel):
-    import sys
-
-    sys.path.insert(0, str(HERE.parents[1] / "scripts"))
-    from bench_realshapes import edited_sketch
-
-    from core.vl.prompts import attribute_prompt_pair
+    from core.bench.realshapes import mode_specs
 
     category = rel.split("/")[0]
-    if not (BUNDLES / category / "manifest.json").is_file():
+    if not (BUNDLES_DIR / category / "manifest.json").is_file():
         pytest.skip(f"the {category} bundle is not built")
     ex = explorers(category)
     start = ex.start(load_mesh(realshapes / rel, up="auto"))
@@ -108,12 +107,8 @@ def test_one_file_per_category_starts_and_explores_in_every_mode(realshapes, exp
     assert len(start.reconstruction.faces) > 100
     conf = start.confidence
     assert 0.0 <= conf.value <= 1.0 and conf.level in ("high", "medium", "low") and conf.message
-    first = ex.attributes[0]
-    directions = [
-        ex.attribute_direction({first: -1.0 if start.present.get(first) else 1.0}),
-        ex.text_direction(attribute_prompt_pair(category, first)[0], start=start),
-        ex.sketch_direction(start, edited_sketch(start.sketch)),
-    ]
-    for d in directions:
-        mesh = ex.mesh_at(start, d, ex.default_alpha(d.mode), "preview")
-        assert len(mesh.faces) > 0, (rel, d.mode)
+    for mode, spec in mode_specs(ex, start).items():
+        direction = ex.direction(spec, start)
+        assert direction.mode == mode
+        mesh = ex.mesh_at(start, direction, ex.default_alpha(mode), "preview")
+        assert len(mesh.faces) > 0, (rel, mode)
