@@ -15,6 +15,7 @@ import threading
 import warnings
 from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import TypeVar
 
 import torch
 from safetensors import SafetensorError
@@ -23,6 +24,8 @@ from torch.overrides import TorchFunctionMode
 
 from core.digest import sha256_file
 from core.errors import ClipXploreError
+
+M = TypeVar("M", bound=torch.nn.Module)
 
 MANIFEST = "manifest.json"
 BUNDLE_FORMAT = 1
@@ -99,14 +102,17 @@ def load_bundle(folder: str | Path, kind: str | None = None) -> tuple[dict, dict
             raise BundleError(f"the manifest of {folder} names an unexpected file {name!r}")
         expected = meta.get("tensors") if isinstance(meta, dict) else None
         if not isinstance(expected, dict) or not all(
-            isinstance(w, dict) and isinstance(w.get("dtype"), str) and isinstance(w.get("shape"), list) for w in expected.values()
+            isinstance(w, dict) and isinstance(w.get("dtype"), str) and isinstance(w.get("shape"), list)
+            for w in expected.values()
         ):
             raise BundleError(f"the manifest of {folder} has a damaged entry for {name}; rebuild the model")
         if not path.is_file():
             raise BundleError(f"{name} is missing from {folder}; reinstall the app or rebuild the model")
         digest = sha256_file(path)
         if digest != meta.get("sha256"):
-            raise BundleError(f"{name} in {folder} does not match its manifest (SHA-256 differs): the file is damaged or was changed")
+            raise BundleError(
+                f"{name} in {folder} does not match its manifest (SHA-256 differs): the file is damaged or was changed"
+            )
         try:
             tensors = load_file(str(path))
         except (SafetensorError, OSError, ValueError) as exc:
@@ -116,7 +122,10 @@ def load_bundle(folder: str | Path, kind: str | None = None) -> tuple[dict, dict
         for key, t in tensors.items():
             want = expected[key]
             if list(t.shape) != list(want["shape"]) or str(t.dtype).replace("torch.", "") != want["dtype"]:
-                raise BundleError(f"tensor {key} in {name} has shape {list(t.shape)} {t.dtype}, the manifest says {want['shape']} {want['dtype']}")
+                raise BundleError(
+                    f"tensor {key} in {name} has shape {list(t.shape)} {t.dtype}, "
+                    f"the manifest says {want['shape']} {want['dtype']}"
+                )
         out[Path(name).stem] = tensors
     return manifest, out
 
@@ -157,7 +166,9 @@ class _MetaParameters(TorchFunctionMode):
     memory); small index buffers (arange, linspace) are computed on the CPU, large ones refused.
     Unlike ``torch.device("meta")`` this never decomposes arange, which imports torch._dynamo."""
 
-    TO_META = frozenset({torch.empty, torch.empty_strided, torch.zeros, torch.ones, torch.full, torch.rand, torch.randn, torch.eye})
+    TO_META = frozenset(
+        {torch.empty, torch.empty_strided, torch.zeros, torch.ones, torch.full, torch.rand, torch.randn, torch.eye}
+    )
     RANGES = frozenset({torch.arange, torch.range, torch.linspace, torch.logspace, torch.randperm})
 
     def __torch_function__(self, func, types, args=(), kwargs=None):
@@ -169,7 +180,7 @@ class _MetaParameters(TorchFunctionMode):
         return func(*args, **kwargs)
 
 
-def build_module(factory: Callable[[], torch.nn.Module], state: Mapping[str, torch.Tensor], where: str) -> torch.nn.Module:
+def build_module(factory: Callable[[], M], state: Mapping[str, torch.Tensor], where: str) -> M:
     """``factory()`` with ``state`` loaded, built only when the configuration it reads from a
     manifest describes exactly the parameters in the verified weight files.
 
@@ -180,8 +191,10 @@ def build_module(factory: Callable[[], torch.nn.Module], state: Mapping[str, tor
     """
     from torch.nn.modules import module as nn_module
 
-    hooks = [nn_module.register_module_parameter_registration_hook(_count_tensor),
-             nn_module.register_module_buffer_registration_hook(_count_tensor)]
+    hooks = [
+        nn_module.register_module_parameter_registration_hook(_count_tensor),
+        nn_module.register_module_buffer_registration_hook(_count_tensor),
+    ]
     _probe.left = MAX_PROBE_TENSORS
     try:
         with warnings.catch_warnings(), _MetaParameters():
@@ -189,9 +202,13 @@ def build_module(factory: Callable[[], torch.nn.Module], state: Mapping[str, tor
             probe = factory()
         want = {k: tuple(v.shape) for k, v in probe.state_dict().items()}
     except _TooLarge:
-        raise BundleError(f"the configuration in the manifest of {where} describes a model far larger than any shipped; it is damaged") from None
+        raise BundleError(
+            f"the configuration in the manifest of {where} describes a model far larger than any shipped; it is damaged"
+        ) from None
     except (ArithmeticError, AttributeError, KeyError, TypeError, ValueError, RuntimeError) as exc:
-        raise BundleError(f"the configuration in the manifest of {where} is damaged ({type(exc).__name__}: {str(exc)[:120]})") from None
+        raise BundleError(
+            f"the configuration in the manifest of {where} is damaged ({type(exc).__name__}: {str(exc)[:120]})"
+        ) from None
     finally:
         _probe.left = None
         for h in hooks:

@@ -1,8 +1,8 @@
 """Training checkpoints: safetensors for tensors, JSON for the rest; no pickles.
 
-Shared by every trainer (:mod:`core.shape_space.train`, :mod:`core.vl.train`,
-:mod:`core.mapper.train`). Batches are pure functions of (seed, step), so a model, its
-optimiser state and the step are all a resumed run needs to continue bit for bit.
+Shared by every trainer through their one loop, :func:`core.training.fit`. Batches are
+pure functions of (seed, step), so a model, its optimiser state and the step are all a
+resumed run needs to continue bit for bit.
 """
 
 from __future__ import annotations
@@ -10,11 +10,14 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import torch
 from safetensors.torch import load_file, save_file
 
 from core.errors import ClipXploreError
+
+Curve = list[dict[str, float]]  # a loss curve: one point (step, loss, parts, seconds) every log_every steps
 
 
 class CheckpointMismatch(ClipXploreError):
@@ -29,7 +32,7 @@ def cosine_lr(step: int, steps: int, lr: float, final_lr: float, warmup: int) ->
     return final_lr + 0.5 * (lr - final_lr) * (1 + math.cos(math.pi * min(t, 1.0)))
 
 
-def bind_config(path: Path, config: dict) -> None:
+def bind_config(path: Path, config: dict[str, Any]) -> None:
     """Record the run's configuration in ``path``; refuse to resume a checkpoint made with another.
 
     A checkpoint continued under a changed schedule (other steps, other data) would give a
@@ -47,7 +50,9 @@ def bind_config(path: Path, config: dict) -> None:
     file.write_text(json.dumps(config, indent=2, sort_keys=True))
 
 
-def save_checkpoint(path: Path, model: torch.nn.Module, opt: torch.optim.Optimizer, step: int, curve: list, elapsed: float) -> None:
+def save_checkpoint(
+    path: Path, model: torch.nn.Module, opt: torch.optim.Optimizer, step: int, curve: Curve, elapsed: float
+) -> None:
     """Atomically write model and optimiser state, the step, the curve and the seconds spent."""
     path.mkdir(parents=True, exist_ok=True)
     tensors = {f"model.{k}": v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
@@ -55,7 +60,9 @@ def save_checkpoint(path: Path, model: torch.nn.Module, opt: torch.optim.Optimiz
     for pid, st in state["state"].items():
         for k, v in st.items():
             if torch.is_tensor(v):
-                tensors[f"opt.{pid}.{k}"] = v.detach().cpu().contiguous().reshape(v.shape) if v.dim() else v.detach().cpu().reshape(1)
+                tensors[f"opt.{pid}.{k}"] = (
+                    v.detach().cpu().contiguous().reshape(v.shape) if v.dim() else v.detach().cpu().reshape(1)
+                )
     tmp = path / "checkpoint.tmp.safetensors"
     save_file(tensors, str(tmp))
     tmp.replace(path / "checkpoint.safetensors")
@@ -64,7 +71,7 @@ def save_checkpoint(path: Path, model: torch.nn.Module, opt: torch.optim.Optimiz
     tmp_json.replace(path / "checkpoint.json")
 
 
-def load_checkpoint(path: Path, model: torch.nn.Module, opt: torch.optim.Optimizer) -> tuple[int, list, float]:
+def load_checkpoint(path: Path, model: torch.nn.Module, opt: torch.optim.Optimizer) -> tuple[int, Curve, float]:
     """Restore a checkpoint into ``model`` and ``opt``: (step, curve, seconds); (0, [], 0) if none."""
     if not (path / "checkpoint.safetensors").exists() or not (path / "checkpoint.json").exists():
         return 0, [], 0.0
@@ -78,6 +85,12 @@ def load_checkpoint(path: Path, model: torch.nn.Module, opt: torch.optim.Optimiz
             _, pid, key = name.split(".", 2)
             st = state["state"].setdefault(int(pid), {})
             # scalars were stored with shape (1,): give them back their own shape
-            st[key] = v.reshape(()) if key == "step" else v.reshape(params[int(pid)].shape) if v.numel() == params[int(pid)].numel() else v
+            st[key] = (
+                v.reshape(())
+                if key == "step"
+                else v.reshape(params[int(pid)].shape)
+                if v.numel() == params[int(pid)].numel()
+                else v
+            )
     opt.load_state_dict(state)
     return int(meta["step"]), list(meta["curve"]), float(meta["elapsed"])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import cast
 
 import torch
 from torch import nn
@@ -52,7 +53,8 @@ class InputGradient:
     def __init__(self, mapper: CLIP2Shape):
         with torch.no_grad():
             self.w_in, self.b_in = mapper.inp.weight.detach().clone(), mapper.inp.bias.detach().clone()
-            self.hidden = [(m.weight.detach().clone(), m.bias.detach().clone()) for m in mapper.hidden]
+            hidden = [cast(nn.Linear, m) for m in mapper.hidden]  # a ModuleList of Linear layers
+            self.hidden = [(m.weight.detach().clone(), m.bias.detach().clone()) for m in hidden]
             self.w_out, self.b_out = mapper.out.weight.detach().clone(), mapper.out.bias.detach().clone()
         self.slope = mapper.cfg.negative_slope
 
@@ -71,7 +73,7 @@ class InputGradient:
         residual = torch.addmv(self.b_out, self.w_out, h) - target
         loss = float(residual.dot(residual))
         g = self.w_out.T.mv(2 * residual)  # ∂loss/∂h_last
-        for (w, _), mask in zip(reversed(self.hidden), reversed(masks[1:])):
+        for (w, _), mask in zip(reversed(self.hidden), reversed(masks[1:]), strict=True):
             g = g + w.T.mv(torch.where(mask, g, g * slope))
         g = self.w_in.T.mv(torch.where(masks[0], g, g * slope))
         return loss, g
@@ -91,7 +93,7 @@ class InputGradient:
             h = h + torch.where(mask, pre, pre * slope)
         residual = torch.addmm(self.b_out, h, self.w_out.T) - target
         g = (2 * residual) @ self.w_out
-        for (w, _), mask in zip(reversed(self.hidden), reversed(masks[1:])):
+        for (w, _), mask in zip(reversed(self.hidden), reversed(masks[1:]), strict=True):
             g = g + torch.where(mask, g, g * slope) @ w
         g = torch.where(masks[0], g, g * slope) @ self.w_in
         return (residual * residual).sum(1), g

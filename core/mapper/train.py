@@ -10,16 +10,17 @@ from __future__ import annotations
 
 import hashlib
 import json
-import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
 
-from core.checkpoint import bind_config, cosine_lr, load_checkpoint, save_checkpoint
+from core.checkpoint import Curve
 from core.mapper.model import CLIP2Shape, MapperConfig
+from core.training import Entry, fit
 
 
 @dataclass(frozen=True)
@@ -45,7 +46,7 @@ class MapperTrainConfig:
     checkpoint_every: int = 1000
     seed: int = 0
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         d = asdict(self)
         d["mapper"] = self.mapper.to_json()
         for option in ("edit_pairs", "coopt_rows", "extra_anchors"):
@@ -63,7 +64,7 @@ class MapperPairs:
     shape_codes: np.ndarray  # (N, 256) float32
 
 
-def batch_at(cfg: MapperTrainConfig, pairs: MapperPairs, step: int):
+def batch_at(cfg: MapperTrainConfig, pairs: MapperPairs, step: int) -> tuple[torch.Tensor, torch.Tensor]:
     rng = np.random.default_rng([cfg.seed, step, 3])
     idx = rng.integers(0, len(pairs.clip_codes), cfg.batch)
     c = torch.from_numpy(pairs.clip_codes[idx])
@@ -76,41 +77,25 @@ def train_mapper(
     pairs: MapperPairs,
     workdir: Path,
     progress: bool = True,
-    on_log: Callable[[dict], None] | None = None,
+    on_log: Callable[[Entry], None] | None = None,
     until: int | None = None,
     desc: str = "mapper",
-) -> tuple[CLIP2Shape, list, float]:
-    from tqdm import tqdm
+) -> tuple[CLIP2Shape, Curve, float]:
+    """Train (or resume) F in ``workdir``; returns the model, the loss curve and seconds spent."""
 
-    torch.manual_seed(cfg.seed)
-    workdir.mkdir(parents=True, exist_ok=True)
-    model = CLIP2Shape(cfg.mapper)
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
-    bind_config(workdir, cfg.to_json())
-    step, curve, elapsed = load_checkpoint(workdir, model, opt)
-    bar = tqdm(total=cfg.steps, initial=step, desc=desc, unit="step", disable=not progress)
-    start = time.perf_counter() - elapsed
-    running: list[float] = []
-    stop = cfg.steps if until is None else min(until, cfg.steps)
-    while step < stop:
-        for g in opt.param_groups:
-            g["lr"] = cosine_lr(step, cfg.steps, cfg.lr, cfg.final_lr, cfg.warmup)
+    def step_loss(model: CLIP2Shape, step: int) -> tuple[torch.Tensor, dict[str, float]]:
         c, z = batch_at(cfg, pairs, step)
-        loss = (model(c) - z).pow(2).sum(-1).mean()
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        running.append(float(loss.detach()))
-        step += 1
-        bar.update(1)
-        if step % cfg.log_every == 0 or step == cfg.steps:
-            entry = {"step": step, "loss": round(float(np.mean(running)), 5), "seconds": round(time.perf_counter() - start, 1)}
-            curve.append(entry)
-            running = []
-            bar.set_postfix(loss=f"{entry['loss']:.4f}")
-            if on_log:
-                on_log(entry)
-        if step % cfg.checkpoint_every == 0 or step == stop:
-            save_checkpoint(workdir, model, opt, step, curve, time.perf_counter() - start)
-    bar.close()
-    return model.eval(), curve, time.perf_counter() - start
+        return (model(c) - z).pow(2).sum(-1).mean(), {}
+
+    return fit(
+        cfg,
+        lambda: CLIP2Shape(cfg.mapper),
+        step_loss,
+        workdir,
+        config=cfg.to_json(),
+        log_lr=False,
+        desc=desc,
+        progress=progress,
+        on_log=on_log,
+        until=until,
+    )

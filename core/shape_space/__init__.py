@@ -7,8 +7,8 @@ from core.shape_space.model import ShapeDecoder, ShapeEncoder, ShapeSpace, Shape
 from core.shape_space.space import SHAPE_SPACE_DIR, ShapeSpaceModel, export_bundle, load_shape_space
 
 __all__ = [
-    "MeshingConfig",
     "SHAPE_SPACE_DIR",
+    "MeshingConfig",
     "ShapeDecoder",
     "ShapeEncoder",
     "ShapeSpace",

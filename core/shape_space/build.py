@@ -64,7 +64,9 @@ def build_shape_space(
     return load_shape_space(out).manifest
 
 
-def evaluate_shape_space(category: str, folder: Path | None = None, eval_shapes: int | None = None, progress: bool = True) -> dict:
+def evaluate_shape_space(
+    category: str, folder: Path | None = None, eval_shapes: int | None = None, progress: bool = True
+) -> dict:
     """Evaluate a built shape space again (after the metrics grew) and write the metrics into
     its manifest; the weights, and so every bundle that pins them, are untouched."""
     folder = Path(folder) if folder is not None else SHAPE_SPACE_DIR / category

@@ -8,11 +8,11 @@ the dataset's cache folder (never committed).
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -96,6 +96,7 @@ def make_samples(
     points = np.empty((n, p, 3), np.float16)
     values = np.empty((n, p), np.float16)
     bar = tqdm(total=n, desc="shape-space samples", unit="shape", disable=not progress)
+    results: Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]
     if workers <= 1 or n < 8:
         results = map(_job, jobs)
     else:

@@ -44,10 +44,7 @@ def evaluate(space: ShapeSpaceModel, shapes: Sequence[Shape], progress: bool = F
                     part_shown[a].append(with_part > without)
     rng = np.random.default_rng(0)
     pairs = rng.choice(len(shapes), size=(min(50, len(shapes)), 2))
-    dominant = [
-        dominant_component_fraction(space.decode_grid((codes[a] + codes[b]) / 2, EVAL_RESOLUTION))
-        for a, b in pairs
-    ]
+    dominant = [dominant_component_fraction(space.decode_grid((codes[a] + codes[b]) / 2, EVAL_RESOLUTION)) for a, b in pairs]
     return {
         "shapes": len(shapes),
         "resolution": EVAL_RESOLUTION - 1,

@@ -18,6 +18,7 @@ chunks of ``chunk``: small enough that a chunk's activations stay in the core's 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -83,7 +84,11 @@ class _GridQuery:
         for a in range(3):
             s0 = channels + 3 + a * octaves
             c0 = channels + 3 + 3 * octaves + a * octaves
-            rows.append(coords[:, None] * weight[:, channels + a][None, :] + sin @ weight[:, s0 : s0 + octaves].T + cos @ weight[:, c0 : c0 + octaves].T)
+            rows.append(
+                coords[:, None] * weight[:, channels + a][None, :]
+                + sin @ weight[:, s0 : s0 + octaves].T
+                + cos @ weight[:, c0 : c0 + octaves].T
+            )
         self.table = torch.cat(rows, 0)  # (3 * res, width): axis a's rows at a * res
         self.res = res
         self.side = side
@@ -103,7 +108,12 @@ class _GridQuery:
         if mlp is None or freqs is None or volume.dim() != 5 or volume.shape[0] != 1:
             return False
         first = mlp[0]
-        return isinstance(first, torch.nn.Linear) and first.in_features == volume.shape[1] + 3 + 6 * freqs.numel() and min(volume.shape[2:]) >= 2 and len(set(volume.shape[2:])) == 1
+        return (
+            isinstance(first, torch.nn.Linear)
+            and first.in_features == volume.shape[1] + 3 + 6 * freqs.numel()
+            and min(volume.shape[2:]) >= 2
+            and len(set(volume.shape[2:])) == 1
+        )
 
     def __call__(self, ijk: torch.Tensor) -> torch.Tensor:
         """SDF at (N, 3) integer nodes -> (N,)."""
@@ -125,8 +135,9 @@ def volume_rows(volume: torch.Tensor) -> torch.Tensor:
     return volume[0].reshape(volume.shape[1], -1).T.contiguous()
 
 
-def _query_nodes(decoder, volume: torch.Tensor, ijk: torch.Tensor, coords: torch.Tensor, chunk: int,
-                 rows: torch.Tensor | None = None) -> torch.Tensor:
+def _query_nodes(
+    decoder, volume: torch.Tensor, ijk: torch.Tensor, coords: torch.Tensor, chunk: int, rows: torch.Tensor | None = None
+) -> torch.Tensor:
     """D_S at integer grid nodes ``ijk`` (N, 3) of a grid whose axes take the values ``coords``
     (``rows``: the volume's :func:`volume_rows`, shared by the levels of one decode)."""
     if len(ijk) == 0:
@@ -144,7 +155,9 @@ def _full(decoder, volume, res: int, chunk: int, rows: torch.Tensor | None = Non
     return _query_nodes(decoder, volume, ijk, _axis(res), chunk, rows).reshape(res, res, res)
 
 
-def _refine(decoder, volume, coarse: torch.Tensor, band: float, chunk: int, rows: torch.Tensor | None = None) -> tuple[torch.Tensor, int]:
+def _refine(
+    decoder, volume, coarse: torch.Tensor, band: float, chunk: int, rows: torch.Tensor | None = None
+) -> tuple[torch.Tensor, int]:
     rc = coarse.shape[0]
     rf = 2 * rc - 1
     fine = F.interpolate(coarse[None, None], size=(rf, rf, rf), mode="trilinear", align_corners=True)[0, 0]
@@ -177,8 +190,13 @@ def _reaches(res: int, target: int) -> bool:
 
 
 @torch.inference_mode()
-def decode_grid(decoder, z: torch.Tensor | None, resolution: int, config: MeshingConfig = MeshingConfig(),
-                volume: torch.Tensor | None = None) -> tuple[np.ndarray, dict]:
+def decode_grid(
+    decoder,
+    z: torch.Tensor | np.ndarray | None,
+    resolution: int,
+    config: MeshingConfig = MeshingConfig(),
+    volume: torch.Tensor | None = None,
+) -> tuple[np.ndarray, dict[str, Any]]:
     """D_S(z) on a ``resolution``-point grid over the unit cube, coarse to fine; or the field of
     a feature ``volume`` (``decoder.volume(z)``, or a blend of such volumes) in place of z's.
 
@@ -196,7 +214,7 @@ def decode_grid(decoder, z: torch.Tensor | None, resolution: int, config: Meshin
         return grid.numpy(), {"evaluated": resolution**3, "levels": [resolution]}
     res = config.first if 2 <= config.first <= config.coarse and _reaches(config.first, config.coarse) else config.coarse
     grid = _full(decoder, volume, res, config.chunk, rows)
-    stats = {"evaluated": res**3, "levels": [res]}
+    stats: dict[str, Any] = {"evaluated": res**3, "levels": [res]}
     while res < resolution:
         grid, n = _refine(decoder, volume, grid, config.band, config.chunk, rows)
         res = 2 * res - 1
@@ -208,8 +226,9 @@ def decode_grid(decoder, z: torch.Tensor | None, resolution: int, config: Meshin
     return grid.numpy(), stats
 
 
-def extract_mesh(decoder, z, resolution: int, config: MeshingConfig = MeshingConfig(),
-                 volume: torch.Tensor | None = None) -> trimesh.Trimesh:
+def extract_mesh(
+    decoder, z, resolution: int, config: MeshingConfig = MeshingConfig(), volume: torch.Tensor | None = None
+) -> trimesh.Trimesh:
     """Mesh of D_S(z): coarse-to-fine grid, then scikit-image marching cubes.
 
     The mesh is :func:`core.shapes.mesh.grid_to_mesh`'s, and it carries vertex normals:
@@ -231,5 +250,7 @@ def grid_mesh_with_normals(grid: np.ndarray, level: float = 0.0) -> trimesh.Trim
     spacing = tuple(1.0 / (n - 1) for n in grid.shape)
     verts, faces, normals, _ = marching_cubes(grid, level, spacing=spacing)
     mesh = trimesh.Trimesh(verts - 0.5, faces, process=False)
-    mesh.vertex_normals = -normals  # scikit-image's point down the gradient (into the shape)
+    # scikit-image's point down the gradient (into the shape); trimesh's vertex_normals is a
+    # cached property with a setter, which its annotations present as a method
+    mesh.vertex_normals = -normals  # type: ignore[method-assign]
     return mesh

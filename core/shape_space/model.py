@@ -42,7 +42,7 @@ class ShapeSpaceConfig:
         return asdict(self)
 
     @staticmethod
-    def from_json(data: dict) -> "ShapeSpaceConfig":
+    def from_json(data: dict) -> ShapeSpaceConfig:
         fields = dict(data)
         for key in ("encoder_channels", "volume_channels"):
             fields[key] = tuple(fields[key])
@@ -71,13 +71,15 @@ class ShapeEncoder(nn.Module):
 class ShapeDecoder(nn.Module):
     """D_S: shape code -> feature volume -> SDF at any points of the unit cube."""
 
+    freqs: torch.Tensor  # a buffer: the Fourier features' angular frequencies
+
     def __init__(self, cfg: ShapeSpaceConfig):
         super().__init__()
         self.cfg = cfg
         c0 = cfg.volume_channels[0]
         self.fc = nn.Linear(cfg.code_dim, c0 * 4**3)
         ups: list[nn.Module] = []
-        chans = list(cfg.volume_channels) + [cfg.feature_channels]
+        chans = [*cfg.volume_channels, cfg.feature_channels]
         for i in range(len(cfg.volume_channels)):
             last = i == len(cfg.volume_channels) - 1
             k = cfg.last_kernel if last else 4
@@ -85,9 +87,7 @@ class ShapeDecoder(nn.Module):
             if i < len(cfg.volume_channels) - 1:
                 ups.append(nn.SiLU())
         self.up = nn.Sequential(*ups)
-        self.register_buffer(
-            "freqs", (2.0 ** torch.arange(cfg.fourier_octaves, dtype=torch.float32)) * math.pi, persistent=False
-        )
+        self.register_buffer("freqs", (2.0 ** torch.arange(cfg.fourier_octaves, dtype=torch.float32)) * math.pi, persistent=False)
         width = cfg.mlp_width
         mlp: list[nn.Module] = [nn.Linear(cfg.feature_channels + 3 + 6 * cfg.fourier_octaves, width), nn.SiLU()]
         for _ in range(cfg.mlp_layers - 1):

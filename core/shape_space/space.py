@@ -8,20 +8,21 @@ import numpy as np
 import torch
 import trimesh
 
-from core.resources import RESOURCES
 from core.bundle import BundleError, build_module, load_bundle, save_bundle
+from core.resources import RESOURCES
 from core.shape_space.meshing import MeshingConfig, decode_grid, extract_mesh
 from core.shape_space.model import ShapeSpace, ShapeSpaceConfig
 from core.shape_space.train import KIND, VERSION
 from core.shapes import Shape, sdf_grid
 
 SHAPE_SPACE_DIR = RESOURCES / "shape_space"
+DEFAULT_MESHING = MeshingConfig()
 
 
 class ShapeSpaceModel:
     """E_S and D_S of one category, float32 on the CPU, ready for the slider."""
 
-    def __init__(self, net: ShapeSpace, manifest: dict, meshing: MeshingConfig = MeshingConfig()):
+    def __init__(self, net: ShapeSpace, manifest: dict, meshing: MeshingConfig = DEFAULT_MESHING):
         self.net = net.eval()
         self.manifest = manifest
         self.meshing = meshing
@@ -70,12 +71,16 @@ class ShapeSpaceModel:
         m = torch.as_tensor(weights, dtype=torch.float32).reshape(1, 1, *keep.shape[2:])
         return torch.lerp(keep, self.volume(z), m)
 
-    def decode_grid(self, z: np.ndarray | None, resolution: str | int = "preview", volume: torch.Tensor | None = None) -> np.ndarray:
+    def decode_grid(
+        self, z: np.ndarray | None, resolution: str | int = "preview", volume: torch.Tensor | None = None
+    ) -> np.ndarray:
         """D_S(z) on a grid, or the field of a feature ``volume`` (:meth:`blend`) in place of z's."""
         grid, _ = decode_grid(self.net.decoder, z, self.resolution(resolution), self.meshing, volume)
         return grid
 
-    def extract_mesh(self, z: np.ndarray | None, resolution: str | int = "preview", volume: torch.Tensor | None = None) -> trimesh.Trimesh:
+    def extract_mesh(
+        self, z: np.ndarray | None, resolution: str | int = "preview", volume: torch.Tensor | None = None
+    ) -> trimesh.Trimesh:
         """Mesh of D_S(z) (or of a feature ``volume``): ``preview`` (65³ near the surface) for the
         slider, ``final`` (129³) for export."""
         return extract_mesh(self.net.decoder, z, self.resolution(resolution), self.meshing, volume)
@@ -85,7 +90,13 @@ def export_bundle(model: ShapeSpace, folder: Path, manifest: dict, dtype: torch.
     """Write a trained shape space as a bundle (fp16 weights by default)."""
     enc = {k: v.to(dtype) if v.is_floating_point() else v for k, v in model.encoder.state_dict().items()}
     dec = {k: v.to(dtype) if v.is_floating_point() else v for k, v in model.decoder.state_dict().items()}
-    full = {"kind": KIND, "version": VERSION, "config": model.cfg.to_json(), "weights_dtype": str(dtype).replace("torch.", ""), **manifest}
+    full = {
+        "kind": KIND,
+        "version": VERSION,
+        "config": model.cfg.to_json(),
+        "weights_dtype": str(dtype).replace("torch.", ""),
+        **manifest,
+    }
     return save_bundle(folder, {"encoder": enc, "decoder": dec}, full)
 
 
@@ -102,5 +113,7 @@ def load_shape_space(category_or_folder: str | Path, root: Path | None = None) -
         state = {f"{part}.{k}": v.float() for part in ("encoder", "decoder") for k, v in tensors[part].items()}
         net = build_module(lambda: ShapeSpace(cfg), state, str(folder))
     except (KeyError, TypeError, ValueError, RuntimeError) as exc:
-        raise BundleError(f"the weights in {folder} do not fit the architecture its manifest describes: {str(exc)[:200]}") from None
+        raise BundleError(
+            f"the weights in {folder} do not fit the architecture its manifest describes: {str(exc)[:200]}"
+        ) from None
     return ShapeSpaceModel(net, manifest)

@@ -9,18 +9,19 @@ stopped. CPU by default, CUDA when present.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-from core.checkpoint import cosine_lr, load_checkpoint, save_checkpoint
+from core.checkpoint import Curve
 from core.shape_space.data import PointSampling, ShapeSamples, make_samples
 from core.shape_space.model import ShapeSpace, ShapeSpaceConfig
+from core.training import Entry, Record, fit
 
 KIND = "shape_space"
 VERSION = "1.0.0"
@@ -57,7 +58,7 @@ class TrainConfig:
     sampling: PointSampling = field(default_factory=PointSampling)
     model: ShapeSpaceConfig = field(default_factory=ShapeSpaceConfig)
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         d = asdict(self)
         d["model"] = self.model.to_json()
         return d
@@ -74,7 +75,7 @@ def bf16_native(dev: torch.device) -> bool:
     return bool(torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported())
 
 
-def autocast(cfg: TrainConfig, dev: torch.device):
+def autocast(cfg: TrainConfig, dev: torch.device) -> torch.autocast:
     """The forward pass's precision context for ``cfg`` on ``dev``."""
     on = cfg.precision == "bf16" and bf16_native(dev)
     return torch.autocast(dev.type, dtype=torch.bfloat16, enabled=on)
@@ -91,11 +92,7 @@ def training_shapes(cfg: TrainConfig) -> list:
     return [s for ds in training_datasets(cfg) for s in ds.shapes("train")]
 
 
-def lr_at(cfg: TrainConfig, step: int) -> float:
-    return cosine_lr(step, cfg.steps, cfg.lr, cfg.final_lr, cfg.warmup)
-
-
-def batch_at(cfg: TrainConfig, samples: ShapeSamples, step: int):
+def batch_at(cfg: TrainConfig, samples: ShapeSamples, step: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """The batch of ``step``: a pure function of (seed, step)."""
     rng = np.random.default_rng([cfg.seed, step])
     shapes = rng.choice(len(samples), size=cfg.batch, replace=len(samples) < cfg.batch)
@@ -106,7 +103,9 @@ def batch_at(cfg: TrainConfig, samples: ShapeSamples, step: int):
     return grids, pts, sdf
 
 
-def loss_fn(cfg: TrainConfig, model: ShapeSpace, grids, pts, sdf, step: int):
+def loss_fn(
+    cfg: TrainConfig, model: ShapeSpace, grids: torch.Tensor, pts: torch.Tensor, sdf: torch.Tensor, step: int
+) -> tuple[torch.Tensor, dict[str, float]]:
     t = cfg.model.truncation
     with autocast(cfg, grids.device):
         z = model.encode(grids)
@@ -122,54 +121,49 @@ def loss_fn(cfg: TrainConfig, model: ShapeSpace, grids, pts, sdf, step: int):
     return total, {"recon": float(recon.detach()), "sign": float(sign.detach())}
 
 
+def _summary(records: list[Record]) -> dict[str, float]:
+    """A point of the shape space's curve: the mean loss since the last one and the last step's parts."""
+    return {"loss": float(np.mean([r["loss"] for r in records])), **{k: v for k, v in records[-1].items() if k != "loss"}}
+
+
 def train(
     cfg: TrainConfig,
     workdir: Path,
     samples: ShapeSamples | None = None,
     progress: bool = True,
-    on_log: Callable[[dict], None] | None = None,
+    on_log: Callable[[Entry], None] | None = None,
     until: int | None = None,
-) -> tuple[ShapeSpace, list, float]:
+) -> tuple[ShapeSpace, Curve, float]:
     """Train (or resume) in ``workdir``; returns the model, the loss curve and seconds spent.
 
     ``until`` stops early at that step (with a checkpoint), as an interruption would; a
     later call resumes the same schedule from there.
     """
-    from tqdm import tqdm
-
-    torch.manual_seed(cfg.seed)
     dev = device()
     if samples is None:
         samples = make_samples(
-            training_shapes(cfg), cfg.model.input_resolution, cfg.sampling, seed=cfg.seed,
-            cache=workdir / "samples.npz", progress=progress,
+            training_shapes(cfg),
+            cfg.model.input_resolution,
+            cfg.sampling,
+            seed=cfg.seed,
+            cache=workdir / "samples.npz",
+            progress=progress,
         )
-    model = ShapeSpace(cfg.model).to(dev)
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
-    step, curve, elapsed = load_checkpoint(workdir, model, opt)
-    bar = tqdm(total=cfg.steps, initial=step, desc=f"shape space {cfg.category}", unit="step", disable=not progress)
-    start = time.perf_counter() - elapsed
-    running = []
-    stop = cfg.steps if until is None else min(until, cfg.steps)
-    while step < stop:
-        for g in opt.param_groups:
-            g["lr"] = lr_at(cfg, step)
-        grids, pts, sdf = (x.to(dev) for x in batch_at(cfg, samples, step))
-        loss, parts = loss_fn(cfg, model, grids, pts, sdf, step)
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        running.append(float(loss.detach()))
-        step += 1
-        bar.update(1)
-        if step % cfg.log_every == 0 or step == cfg.steps:
-            entry = {"step": step, "loss": float(np.mean(running)), **parts, "lr": lr_at(cfg, step - 1), "seconds": round(time.perf_counter() - start, 1)}
-            curve.append(entry)
-            running = []
-            bar.set_postfix(loss=f"{entry['loss']:.4f}")
-            if on_log:
-                on_log(entry)
-        if step % cfg.checkpoint_every == 0 or step == stop:
-            save_checkpoint(workdir, model, opt, step, curve, time.perf_counter() - start)
-    bar.close()
-    return model.cpu().eval(), curve, time.perf_counter() - start
+    data = samples
+
+    def step_loss(model: ShapeSpace, step: int) -> tuple[torch.Tensor, dict[str, float]]:
+        grids, pts, sdf = (x.to(dev) for x in batch_at(cfg, data, step))
+        return loss_fn(cfg, model, grids, pts, sdf, step)
+
+    model, curve, seconds = fit(
+        cfg,
+        lambda: ShapeSpace(cfg.model).to(dev),
+        step_loss,
+        workdir,
+        summary=_summary,
+        desc=f"shape space {cfg.category}",
+        progress=progress,
+        on_log=on_log,
+        until=until,
+    )
+    return model.cpu(), curve, seconds

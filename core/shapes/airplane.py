@@ -6,7 +6,7 @@ along x, y is up.
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -102,7 +102,11 @@ def build(p: Mapping, a: Mapping[str, bool]) -> list:
         for side in (1, -1):
             tip = _wing_point(p, a, side, 1.0, chord_off=-0.2 * p["chord"] * p["taper"])
             c = tip + np.array([0, p["winglet_h"] / 2, 0])
-            prims.append(Box(c, np.array([0.005, p["winglet_h"] / 2, 0.3 * p["chord"] * p["taper"]]), "winglet", rotation(pitch=0.3), 0.003))
+            prims.append(
+                Box(
+                    c, np.array([0.005, p["winglet_h"] / 2, 0.3 * p["chord"] * p["taper"]]), "winglet", rotation(pitch=0.3), 0.003
+                )
+            )
     if a["engines"]:
         spots = (0.35,) if p["n_engines"] == 2 else (0.3, 0.6)
         for side in (1, -1):
@@ -112,7 +116,13 @@ def build(p: Mapping, a: Mapping[str, bool]) -> list:
                 back = front - np.array([0, 0, p["engine_l"]])
                 prims.append(Cylinder(back, front, p["engine_r"], "engine"))
                 pylon_top = _wing_point(p, a, side, along)
-                prims.append(Box((pylon_top + front - [0, 0, p["engine_l"] / 2]) / 2, np.array([0.004, 0.6 * p["engine_r"], 0.3 * p["engine_l"]]), "engine"))
+                prims.append(
+                    Box(
+                        (pylon_top + front - [0, 0, p["engine_l"] / 2]) / 2,
+                        np.array([0.004, 0.6 * p["engine_r"], 0.3 * p["engine_l"]]),
+                        "engine",
+                    )
+                )
     if a["propeller"]:
         hub = np.array([0.0, -0.15 * r, 0.5 + 0.2 * r])
         prims.append(Capsule(hub, hub, 0.5 * r, "propeller"))

@@ -7,9 +7,8 @@ parts it has and lacks); this module turns that into varied sentences.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import re
+from dataclasses import dataclass, field
 
 import numpy as np
 

@@ -7,13 +7,13 @@ lengthens the front.
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 
 from core.shapes.caption_templates import Description, compose
 from core.shapes.parts import uniform
-from core.shapes.primitives import Box, Cylinder, rotation
+from core.shapes.primitives import Box, Cylinder, Primitive, rotation
 from core.shapes.world import Generator, register
 
 ATTRIBUTES = ("spoiler", "roof_rack", "pickup_bed", "open_top", "tall_body", "spare_wheel", "long_hood")
@@ -61,10 +61,15 @@ def build(p: Mapping, a: Mapping[str, bool]) -> list:
     z_front = L / 2 + (p["hood_ext"] if a["long_hood"] else 0.0)
     yc = y0 + bh / 2
     hood_start = z_hood - 0.3
-    prims = [
+    prims: list[Primitive] = [
         Box(np.array([0, yc, (z_rear + z_hood) / 2]), np.array([W / 2, bh / 2, (z_hood - z_rear) / 2]), "body", rounding=rnd),
         # the hood sits a little lower and narrower than the body: a designer draws that line
-        Box(np.array([0, yc - HOOD_DROP / 2, (hood_start + z_front) / 2]), np.array([W / 2 - HOOD_DROP, (bh - HOOD_DROP) / 2, (z_front - hood_start) / 2]), "hood", rounding=rnd),
+        Box(
+            np.array([0, yc - HOOD_DROP / 2, (hood_start + z_front) / 2]),
+            np.array([W / 2 - HOOD_DROP, (bh - HOOD_DROP) / 2, (z_front - hood_start) / 2]),
+            "hood",
+            rounding=rnd,
+        ),
     ]
     # cabin: a roof block whose front is raked like a windscreen
     y_top = y0 + bh
@@ -73,9 +78,24 @@ def build(p: Mapping, a: Mapping[str, bool]) -> list:
     cab_back = cab_front - cab_len
     ch = p["cabin_h"]
     if not a["open_top"]:
-        prims.append(Box(np.array([0, y_top + ch / 2 - 0.02, (cab_front + cab_back) / 2 - 0.1]), np.array([0.45 * W, ch / 2, cab_len / 2 - 0.1]), "cabin", rounding=0.08))
+        prims.append(
+            Box(
+                np.array([0, y_top + ch / 2 - 0.02, (cab_front + cab_back) / 2 - 0.1]),
+                np.array([0.45 * W, ch / 2, cab_len / 2 - 0.1]),
+                "cabin",
+                rounding=0.08,
+            )
+        )
         screen = rotation(pitch=p["rake"] - np.pi / 2)
-        prims.append(Box(np.array([0, y_top + ch / 2 - 0.05, cab_front - 0.22]), np.array([0.44 * W, 0.03, ch / 2 / np.cos(p["rake"])]), "cabin", screen, 0.02))
+        prims.append(
+            Box(
+                np.array([0, y_top + ch / 2 - 0.05, cab_front - 0.22]),
+                np.array([0.44 * W, 0.03, ch / 2 / np.cos(p["rake"])]),
+                "cabin",
+                screen,
+                0.02,
+            )
+        )
     else:
         screen = rotation(pitch=p["rake"] - np.pi / 2)
         prims.append(Box(np.array([0, y_top + 0.18, cab_front - 0.1]), np.array([0.46 * W, 0.02, 0.22]), "cabin", screen, 0.01))
@@ -93,7 +113,9 @@ def build(p: Mapping, a: Mapping[str, bool]) -> list:
         roof_y = y_top + ch - 0.02 + 0.05
         z0, z1 = cab_back + 0.15, cab_front - 0.35
         for sx in (1, -1):
-            prims.append(Cylinder(np.array([sx * 0.38 * W, roof_y, z0]), np.array([sx * 0.38 * W, roof_y, z1]), 0.025, "roof_rack"))
+            prims.append(
+                Cylinder(np.array([sx * 0.38 * W, roof_y, z0]), np.array([sx * 0.38 * W, roof_y, z1]), 0.025, "roof_rack")
+            )
         for z in np.linspace(z0 + 0.1, z1 - 0.1, RACK_BARS):
             prims.append(Cylinder(np.array([-0.4 * W, roof_y, z]), np.array([0.4 * W, roof_y, z]), 0.02, "roof_rack"))
     if a["spoiler"]:
@@ -101,20 +123,25 @@ def build(p: Mapping, a: Mapping[str, bool]) -> list:
         zs = z_rear + 0.2
         for sx in (1, -1):
             prims.append(Box(np.array([sx * 0.32 * W, y_top + h / 2, zs]), np.array([0.03, h / 2, 0.05]), "spoiler"))
-        prims.append(Box(np.array([0, y_top + h, zs - 0.03]), np.array([0.47 * W, 0.025, 0.14]), "spoiler", rotation(pitch=-0.12), 0.01))
+        prims.append(
+            Box(np.array([0, y_top + h, zs - 0.03]), np.array([0.47 * W, 0.025, 0.14]), "spoiler", rotation(pitch=-0.12), 0.01)
+        )
     wheel_r, wheel_w = p["wheel_r"], p["wheel_w"]
     axle_rear = z_rear + 0.22 * L
     axle_front = z_front - 0.17 * L
     for z, part in ((axle_rear, "wheel"), (axle_front, "wheel_front")):
         for sx in (1, -1):
             x = sx * (W / 2 - wheel_w / 2 + 0.06)
-            prims.append(Cylinder(np.array([x - wheel_w / 2, wheel_r, z]), np.array([x + wheel_w / 2, wheel_r, z]), wheel_r, part))
+            prims.append(
+                Cylinder(np.array([x - wheel_w / 2, wheel_r, z]), np.array([x + wheel_w / 2, wheel_r, z]), wheel_r, part)
+            )
     if a["spare_wheel"]:
         # carried flat on the hood, Land Rover style: a wheel on the back would be hidden
         # from the canonical front three-quarter view, and sketches must show every part
         r = SPARE_SCALE * wheel_r
         c = np.array([0, y_top + wheel_w / 4, z_hood + SPARE_OFFSET])
-        prims.append(Cylinder(c - [0, wheel_w / 4, 0], c + [0, wheel_w / 4, 0], r, "spare_wheel"))
+        half = np.array([0, wheel_w / 4, 0])
+        prims.append(Cylinder(c - half, c + half, r, "spare_wheel"))
     return prims
 
 

@@ -5,13 +5,13 @@ Units are metres before normalisation; the floor is y = 0, the seat's front face
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 
 from core.shapes.caption_templates import Description, compose
 from core.shapes.parts import LEG_STYLES, arc_chain, bar, choice, leg, stretchers, uniform
-from core.shapes.primitives import Box, Capsule, Cylinder, Slab, rotation
+from core.shapes.primitives import Box, Capsule, Cylinder, Primitive, Slab, rotation
 from core.shapes.world import Generator, register
 
 ATTRIBUTES = (
@@ -118,7 +118,7 @@ def _back(p: Mapping, a: Mapping[str, bool]) -> list:
 def _armrests(p: Mapping) -> list:
     w, d = p["seat_w"], p["seat_d"]
     at, y = p["arm_t"], p["seat_h"] + p["arm_h"]
-    prims = []
+    prims: list[Primitive] = []
     for sx in (-1, 1):
         x = sx * (w / 2 - at)
         if p["arm_style"] == "panel":
@@ -154,7 +154,7 @@ def _rockers(p: Mapping) -> list:
     prims = []
     legs = _legs(p)
     radius = 0.6 * p["leg_t"] + 0.008
-    for front, back in ((legs[0], legs[2]), (legs[1], legs[3])):
+    for front, _back in ((legs[0], legs[2]), (legs[1], legs[3])):
         x = front[1][0]
         zf = front[1][2]
         k = p["rocker_dip"] / zf**2
@@ -167,7 +167,9 @@ def _rockers(p: Mapping) -> list:
 def build(p: Mapping, a: Mapping[str, bool]) -> list:
     w, d = p["seat_w"], p["seat_d"]
     corner = min(p["seat_corner"], w / 2, d / 2)
-    prims = [Slab(np.array([0, p["seat_h"] - p["seat_t"] / 2, 0]), np.array([w / 2, p["seat_t"] / 2, d / 2]), "seat", corner)]
+    prims: list[Primitive] = [
+        Slab(np.array([0, p["seat_h"] - p["seat_t"] / 2, 0]), np.array([w / 2, p["seat_t"] / 2, d / 2]), "seat", corner)
+    ]
     prims += _back(p, a)
     if a["swivel_base"]:
         prims += _swivel(p)
@@ -183,7 +185,12 @@ def build(p: Mapping, a: Mapping[str, bool]) -> list:
     if a["cushion"]:
         ct = p["cushion_t"]
         prims.append(
-            Box(np.array([0, p["seat_h"] + ct / 2 - 0.01, 0.005]), np.array([w / 2 - 0.015, ct / 2, d / 2 - 0.01]), "cushion", rounding=0.45 * ct)
+            Box(
+                np.array([0, p["seat_h"] + ct / 2 - 0.01, 0.005]),
+                np.array([w / 2 - 0.015, ct / 2, d / 2 - 0.01]),
+                "cushion",
+                rounding=0.45 * ct,
+            )
         )
     return prims
 
@@ -248,7 +255,13 @@ def captions(shape, rng: np.random.Generator, n: int) -> list[str]:
         adjectives.append(["reclined", "leaning-back"])
     has = [_HAS[k] for k in ATTRIBUTES if a[k]]
     if not a["swivel_base"]:
-        has.append({"square": ["square legs", "four square legs"], "round": ["round legs", "four thin legs"], "tapered": ["tapered legs", "slender tapered legs"]}[p["leg_style"]])
+        has.append(
+            {
+                "square": ["square legs", "four square legs"],
+                "round": ["round legs", "four thin legs"],
+                "tapered": ["tapered legs", "slender tapered legs"],
+            }[p["leg_style"]]
+        )
     lacks = [_LACKS[k] for k in ATTRIBUTES if not a[k]]
     return compose(Description(nouns, adjectives, has, lacks), rng, n)
 

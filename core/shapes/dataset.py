@@ -10,11 +10,11 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from collections.abc import Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -150,8 +150,8 @@ def _progress(total: int, desc: str, enabled: bool):
 
 
 def split_sizes(n: int, fractions: Sequence[float] = SPLIT_FRACTIONS) -> dict[str, int]:
-    n_val = max(1, int(round(n * fractions[1])))
-    n_test = max(1, int(round(n * fractions[2])))
+    n_val = max(1, round(n * fractions[1]))
+    n_test = max(1, round(n * fractions[2]))
     return {"train": n - n_val - n_test, "val": n_val, "test": n_test}
 
 

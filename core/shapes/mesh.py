@@ -105,9 +105,7 @@ def load_mesh(path: str | os.PathLike, up: str = "y", max_faces: int = MAX_FACES
         raise MeshLoadError(f"mesh file not found: {path}")
     fmt = path.suffix.lower().lstrip(".")
     if fmt not in MESH_FORMATS:
-        raise MeshLoadError(
-            f"unknown mesh format '.{fmt}' for {path.name}: open an OBJ, PLY, STL, OFF or GLB file"
-        )
+        raise MeshLoadError(f"unknown mesh format '.{fmt}' for {path.name}: open an OBJ, PLY, STL, OFF or GLB file")
     size = path.stat().st_size
     if size > MAX_FILE_BYTES:
         raise MeshLoadError(f"{path.name} is larger than {MAX_FILE_BYTES >> 20} MB; simplify it first")
@@ -117,7 +115,7 @@ def load_mesh(path: str | os.PathLike, up: str = "y", max_faces: int = MAX_FACES
         if isinstance(loaded, trimesh.Scene):
             geoms = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
             loaded = trimesh.util.concatenate(geoms) if geoms else trimesh.Trimesh()
-    except Exception as exc:  # noqa: BLE001 (trimesh raises many types for broken files)
+    except Exception as exc:  # trimesh raises many types for broken files
         if isinstance(exc, IndexError) and fmt in ("obj", "off", "ply"):
             raise MeshLoadError(f"{path.name} has faces that point at missing vertices: repair the file") from None
         detail = " ".join(str(exc).split())[:200] or type(exc).__name__
@@ -129,8 +127,24 @@ def load_mesh(path: str | os.PathLike, up: str = "y", max_faces: int = MAX_FACES
     return normalise_mesh(loaded, up=up, max_faces=max_faces, name=path.name)
 
 
-_PLY_SIZES = {"char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort": 2, "int16": 2, "uint16": 2,
-              "int": 4, "uint": 4, "int32": 4, "uint32": 4, "float": 4, "float32": 4, "double": 8, "float64": 8}
+_PLY_SIZES = {
+    "char": 1,
+    "uchar": 1,
+    "int8": 1,
+    "uint8": 1,
+    "short": 2,
+    "ushort": 2,
+    "int16": 2,
+    "uint16": 2,
+    "int": 4,
+    "uint": 4,
+    "int32": 4,
+    "uint32": 4,
+    "float": 4,
+    "float32": 4,
+    "double": 8,
+    "float64": 8,
+}
 
 
 def _check_declared_sizes(path: Path, fmt: str, size: int, max_faces: int) -> None:
@@ -182,7 +196,7 @@ def _check_declared_sizes(path: Path, fmt: str, size: int, max_faces: int) -> No
         if words and words[0].upper().endswith("OFF"):
             words = words[1:]
         numbers = [int(w) for w in words[:2] if re.fullmatch(r"-?\d+", w)]
-        rows = [(name, count, 2) for name, count in zip(("vertex", "face"), numbers)]
+        rows = [(name, count, 2) for name, count in zip(("vertex", "face"), numbers, strict=False)]
     for name, count, _ in rows:
         if count < 0:
             refuse(f"declares a negative number of {name} rows ({count:,})")
@@ -197,8 +211,13 @@ def normalise_mesh(mesh: trimesh.Trimesh, up: str = "y", max_faces: int = MAX_FA
     """Check a mesh and fit it into the unit cube (see :func:`load_mesh`)."""
     faces = np.asarray(mesh.faces)
     verts = np.asarray(mesh.vertices, dtype=np.float64)
-    if verts.ndim != 2 or verts.shape[1] != 3 or faces.ndim != 2 or faces.shape[1] != 3 \
-            or (len(faces) and not np.issubdtype(faces.dtype, np.integer)):
+    if (
+        verts.ndim != 2
+        or verts.shape[1] != 3
+        or faces.ndim != 2
+        or faces.shape[1] != 3
+        or (len(faces) and not np.issubdtype(faces.dtype, np.integer))
+    ):
         raise MeshLoadError(f"{name} has malformed vertex or face rows (not x y z / three corners): repair the file")
     if len(faces) == 0:
         raise MeshLoadError(f"{name} has no faces: export the object as a surface mesh")
@@ -289,8 +308,12 @@ def up_axis_scores(mesh: trimesh.Trimesh, config: UpGuessConfig | None = None) -
         sparse = 1.0 - min(touched / hull, 1.0) if hull > 0 else 0.0
         top = (height[:n].mean() - low) / max(float(np.ptp(height)), 1e-12) - 0.5
         horizontal = float(np.mean(np.abs(normals[:, k]) > 0.9))
-        scores[axis] = (spread * sparse + cfg.top_weight * top + cfg.horizontal_weight * horizontal
-                        + (cfg.convention_weight if axis in cfg.conventional else 0.0))
+        scores[axis] = (
+            spread * sparse
+            + cfg.top_weight * top
+            + cfg.horizontal_weight * horizontal
+            + (cfg.convention_weight if axis in cfg.conventional else 0.0)
+        )
     return scores
 
 
@@ -321,8 +344,9 @@ def _surface_voxels(res: int, samples: np.ndarray) -> np.ndarray:
     return occ
 
 
-def _sample_surface(mesh: trimesh.Trimesh, spacing: float, density: float, face_normals: np.ndarray,
-                    face_labels: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _sample_surface(
+    mesh: trimesh.Trimesh, spacing: float, density: float, face_normals: np.ndarray, face_labels: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Deterministic dense surface points with their face normals and part labels.
 
     Area-proportional samples carry their face's normal; points along the edges (so thin
@@ -389,8 +413,9 @@ def _flood_fill_inside(surface: np.ndarray, close_gaps: int) -> np.ndarray:
     return inside
 
 
-def _normal_rules(part: np.ndarray, decided: np.ndarray, agrees: np.ndarray, part_faces: np.ndarray,
-                  min_points: int = 50, min_faces: int = 8) -> np.ndarray:
+def _normal_rules(
+    part: np.ndarray, decided: np.ndarray, agrees: np.ndarray, part_faces: np.ndarray, min_points: int = 50, min_faces: int = 8
+) -> np.ndarray:
     """How each near point's side is read from its nearest face's normal, part by part.
 
     Where the flood fill decided the sign, a part's normals agree with it (``agrees``) or

@@ -60,7 +60,7 @@ class Primitive:
     def aabb(self) -> tuple[Array, Array]:
         raise NotImplementedError
 
-    def transformed(self, scale: float, offset: Array) -> "Primitive":
+    def transformed(self, scale: float, offset: Array) -> Primitive:
         """The primitive after x -> scale * x + offset (a similarity: the SDF scales too)."""
         raise NotImplementedError
 
@@ -148,11 +148,7 @@ class Slab(Primitive):
         r = np.float32(self.corner)
         qx = np.abs(local[:, 0]) - hx + r
         qz = np.abs(local[:, 2]) - hz + r
-        d2 = (
-            np.sqrt(np.maximum(qx, 0) ** 2 + np.maximum(qz, 0) ** 2)
-            + np.minimum(np.maximum(qx, qz), 0)
-            - r
-        )
+        d2 = np.sqrt(np.maximum(qx, 0) ** 2 + np.maximum(qz, 0) ** 2) + np.minimum(np.maximum(qx, qz), 0) - r
         dy = np.abs(local[:, 1]) - hy
         outside = np.sqrt(np.maximum(d2, 0) ** 2 + np.maximum(dy, 0) ** 2)
         return (outside + np.minimum(np.maximum(d2, dy), 0)).astype(np.float32)

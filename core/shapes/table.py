@@ -7,13 +7,13 @@ changes the top alone.
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 
 from core.shapes.caption_templates import Description, compose
 from core.shapes.parts import LEG_STYLES, choice, leg, stretchers, uniform
-from core.shapes.primitives import Box, Capsule, Cylinder, Slab
+from core.shapes.primitives import Box, Capsule, Cylinder, Primitive, Slab
 from core.shapes.world import Generator, register
 
 ATTRIBUTES = ("drawer", "shelf", "stretchers", "round_top", "pedestal", "middle_legs", "tall")
@@ -84,7 +84,7 @@ def _legs(p: Mapping, h: float) -> list[tuple[np.ndarray, np.ndarray]]:
 
 def _pedestal(p: Mapping, h: float) -> list:
     r_base = p["base_r"] * min(p["top_w"], p["top_d"]) / 2
-    prims = [Cylinder(np.array([0, 0.02, 0]), np.array([0, h - p["top_t"], 0]), p["column_r"], "pedestal")]
+    prims: list[Primitive] = [Cylinder(np.array([0, 0.02, 0]), np.array([0, h - p["top_t"], 0]), p["column_r"], "pedestal")]
     if p["base_style"] == "disk":
         prims.append(Slab(np.array([0, 0.015, 0]), np.array([r_base, 0.015, r_base]), "pedestal", r_base))
     else:
@@ -111,7 +111,7 @@ def build(p: Mapping, a: Mapping[str, bool]) -> list:
     h = _height(p, a)
     w, d, tt = p["top_w"], p["top_d"], p["top_t"]
     corner = min(w, d) / 2 if a["round_top"] else min(p["top_corner"], w / 2, d / 2)
-    prims = [Slab(np.array([0, h - tt / 2, 0]), np.array([w / 2, tt / 2, d / 2]), "top", corner)]
+    prims: list[Primitive] = [Slab(np.array([0, h - tt / 2, 0]), np.array([w / 2, tt / 2, d / 2]), "top", corner)]
     x, z = _leg_xz(p)
     if a["pedestal"]:
         prims += _pedestal(p, h)
@@ -128,7 +128,9 @@ def build(p: Mapping, a: Mapping[str, bool]) -> list:
                 prims.append(leg(p["leg_style"], top, foot, p["leg_t"], "leg_mid"))
     if a["shelf"]:
         sy = p["shelf_y"] * h
-        prims.append(Slab(np.array([0, sy, 0]), np.array([x + 0.6 * p["leg_t"], p["shelf_t"] / 2, z + 0.6 * p["leg_t"]]), "shelf"))
+        prims.append(
+            Slab(np.array([0, sy, 0]), np.array([x + 0.6 * p["leg_t"], p["shelf_t"] / 2, z + 0.6 * p["leg_t"]]), "shelf")
+        )
     if a["drawer"]:
         dh = p["drawer_h"]
         x0, x1 = 0.1 * x, 0.1 * x + p["drawer_w"] * 0.9 * x
@@ -139,7 +141,14 @@ def build(p: Mapping, a: Mapping[str, bool]) -> list:
         depth = 0.8 * z
         prims.append(Box(np.array([(x0 + x1) / 2, y, front - depth]), np.array([(x1 - x0) / 2, dh / 2, depth]), "drawer"))
         hy = y
-        prims.append(Capsule(np.array([(x0 + x1) / 2 - 0.04, hy, front + 0.02]), np.array([(x0 + x1) / 2 + 0.04, hy, front + 0.02]), 0.009, "drawer"))
+        prims.append(
+            Capsule(
+                np.array([(x0 + x1) / 2 - 0.04, hy, front + 0.02]),
+                np.array([(x0 + x1) / 2 + 0.04, hy, front + 0.02]),
+                0.009,
+                "drawer",
+            )
+        )
     return prims
 
 
@@ -200,7 +209,9 @@ def captions(shape, rng: np.random.Generator, n: int) -> list[str]:
         adjectives.append(["thick-topped", "sturdy"])
     has = [_HAS[k] for k in ATTRIBUTES if k in _HAS and a[k]]
     if not a["pedestal"]:
-        has.append({"square": ["square legs"], "round": ["round legs", "thin round legs"], "tapered": ["tapered legs"]}[p["leg_style"]])
+        has.append(
+            {"square": ["square legs"], "round": ["round legs", "thin round legs"], "tapered": ["tapered legs"]}[p["leg_style"]]
+        )
     lacks = [_LACKS[k] for k in ATTRIBUTES if not a[k]]
     return compose(Description(nouns, adjectives, has, lacks), rng, n)
 

@@ -10,9 +10,10 @@ never moves or rescales the rest of the shape.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Callable, Mapping
+from typing import cast
 
 import numpy as np
 import trimesh
@@ -43,7 +44,7 @@ class Generator:
     conflicts: Mapping[str, frozenset[str]]
     sample_params: Callable[[np.random.Generator], dict]
     build: Callable[[Mapping, Mapping[str, bool]], list[Primitive]]
-    captions: Callable[["Shape", np.random.Generator, int], list[str]]
+    captions: Callable[[Shape, np.random.Generator, int], list[str]]
 
 
 _REGISTRY: dict[str, Generator] = {}
@@ -62,9 +63,7 @@ def generator(category: str) -> Generator:
     try:
         return _REGISTRY[category]
     except KeyError:
-        raise ShapeError(
-            f"unknown category {category!r}: choose one of {', '.join(CATEGORIES)}"
-        ) from None
+        raise ShapeError(f"unknown category {category!r}: choose one of {', '.join(CATEGORIES)}") from None
 
 
 def _load_generators() -> None:
@@ -107,7 +106,7 @@ class Shape:
         }
 
     @staticmethod
-    def from_json(data: Mapping) -> "Shape":
+    def from_json(data: Mapping) -> Shape:
         try:
             category = data["category"]
             gen = generator(category)
@@ -135,9 +134,7 @@ def _jsonable(obj):
 def _check_attribute(category: str, attribute: str) -> None:
     known = generator(category).attributes
     if attribute not in known:
-        raise ShapeError(
-            f"unknown attribute {attribute!r} for {category}: choose one of {', '.join(known)}"
-        )
+        raise ShapeError(f"unknown attribute {attribute!r} for {category}: choose one of {', '.join(known)}")
 
 
 def _rng(category: str, seed: int) -> np.random.Generator:
@@ -233,7 +230,7 @@ def normalisation(category: str, params: Mapping) -> tuple[float, np.ndarray]:
     margin for combinations the variants do not list.
     """
     gen = generator(category)
-    boxes = []
+    boxes: list[tuple[np.ndarray, np.ndarray]] = []
     for variant in envelope_variants(category):
         boxes.extend(p.aabb() for p in gen.build(params, variant))
     lo = np.min([b[0] for b in boxes], axis=0)
@@ -311,7 +308,8 @@ def primitive_mesh(shape: Shape) -> trimesh.Trimesh:
     key = shape.key()
     mesh = _MESH_CACHE.get(key)
     if mesh is None:
-        mesh = trimesh.util.concatenate([p.mesh() for p in shape.primitives])
+        # concatenating Trimeshes gives a Trimesh (trimesh types it as any Geometry)
+        mesh = cast(trimesh.Trimesh, trimesh.util.concatenate([p.mesh() for p in shape.primitives]))
         if len(_MESH_CACHE) >= _MESH_CACHE_SIZE:
             _MESH_CACHE.pop(next(iter(_MESH_CACHE)))
         _MESH_CACHE[key] = mesh

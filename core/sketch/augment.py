@@ -82,15 +82,12 @@ def _smooth_noise(rng: np.random.Generator, shape: tuple[int, int], scale_px: fl
     same seed gives the same field everywhere.
     """
     h, w = shape
-    gh, gw = int(math.ceil(h / scale_px)) + 4, int(math.ceil(w / scale_px)) + 4
+    gh, gw = math.ceil(h / scale_px) + 4, math.ceil(w / scale_px) + 4
     coarse = rng.standard_normal((gh, gw))
     (cx, wx), (cy, wy) = _cubic_taps(w, gw), _cubic_taps(h, gh)
     rows = coarse[:, cx[0]] * wx[0] + coarse[:, cx[1]] * wx[1] + coarse[:, cx[2]] * wx[2] + coarse[:, cx[3]] * wx[3]
     return (
-        rows[cy[0]] * wy[0][:, None]
-        + rows[cy[1]] * wy[1][:, None]
-        + rows[cy[2]] * wy[2][:, None]
-        + rows[cy[3]] * wy[3][:, None]
+        rows[cy[0]] * wy[0][:, None] + rows[cy[1]] * wy[1][:, None] + rows[cy[2]] * wy[2][:, None] + rows[cy[3]] * wy[3][:, None]
     )
 
 
@@ -184,12 +181,12 @@ def hand_drawn(
     erase = np.zeros((h, w), np.uint8)
     if len(ys):
         for i in rng.integers(0, len(ys), size=n_gaps):
-            cv2.circle(erase, (int(xs[i]), int(ys[i])), max(1, int(round(p.gap_px * unit / 2))), 1, -1)
+            cv2.circle(erase, (int(xs[i]), int(ys[i])), max(1, round(p.gap_px * unit / 2)), 1, -1)
         for _ in range(rng.poisson(p.erasures * strength)):
             i = int(rng.integers(0, len(ys)))
             r = rng.uniform(*p.erase_radius_px) * unit
             blob = np.zeros((h, w), np.uint8)
-            cv2.circle(blob, (int(xs[i]), int(ys[i])), int(round(r)), 1, -1)
+            cv2.circle(blob, (int(xs[i]), int(ys[i])), round(r), 1, -1)
             # Partial: inside the patch, ink survives where a finer noise is high.
             keep = _smooth_noise(rng, (h, w), max(GRID, r * p.erase_grain)) > 0
             erase |= blob & ~keep
@@ -197,7 +194,7 @@ def hand_drawn(
 
     # Stray strokes: short, gently curved, starting near existing ink.
     canvas = out_ink.astype(np.uint8)
-    thickness = max(1, int(round(style.line_width_px * unit)))
+    thickness = max(1, round(style.line_width_px * unit))
     if len(ys):
         for _ in range(rng.poisson(p.strays * strength)):
             i = int(rng.integers(0, len(ys)))

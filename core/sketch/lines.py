@@ -37,8 +37,10 @@ CROP_PAD = 4  # output pixels of paper kept around the object (beyond the pen's 
 
 def _neighbour_pairs(valid: np.ndarray):
     """Slices for (p, q) pairs of right and down neighbours, both covered."""
-    for p, q in (((slice(None), slice(None, -1)), (slice(None), slice(1, None))),
-                 ((slice(None, -1), slice(None)), (slice(1, None), slice(None)))):
+    for p, q in (
+        ((slice(None), slice(None, -1)), (slice(None), slice(1, None))),
+        ((slice(None, -1), slice(None)), (slice(1, None), slice(None))),
+    ):
         yield p, q, valid[p] & valid[q]
 
 
@@ -110,7 +112,7 @@ def _drop_small(binary: np.ndarray, min_pixels: float) -> np.ndarray:
         return binary.astype(bool)
     big = stats[:, cv2.CC_STAT_AREA] >= min_pixels
     big[0] = False
-    return big[labels]
+    return big[np.asarray(labels)]  # OpenCV's stubs type labels as a Mat
 
 
 def pool(edges: np.ndarray, factor: int) -> np.ndarray:
@@ -118,7 +120,7 @@ def pool(edges: np.ndarray, factor: int) -> np.ndarray:
     if factor == 1:
         return edges
     h, w = edges.shape
-    return edges.reshape(h // factor, factor, w // factor, factor).any(axis=(1, 3))
+    return np.asarray(edges.reshape(h // factor, factor, w // factor, factor).any(axis=(1, 3)))
 
 
 def centre_lines(edges: np.ndarray, style: SketchStyle, size: int) -> np.ndarray:
@@ -131,7 +133,7 @@ def centre_lines(edges: np.ndarray, style: SketchStyle, size: int) -> np.ndarray
 
 def pen_kernel(width_px: float) -> np.ndarray:
     """Disk-shaped pen of a whole number of pixels; even widths centre on a pixel corner."""
-    w = max(1, int(round(width_px)))
+    w = max(1, round(width_px))
     centre = 0.5 if w % 2 == 0 else 0.0
     r = w / 2.0
     offsets = np.arange(-(w // 2), w // 2 + 1, dtype=np.float64)
@@ -152,7 +154,7 @@ def sketch_from_raster(raster: Raster, size: int, style: SketchStyle) -> np.ndar
     """The (size, size) uint8 sketch (ink on paper) of a rasterised shape."""
     factor = raster.size // size
     out = np.full((size, size), np.uint8(style.paper), np.uint8)
-    pad = CROP_PAD + int(math.ceil(style.line_width_px * style.scaled(size)))  # room for the pen
+    pad = CROP_PAD + math.ceil(style.line_width_px * style.scaled(size))  # room for the pen
     box = raster.bbox(pad=pad * factor)
     if box is None:
         return out

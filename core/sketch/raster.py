@@ -71,7 +71,7 @@ class Raster:
         """Normals in world coordinates."""
         return self.normal @ self.view.basis().astype(np.float32)
 
-    def crop(self, rows: slice, cols: slice) -> "Raster":
+    def crop(self, rows: slice, cols: slice) -> Raster:
         """The buffers of a sub-rectangle (views, not copies); ``size`` stays the full image's."""
         return Raster(self.face[rows, cols], self.depth[rows, cols], self.normal[rows, cols], self.view, self.size)
 
@@ -153,9 +153,7 @@ def _welded_ids(vt: np.ndarray) -> np.ndarray:
     return inverse.reshape(-1)
 
 
-def _corner_sums(
-    vid: list[np.ndarray], cross: np.ndarray, n_vert: int, pick: list[np.ndarray] | None = None
-) -> np.ndarray:
+def _corner_sums(vid: list[np.ndarray], cross: np.ndarray, n_vert: int, pick: list[np.ndarray] | None = None) -> np.ndarray:
     """Per-vertex sums (3, V) of the area-weighted face normals at each (picked) corner."""
     out = np.zeros((3, n_vert))
     for k in range(3):
@@ -406,7 +404,7 @@ def rasterize(
     owner, rank = _ranges(count)
     pix = first_pix[owner] + rank
     z = np.maximum(first_z[owner] + dzx[owner] * rank, 0.0)
-    id_bits = max(1, int(len(tri)).bit_length())
+    id_bits = max(1, len(tri).bit_length())
     key = ((z * (1 << DEPTH_FRACTION_BITS)).astype(np.int64) << id_bits) | row_tri[owner]
     keys = _key_buffer(size * size)
     np.minimum.at(keys, pix, key)

@@ -18,9 +18,10 @@ import math
 import multiprocessing
 import sys
 import warnings
+from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import cv2
 import numpy as np
@@ -93,25 +94,19 @@ def _clean(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndar
     vertices = np.asarray(vertices, dtype=np.float64)
     faces = np.asarray(faces)
     if vertices.ndim != 2 or vertices.shape[1] != 3 or (faces.size and (faces.ndim != 2 or faces.shape[1] != 3)):
-        raise ValueError(
-            f"mesh arrays must be (V, 3) vertices and (F, 3) faces, got {vertices.shape} and {faces.shape}"
-        )
+        raise ValueError(f"mesh arrays must be (V, 3) vertices and (F, 3) faces, got {vertices.shape} and {faces.shape}")
     faces = faces.reshape(-1, 3).astype(np.int64)
     if len(faces) == 0:
         return vertices, faces, "mesh has no faces"
     if faces.min() < 0 or faces.max() >= len(vertices):
         in_range = ((faces >= 0) & (faces < len(vertices))).all(axis=1)
-        warnings.warn(
-            f"dropped {int((~in_range).sum())} faces with out-of-range vertex indices", SketchWarning, stacklevel=4
-        )
+        warnings.warn(f"dropped {int((~in_range).sum())} faces with out-of-range vertex indices", SketchWarning, stacklevel=4)
         faces = faces[in_range]
     if not np.isfinite(vertices.sum()):  # one reduction: NaN or inf anywhere
         finite = np.isfinite(vertices).all(axis=1)
         usable = finite[faces].all(axis=1)
         if usable.any() and not usable.all():
-            warnings.warn(
-                f"dropped {int((~usable).sum())} faces with non-finite vertices", SketchWarning, stacklevel=4
-            )
+            warnings.warn(f"dropped {int((~usable).sum())} faces with non-finite vertices", SketchWarning, stacklevel=4)
         faces = faces[usable]
         vertices = np.where(finite[:, None], vertices, 0.0)
         if len(faces) == 0:
@@ -151,6 +146,8 @@ def as_mesh(obj: Any, style: SketchStyle = DEFAULT_STYLE, normalize: bool | None
         obj = obj.to_geometry() if len(obj.geometry) else trimesh.Trimesh()
         if not isinstance(obj, trimesh.Trimesh):
             raise TypeError(f"the scene holds {type(obj).__name__}, not triangles: nothing to sketch")
+    vertices: np.ndarray
+    faces: np.ndarray
     if isinstance(obj, trimesh.Trimesh):
         vertices, faces = obj.vertices, obj.faces
     elif isinstance(obj, tuple) and len(obj) == 2:
@@ -321,7 +318,7 @@ def render_sketches(
         if len(views) != n:
             raise ValueError(f"got {len(views)} views for {n} objects")
     size = _check_size(size)
-    jobs = [(o, v, size, style, category, normalize) for o, v in zip(objs, views)]
+    jobs = [(o, v, size, style, category, normalize) for o, v in zip(objs, views, strict=True)]
     out = np.empty((n, size, size), np.uint8)
     workers = max(1, int(workers))
     if workers == 1 or n < max(POOL_MIN_JOBS, 2 * workers):

@@ -148,9 +148,7 @@ def canonical_view(category: str | None) -> View:
         ) from None
 
 
-def augmentation_views(
-    category: str | None, n: int, seed: int, spread: AugmentationRange = AUGMENTATION
-) -> list[View]:
+def augmentation_views(category: str | None, n: int, seed: int, spread: AugmentationRange = AUGMENTATION) -> list[View]:
     """``n`` views jittered around the category's canonical view, the same for the same seed.
 
     The first view is always the canonical one, so a training set built from these

@@ -33,23 +33,24 @@ def load(spec: str = DEFAULT_SPEC, *, cache: bool = True) -> VLBackend:
     Backends are cached per spec; ``cache=False`` loads afresh.
     """
     if not isinstance(spec, str) or not spec.strip():
-        raise VLError("no vision-language model named: use \"embedded\" or \"openai-clip:PATH\"")
+        raise VLError('no vision-language model named: use "embedded" or "openai-clip:PATH"')
     spec = spec.strip()
     if cache and spec in _CACHE:
         return _CACHE[spec]
     kind, _, arg = spec.partition(":")
+    backend: VLBackend
     if kind == "embedded":
         from core.vl.embedded import load_embedded
 
         backend = load_embedded(Path(arg) if arg else None)
     elif kind == "openai-clip":
         if not arg:
-            raise VLError("openai-clip needs a path: \"openai-clip:/path/to/clip-vit-base-patch32\"")
+            raise VLError('openai-clip needs a path: "openai-clip:/path/to/clip-vit-base-patch32"')
         from core.vl.openai_clip import load_openai_clip
 
         backend = load_openai_clip(arg)
     else:
-        raise VLError(f"unknown vision-language model {spec!r}: use \"embedded\" or \"openai-clip:PATH\"")
+        raise VLError(f'unknown vision-language model {spec!r}: use "embedded" or "openai-clip:PATH"')
     backend.spec = spec
     if cache:
         _CACHE[spec] = backend

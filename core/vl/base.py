@@ -89,7 +89,9 @@ def check_sketches(sketches) -> list[np.ndarray]:
         raise VLError("no sketch given")
     if isinstance(sketches, np.ndarray) or hasattr(sketches, "numpy"):
         try:
-            arr = np.asarray(sketches.numpy() if hasattr(sketches, "numpy") and not isinstance(sketches, np.ndarray) else sketches)
+            arr = np.asarray(
+                sketches.numpy() if hasattr(sketches, "numpy") and not isinstance(sketches, np.ndarray) else sketches
+            )
         except (RuntimeError, TypeError, ValueError) as exc:  # a tensor that needs grad or is on a GPU
             raise VLError(f"the sketch cannot be read as an image array ({str(exc)[:80]})") from None
         if arr.ndim == 2:
@@ -129,7 +131,9 @@ def check_sketches(sketches) -> list[np.ndarray]:
             if not np.all(np.isfinite(f)):
                 raise VLError(f"sketch {i} has NaN or infinite pixels")
             if f.min() < -1e-3 or f.max() > 1 + 1e-3:
-                raise VLError(f"sketch {i} is float with values in [{f.min():.3g}, {f.max():.3g}]; float sketches must lie in [0, 1]")
+                raise VLError(
+                    f"sketch {i} is float with values in [{f.min():.3g}, {f.max():.3g}]; float sketches must lie in [0, 1]"
+                )
             f = np.clip(f, 0.0, 1.0)
         else:
             raise VLError(f"sketch {i} has dtype {img.dtype}; give uint8 (paper 255, ink 0) or float in [0, 1]")
@@ -162,7 +166,7 @@ def check_texts(texts: str | Sequence[str]) -> list[str]:
             raise VLError(f"text {i} is a {type(t).__name__}, not a string")
         t = clean_text(t)
         if not t:
-            raise VLError("a description is empty: type a few words, e.g. \"a chair with armrests\"")
+            raise VLError('a description is empty: type a few words, e.g. "a chair with armrests"')
         if len(t) > MAX_PROMPT_CHARS:
             warnings.warn(
                 PromptTruncatedWarning(f"a {len(t)}-character prompt was cut to its first {MAX_PROMPT_CHARS} characters"),

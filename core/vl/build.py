@@ -18,8 +18,6 @@ from core.vl.evaluate import evaluate, load_paraphrases
 from core.vl.text_tower import TextTower
 from core.vl.train import VLTrainConfig, load_training_data, train
 
-PARAPHRASES = Path(__file__).resolve().parents[2] / "tests" / "vl" / "paraphrases.json"
-
 
 def as_shipped(model: EmbeddedVL) -> EmbeddedVL:
     """A copy with the weights rounded to fp16 as the bundle stores them."""
@@ -33,6 +31,7 @@ def as_shipped(model: EmbeddedVL) -> EmbeddedVL:
 
 def speed(backend: EmbeddedBackend, sketch: np.ndarray, repeats: int = 30) -> dict:
     """Medians in ms: one sketch, one text, batches of 64."""
+
     def median(fn, n=repeats):
         fn()
         ts = []
@@ -53,8 +52,14 @@ def speed(backend: EmbeddedBackend, sketch: np.ndarray, repeats: int = 30) -> di
     }
 
 
-def build_vl(steps: int | None = None, out: Path | None = None, workdir: Path | None = None,
-             threads: int | None = None, cfg: VLTrainConfig | None = None, progress: bool = True) -> dict:
+def build_vl(
+    steps: int | None = None,
+    out: Path | None = None,
+    workdir: Path | None = None,
+    threads: int | None = None,
+    cfg: VLTrainConfig | None = None,
+    progress: bool = True,
+) -> dict:
     cfg = cfg or VLTrainConfig()
     if steps is not None:
         cfg = VLTrainConfig(**{**cfg.__dict__, "steps": int(steps)})
@@ -69,12 +74,19 @@ def build_vl(steps: int | None = None, out: Path | None = None, workdir: Path | 
     text = TextTower()
     backend = EmbeddedBackend(shipped, text, {}, "unsaved")
     sets = {c: test_set(cfg.data, c) for c in cfg.data.categories}
-    paraphrases = load_paraphrases(PARAPHRASES) if PARAPHRASES.exists() else None
-    metrics = evaluate(backend, sets, paraphrases)
-    metrics["speed"] = speed(backend, sets[CATEGORIES[0]].clean[0] if CATEGORIES[0] in sets else next(iter(sets.values())).clean[0])
+    metrics = evaluate(backend, sets, load_paraphrases())
+    metrics["speed"] = speed(
+        backend, sets[CATEGORIES[0]].clean[0] if CATEGORIES[0] in sets else next(iter(sets.values())).clean[0]
+    )
     manifest = {
-        "train": {"config": cfg.to_json(), "steps": cfg.steps, "seconds": round(seconds, 1),
-                  "device": "cpu", "torch_threads": torch.get_num_threads(), "curve": curve},
+        "train": {
+            "config": cfg.to_json(),
+            "steps": cfg.steps,
+            "seconds": round(seconds, 1),
+            "device": "cpu",
+            "torch_threads": torch.get_num_threads(),
+            "curve": curve,
+        },
         "metrics": metrics,
     }
     export_embedded(model, out, manifest)
@@ -92,7 +104,7 @@ def refresh_metrics(folder: Path | None = None, cfg: VLTrainConfig | None = None
     backend = load_embedded(folder)
     manifest, tensors = load_bundle(folder, KIND)
     sets = {c: test_set(cfg.data, c) for c in cfg.data.categories}
-    metrics = evaluate(backend, sets, load_paraphrases(PARAPHRASES))
+    metrics = evaluate(backend, sets, load_paraphrases())
     metrics["speed"] = manifest["metrics"].get("speed")
     manifest = {k: v for k, v in manifest.items() if k not in ("files", "bundle_format")}
     manifest["metrics"] = metrics

@@ -103,10 +103,11 @@ def _init_worker() -> None:
     cv2.setNumThreads(1)
 
 
-def render_set(shapes: list[Shape], seeds: list[int], cfg: VLDataConfig, workers: int = 2,
-               desc: str = "sketches") -> tuple[np.ndarray, np.ndarray]:
+def render_set(
+    shapes: list[Shape], seeds: list[int], cfg: VLDataConfig, workers: int = 2, desc: str = "sketches"
+) -> tuple[np.ndarray, np.ndarray]:
     """Clean and hand-drawn sketches of ``shapes`` at ``cfg.size``, in order."""
-    jobs = [(s.to_json(), int(k), cfg.render_size, cfg.size, cfg.hand_strength) for s, k in zip(shapes, seeds)]
+    jobs = [(s.to_json(), int(k), cfg.render_size, cfg.size, cfg.hand_strength) for s, k in zip(shapes, seeds, strict=True)]
     clean = np.empty((len(jobs), cfg.size, cfg.size), np.uint8)
     hand = np.empty_like(clean)
     bar = tqdm(total=len(jobs), desc=desc, unit="sketch", leave=False, disable=len(jobs) < 64)
@@ -137,7 +138,7 @@ def _pairs(anchors: list[Shape], rng: np.random.Generator) -> list[tuple[Shape, 
 
 
 def _assemble(shapes: list[Shape], partner: list[int], toggled: list[int], clean, hand, n_captions: int) -> SketchSet:
-    vecs, masks = zip(*(_labels(s) for s in shapes))
+    vecs, masks = zip(*(_labels(s) for s in shapes), strict=True)
     return SketchSet(
         shapes=shapes,
         clean=clean,
@@ -161,8 +162,10 @@ def _save(path: Path, ss: SketchSet) -> None:
 def _load(path: Path) -> SketchSet | None:
     try:
         meta = json.loads((path / "shapes.json").read_text())
-        arrays = {n: np.load(path / f"{n}.npy", allow_pickle=False)
-                  for n in ("clean", "hand", "category", "attrs", "attr_mask", "partner", "toggled")}
+        arrays = {
+            n: np.load(path / f"{n}.npy", allow_pickle=False)
+            for n in ("clean", "hand", "category", "attrs", "attr_mask", "partner", "toggled")
+        }
     except (OSError, ValueError):
         return None
     return SketchSet(shapes=[Shape.from_json(s) for s in meta["shapes"]], captions=meta["captions"], **arrays)
@@ -230,7 +233,10 @@ def training_pairs(cfg: VLDataConfig, category: str) -> tuple[np.ndarray, np.nda
 def training_set(cfg: VLDataConfig, category: str, workers: int = 2) -> SketchSet:
     """Anchors (first training shapes of the shape-space dataset) and their toggled partners."""
 
-    return _cached(data_root(cfg) / f"train-{category}", lambda: _sketched(cfg, category, _training_shapes(cfg, category), workers, "training"))
+    return _cached(
+        data_root(cfg) / f"train-{category}",
+        lambda: _sketched(cfg, category, _training_shapes(cfg, category), workers, "training"),
+    )
 
 
 def extension_set(cfg: VLDataConfig, category: str, count: int, workers: int = 2) -> SketchSet:
@@ -243,8 +249,10 @@ def extension_set(cfg: VLDataConfig, category: str, count: int, workers: int = 2
         anchored = _anchored(cfg, category, cfg.train_per_category, count, 12)
         if len(anchored[0]) < 2 * count:
             held = cfg.train_per_category + len(anchored[0]) // 2
-            raise ValueError(f"the {category} training split holds {held} shapes: "
-                             f"it has no {count} beyond the training set's {cfg.train_per_category}")
+            raise ValueError(
+                f"the {category} training split holds {held} shapes: "
+                f"it has no {count} beyond the training set's {cfg.train_per_category}"
+            )
         return _sketched(cfg, category, anchored, workers, "extension")
 
     return _cached(data_root(cfg) / f"extension-{category}-{count}", make)
@@ -254,10 +262,15 @@ def concatenate(a: SketchSet, b: SketchSet) -> SketchSet:
     """``a`` then ``b``, with ``b``'s partner indices moved past ``a``'s rows."""
     partner = np.where(b.partner >= 0, b.partner + len(a), -1)
     return SketchSet(
-        shapes=a.shapes + b.shapes, clean=np.concatenate([a.clean, b.clean]), hand=np.concatenate([a.hand, b.hand]),
-        category=np.concatenate([a.category, b.category]), attrs=np.concatenate([a.attrs, b.attrs]),
-        attr_mask=np.concatenate([a.attr_mask, b.attr_mask]), partner=np.concatenate([a.partner, partner]),
-        toggled=np.concatenate([a.toggled, b.toggled]), captions=a.captions + b.captions,
+        shapes=a.shapes + b.shapes,
+        clean=np.concatenate([a.clean, b.clean]),
+        hand=np.concatenate([a.hand, b.hand]),
+        category=np.concatenate([a.category, b.category]),
+        attrs=np.concatenate([a.attrs, b.attrs]),
+        attr_mask=np.concatenate([a.attr_mask, b.attr_mask]),
+        partner=np.concatenate([a.partner, partner]),
+        toggled=np.concatenate([a.toggled, b.toggled]),
+        captions=a.captions + b.captions,
     )
 
 
@@ -284,4 +297,3 @@ def test_set(cfg: VLDataConfig, category: str, workers: int = 2) -> SketchSet:
         return _assemble(shapes, partner, toggled, clean, hand, cfg.captions_per_shape)
 
     return _cached(data_root(cfg) / f"test-{category}", make)
-

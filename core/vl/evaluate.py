@@ -13,7 +13,8 @@ Works on any :class:`core.vl.base.VLBackend`.
 from __future__ import annotations
 
 import json
-from pathlib import Path
+from importlib.resources import files
+from importlib.resources.abc import Traversable
 
 import numpy as np
 
@@ -21,6 +22,10 @@ from core.shapes import CATEGORIES, attributes
 from core.vl.base import VLBackend
 from core.vl.data import SketchSet, VLDataConfig, test_set
 from core.vl.prompts import attribute_prompt_pair, category_prompt
+
+# held-out paraphrases for the part-presence measure; package data, so they travel in the wheel.
+# Training never reads them (core.vl.prompts); tests/vl/test_embedded.py checks no training text is one.
+PARAPHRASES = files("core.vl").joinpath("paraphrases.json")
 
 
 def balanced_accuracy(pred: np.ndarray, truth: np.ndarray) -> float:
@@ -38,8 +43,12 @@ def part_presence(codes: np.ndarray, labels: np.ndarray, backend: VLBackend, pai
     return float(np.mean(accs))
 
 
-def evaluate(backend: VLBackend, sets: dict[str, SketchSet] | None = None, paraphrases: dict | None = None,
-             data: VLDataConfig | None = None) -> dict:
+def evaluate(
+    backend: VLBackend,
+    sets: dict[str, SketchSet] | None = None,
+    paraphrases: dict | None = None,
+    data: VLDataConfig | None = None,
+) -> dict:
     """All measures on the held-out test sets; returns a JSON-ready dict."""
     sets = sets or {c: test_set(data or VLDataConfig(), c) for c in CATEGORIES}
     cat_prompts = backend.encode_texts([category_prompt(c) for c in CATEGORIES])
@@ -96,6 +105,7 @@ def evaluate(backend: VLBackend, sets: dict[str, SketchSet] | None = None, parap
     return out
 
 
-def load_paraphrases(path: Path) -> dict:
-    data = json.loads(Path(path).read_text())
+def load_paraphrases(path: Traversable = PARAPHRASES) -> dict[str, dict[str, list[list[str]]]]:
+    """Per category and attribute, (with, without) prompt pairs that no training text produces."""
+    data = json.loads(path.read_text())
     return {k: v for k, v in data.items() if not k.startswith("_")}

@@ -189,7 +189,9 @@ def load_openai_clip(path_or_id: str, *, device: str = "cpu") -> OpenAIClipBacke
     processor = _load_processor(transformers, folder, model_id)
     model = _load_model(transformers, folder, model_id, device)
     _check_pairing(model, tokenizer, folder)
-    return OpenAIClipBackend(model, tokenizer, processor, folder=folder, model_id=model_id, content_hash=content_hash, device=device)
+    return OpenAIClipBackend(
+        model, tokenizer, processor, folder=folder, model_id=model_id, content_hash=content_hash, device=device
+    )
 
 
 def resolve_folder(path_or_id: str) -> tuple[Path, str]:
@@ -199,7 +201,9 @@ def resolve_folder(path_or_id: str) -> tuple[Path, str]:
         folder = path.resolve()
         return folder, _id_of_folder(folder)
     if path.exists():
-        raise VLError(f"{path} is a file, not a folder: openai-clip needs the folder holding CLIP's config.json and model.safetensors")
+        raise VLError(
+            f"{path} is a file, not a folder: openai-clip needs the folder holding CLIP's config.json and model.safetensors"
+        )
     looks_like_id = _REPO_ID.match(path_or_id) and not path_or_id.startswith((".", "~", "/"))
     if not looks_like_id:
         raise VLError(
@@ -228,7 +232,9 @@ def hf_cache_dir() -> Path:
     env = os.environ.get("HF_HUB_CACHE") or os.environ.get("HUGGINGFACE_HUB_CACHE")
     if env:
         return Path(os.path.expandvars(os.path.expanduser(env)))
-    home = os.environ.get("HF_HOME") or os.path.join(os.environ.get("XDG_CACHE_HOME") or os.path.join("~", ".cache"), "huggingface")
+    home = os.environ.get("HF_HOME") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join("~", ".cache"), "huggingface"
+    )
     return Path(os.path.expandvars(os.path.expanduser(home))) / "hub"
 
 
@@ -267,7 +273,9 @@ def _check_folder(folder: Path, model_id: str) -> list[Path]:
         )
 
     weights = _weight_files(folder)
-    has_tokenizer = (folder / "tokenizer.json").is_file() or ((folder / "vocab.json").is_file() and (folder / "merges.txt").is_file())
+    has_tokenizer = (folder / "tokenizer.json").is_file() or (
+        (folder / "vocab.json").is_file() and (folder / "merges.txt").is_file()
+    )
     if not has_tokenizer:
         raise VLError(_tokenizer_message(folder, "has no tokenizer files"))
     if not (folder / "preprocessor_config.json").is_file():
@@ -356,7 +364,8 @@ def _load_processor(transformers, folder: Path, model_id: str):
     except Exception as e:
         raise VLError(
             f"CLIP's image settings in {folder}/preprocessor_config.json cannot be loaded ({type(e).__name__}: {e}): "
-            f"download the file again with `huggingface-cli download {DEFAULT_MODEL_ID} preprocessor_config.json --local-dir {folder}`"
+            f"download the file again with "
+            f"`huggingface-cli download {DEFAULT_MODEL_ID} preprocessor_config.json --local-dir {folder}`"
         ) from e
 
 
@@ -388,10 +397,8 @@ def _check_pairing(model, tokenizer, folder: Path) -> None:
         )
     eos = tokenizer.eos_token_id
     pool_eos = getattr(text_cfg, "eos_token_id", None)
-    if pool_eos == 2:  # configs from before transformers PR #24773: pool at the highest id in each row
-        ok = eos is not None and eos == max(ids)
-    else:
-        ok = eos is not None and eos == pool_eos
+    # configs from before transformers PR #24773 (eos_token_id 2) pool at the highest id in each row
+    ok = eos is not None and eos == (max(ids) if pool_eos == 2 else pool_eos)
     if not ok:
         raise VLError(
             f"the tokenizer in {folder} ends a text with token {eos}, but the model reads its text code at token "
@@ -435,7 +442,9 @@ def _projected(feats, dim: int, what: str) -> np.ndarray:
         feats = emb if emb is not None else feats.pooler_output
     arr = feats.detach().float().cpu().numpy()
     if arr.ndim != 2 or arr.shape[1] != dim:
-        raise VLError(f"CLIP's {what} encoder gave codes of shape {arr.shape}, not (N, {dim}): this transformers version is not supported")
+        raise VLError(
+            f"CLIP's {what} encoder gave codes of shape {arr.shape}, not (N, {dim}): this transformers version is not supported"
+        )
     return arr
 
 

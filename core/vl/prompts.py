@@ -7,8 +7,8 @@
 - :func:`training_prompt_pairs`: many phrasings of the same pair, built from the
   generators' synonym tables, for the embedded model's attribute loss.
 
-Paraphrases no template produces live in ``tests/vl/paraphrases.json``; training never
-reads that file.
+Paraphrases no template produces live in ``core/vl/paraphrases.json`` (read by
+:func:`core.vl.evaluate.load_paraphrases`, for the evaluation only); training never reads that file.
 """
 
 from __future__ import annotations

@@ -8,6 +8,7 @@ last feature map is flattened (not pooled) so the code knows *where* a part is.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import cv2
 import numpy as np
@@ -27,8 +28,9 @@ class SketchTowerConfig:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
     @classmethod
-    def from_json(cls, d: dict) -> SketchTowerConfig:
-        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+    def from_json(cls, d: dict[str, Any]) -> SketchTowerConfig:
+        fields: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+        return cls(**fields)
 
 
 def _block(cin: int, cout: int, stride: int, k: int = 3) -> nn.Sequential:
@@ -41,7 +43,7 @@ class SketchTower(nn.Module):
         self.cfg = cfg
         layers = []
         cin = 1
-        for i, (w, extra) in enumerate(zip(cfg.widths, cfg.extra_convs)):
+        for i, (w, extra) in enumerate(zip(cfg.widths, cfg.extra_convs, strict=True)):
             layers.append(_block(cin, w, 2, 5 if i == 0 else 3))
             for _ in range(extra):
                 layers.append(_block(w, w, 1))
@@ -62,7 +64,7 @@ def to_ink(images: list[np.ndarray] | np.ndarray, size: int) -> np.ndarray:
     out = np.empty((len(images), 1, size, size), np.float32)
     for i, img in enumerate(images):
         img = np.asarray(img)
-        f = img.astype(np.float32) / 255.0 if img.dtype == np.uint8 else img.astype(np.float32)
+        f: np.ndarray = img.astype(np.float32) / 255.0 if img.dtype == np.uint8 else img.astype(np.float32)
         if f.shape[0] != size:
             f = cv2.resize(f, (size, size), interpolation=cv2.INTER_AREA if f.shape[0] > size else cv2.INTER_LINEAR)
         out[i, 0] = 1.0 - f

@@ -20,6 +20,7 @@ import os
 import threading
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -71,8 +72,9 @@ class TextTower:
             raise VLError(f"the text encoder's files are incomplete at {folder} ({', '.join(missing)} missing): {INSTALL_HINT}")
         self.folder = folder
         self.sha256 = PINNED_SHA256 if verify else sha256_file(weights)
-        self.tokenizer = None
-        self.model = None
+        # transformers' tokenizer and BertModel, loaded on first use (load)
+        self.tokenizer: Any = None
+        self.model: Any = None
         self._load_lock = threading.Lock()
 
     @property
@@ -98,14 +100,17 @@ class TextTower:
                 lengths = enc["attention_mask"].sum(1)
                 cut += int((lengths > MAX_TOKENS).sum())
                 enc = self.tokenizer(chunk, padding=True, truncation=True, max_length=MAX_TOKENS, return_tensors="pt")
-            hidden = self.model(input_ids=enc["input_ids"], attention_mask=enc["attention_mask"],
-                                token_type_ids=enc.get("token_type_ids")).last_hidden_state
+            hidden = self.model(
+                input_ids=enc["input_ids"], attention_mask=enc["attention_mask"], token_type_ids=enc.get("token_type_ids")
+            ).last_hidden_state
             mask = enc["attention_mask"].unsqueeze(-1).to(hidden.dtype)
             pooled = (hidden * mask).sum(1) / mask.sum(1).clamp_min(1e-9)
             out.append(torch.nn.functional.normalize(pooled, dim=-1).float().numpy())
         if cut:
             warnings.warn(
-                PromptTruncatedWarning(f"{cut} prompt(s) longer than {MAX_TOKENS} tokens: only the first {MAX_TOKENS} tokens were read"),
+                PromptTruncatedWarning(
+                    f"{cut} prompt(s) longer than {MAX_TOKENS} tokens: only the first {MAX_TOKENS} tokens were read"
+                ),
                 stacklevel=4,
             )
         return np.concatenate(out, 0) if out else np.zeros((0, TEXT_DIM), np.float32)
@@ -114,7 +119,8 @@ class TextTower:
 def _load_model(folder: Path):
     """The fast tokenizer and the BertModel (no pooling layer) of ``folder``, frozen."""
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
-    from transformers import BertModel, BertTokenizerFast
+    # transformers 5 exports BertTokenizerFast (an alias of BertTokenizer) lazily, outside its annotations
+    from transformers import BertModel, BertTokenizerFast  # type: ignore[attr-defined]
     from transformers.utils import logging as hf_logging
 
     hf_logging.set_verbosity_error()

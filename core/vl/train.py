@@ -19,7 +19,6 @@ from a checkpoint continues bit for bit.
 from __future__ import annotations
 
 import hashlib
-import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -28,8 +27,9 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from core.checkpoint import bind_config, cosine_lr, load_checkpoint, save_checkpoint
+from core.checkpoint import Curve
 from core.shapes import CATEGORIES, attributes
+from core.training import Entry, fit
 from core.vl.data import MAX_ATTRS, SketchSet, VLDataConfig, data_root, training_set
 from core.vl.embedded import EmbeddedConfig, EmbeddedVL
 from core.vl.prompts import category_prompt, training_prompt_pairs
@@ -244,8 +244,10 @@ def losses(cfg: VLTrainConfig, model: EmbeddedVL, pool: Pool, bank: TextBank, fe
     total = cfg.w_clip * clip + cfg.w_attr * attr + cfg.w_cat * cat_loss + cfg.w_dir * direction
     with torch.no_grad():
         attr_acc = ((margin[mask] > 0).float() == attrs[mask]).float().mean()
-    parts = {k: float(v.detach()) for k, v in
-             {"clip": clip, "attr": attr, "cat": cat_loss, "dir": direction, "attr_acc": attr_acc, "scale": scale}.items()}
+    parts = {
+        k: float(v.detach())
+        for k, v in {"clip": clip, "attr": attr, "cat": cat_loss, "dir": direction, "attr_acc": attr_acc, "scale": scale}.items()
+    }
     return total, parts
 
 
@@ -261,46 +263,35 @@ def train(
     workdir: Path,
     data: tuple[Pool, TextBank] | None = None,
     progress: bool = True,
-    on_log: Callable[[dict], None] | None = None,
+    on_log: Callable[[Entry], None] | None = None,
     until: int | None = None,
-) -> tuple[EmbeddedVL, list, float]:
+) -> tuple[EmbeddedVL, Curve, float]:
     """Train (or resume) in ``workdir``; returns the model, the curve and seconds spent."""
-    from tqdm import tqdm
-
-    torch.manual_seed(cfg.seed)
     pool, bank = data if data is not None else load_training_data(cfg)
     feats = torch.from_numpy(bank.features)
-    model = EmbeddedVL(cfg.model)
-    decay = [p for n, p in model.named_parameters() if p.ndim > 1]
-    rest = [p for n, p in model.named_parameters() if p.ndim <= 1]
-    opt = torch.optim.AdamW([{"params": decay, "weight_decay": cfg.weight_decay}, {"params": rest, "weight_decay": 0.0}], lr=cfg.lr)
-    bind_config(workdir, cfg.to_json())
-    step, curve, elapsed = load_checkpoint(workdir, model, opt)
-    model.train()
-    bar = tqdm(total=cfg.steps, initial=step, desc="vision-language", unit="step", disable=not progress)
-    start = time.perf_counter() - elapsed
-    running: list[dict] = []
-    stop = cfg.steps if until is None else min(until, cfg.steps)
-    while step < stop:
-        for grp in opt.param_groups:
-            grp["lr"] = cosine_lr(step, cfg.steps, cfg.lr, cfg.final_lr, cfg.warmup)
-        loss, parts = losses(cfg, model, pool, bank, feats, step)
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        running.append({"loss": float(loss.detach()), **parts})
-        step += 1
-        bar.update(1)
-        if step % cfg.log_every == 0 or step == cfg.steps:
-            entry = {"step": step, **{k: round(float(np.mean([r[k] for r in running])), 5) for k in running[0]},
-                     "lr": cosine_lr(step - 1, cfg.steps, cfg.lr, cfg.final_lr, cfg.warmup),
-                     "seconds": round(time.perf_counter() - start, 1)}
-            curve.append(entry)
-            running = []
-            bar.set_postfix(loss=f"{entry['loss']:.3f}", attr=f"{entry['attr_acc']:.2f}")
-            if on_log:
-                on_log(entry)
-        if step % cfg.checkpoint_every == 0 or step == stop:
-            save_checkpoint(workdir, model, opt, step, curve, time.perf_counter() - start)
-    bar.close()
-    return model.eval(), curve, time.perf_counter() - start
+
+    def adamw(model: EmbeddedVL) -> torch.optim.Optimizer:
+        decay = [p for p in model.parameters() if p.ndim > 1]
+        rest = [p for p in model.parameters() if p.ndim <= 1]
+        groups = [{"params": decay, "weight_decay": cfg.weight_decay}, {"params": rest, "weight_decay": 0.0}]
+        return torch.optim.AdamW(groups, lr=cfg.lr)
+
+    def step_loss(model: EmbeddedVL, step: int) -> tuple[torch.Tensor, dict[str, float]]:
+        return losses(cfg, model, pool, bank, feats, step)
+
+    def postfix(entry: Entry) -> dict[str, str]:
+        return {"loss": f"{entry['loss']:.3f}", "attr": f"{entry['attr_acc']:.2f}"}
+
+    return fit(
+        cfg,
+        lambda: EmbeddedVL(cfg.model),
+        step_loss,
+        workdir,
+        optimizer=adamw,
+        config=cfg.to_json(),
+        postfix=postfix,
+        desc="vision-language",
+        progress=progress,
+        on_log=on_log,
+        until=until,
+    )

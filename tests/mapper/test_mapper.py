@@ -28,15 +28,22 @@ def _pairs(n=256, m=32, k=16, seed=0) -> MapperPairs:
 
 def test_training_reduces_the_loss_and_resumes_bit_for_bit(tmp_path):
     torch.set_num_threads(1)
-    cfg = MapperTrainConfig(mapper=MapperConfig(in_dim=32, out_dim=16, width=64), steps=120, batch=64, lr=1e-3,
-                            warmup=5, log_every=20, checkpoint_every=20)
+    cfg = MapperTrainConfig(
+        mapper=MapperConfig(in_dim=32, out_dim=16, width=64),
+        steps=120,
+        batch=64,
+        lr=1e-3,
+        warmup=5,
+        log_every=20,
+        checkpoint_every=20,
+    )
     pairs = _pairs()
     train_mapper(cfg, pairs, tmp_path / "a", progress=False, until=60)
     resumed, curve, _ = train_mapper(cfg, pairs, tmp_path / "a", progress=False)
     straight, curve_b, _ = train_mapper(cfg, pairs, tmp_path / "b", progress=False)
     assert curve[-1]["loss"] < 0.5 * curve[0]["loss"]
     assert [e["loss"] for e in curve] == [e["loss"] for e in curve_b]
-    for a, b in zip(resumed.state_dict().values(), straight.state_dict().values()):
+    for a, b in zip(resumed.state_dict().values(), straight.state_dict().values(), strict=True):
         assert torch.equal(a, b)
 
 

@@ -36,8 +36,9 @@ def _check(tmp_path, name: str, data: bytes, target: str) -> None:
         assert path.name in str(error) or "mesh" in str(error), f"the message does not name the file: {error}"
         assert "Traceback" not in str(error)
 
-    mesh, error = check_refused(lambda: load_mesh(path), TIME_CAP_S, MEMORY_CAP, f"load_mesh({name})", MeshLoadError, target,
-                                plain_message)
+    mesh, error = check_refused(
+        lambda: load_mesh(path), TIME_CAP_S, MEMORY_CAP, f"load_mesh({name})", MeshLoadError, target, plain_message
+    )
     if error is not None:
         return
     # what survived must be a usable mesh: finite, in range, fitted into the unit cube
@@ -83,7 +84,10 @@ def ply_files(draw) -> bytes:
     vtype = draw(st.sampled_from(PLY_TYPES))
     header = ["ply", f"format {fmt} 1.0", f"element vertex {n_v}"]
     header += [f"property {vtype} {a}" for a in draw(st.sampled_from([("x", "y", "z"), ("x", "y"), ("x", "y", "z", "w")]))]
-    header += [f"element face {n_f}", f"property list {draw(st.sampled_from(PLY_TYPES))} {draw(st.sampled_from(PLY_TYPES))} vertex_indices"]
+    header += [
+        f"element face {n_f}",
+        f"property list {draw(st.sampled_from(PLY_TYPES))} {draw(st.sampled_from(PLY_TYPES))} vertex_indices",
+    ]
     if draw(st.booleans()):
         header.append("end_header")
     head = ("\n".join(header) + "\n").encode()
@@ -231,22 +235,28 @@ def small_meshes(draw) -> tuple[np.ndarray, np.ndarray]:
     if draw(st.booleans()):
         verts[draw(st.integers(0, n - 1)), draw(st.integers(0, 2))] = draw(SPOILED_COORD)
     if len(faces) and draw(st.booleans()):
-        faces[draw(st.integers(0, len(faces) - 1)), draw(st.integers(0, 2))] = draw(st.sampled_from([-2, -1, n, n + 1, 2**31 - 1]))
+        faces[draw(st.integers(0, len(faces) - 1)), draw(st.integers(0, 2))] = draw(
+            st.sampled_from([-2, -1, n, n + 1, 2**31 - 1])
+        )
     return verts, faces
 
 
 def _write_mesh(fmt: str, verts: np.ndarray, faces: np.ndarray) -> bytes:
     if fmt == "obj":
-        rows = [f"v {x!r} {y!r} {z!r}" for x, y, z in verts.tolist()] + [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces.tolist()]
+        rows = [f"v {x!r} {y!r} {z!r}" for x, y, z in verts.tolist()] + [
+            f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces.tolist()
+        ]
         return ("\n".join(rows) + "\n").encode()
     if fmt == "off":
         rows = [f"OFF\n{len(verts)} {len(faces)} 0"] + [f"{x!r} {y!r} {z!r}" for x, y, z in verts.tolist()]
         return ("\n".join(rows + [f"3 {a} {b} {c}" for a, b, c in faces.tolist()]) + "\n").encode()
     if fmt in ("ply", "ply-binary"):
         binary = fmt == "ply-binary"
-        head = (f"ply\nformat {'binary_little_endian' if binary else 'ascii'} 1.0\nelement vertex {len(verts)}\n"
-                "property double x\nproperty double y\nproperty double z\n"
-                f"element face {len(faces)}\nproperty list uchar int vertex_indices\nend_header\n").encode()
+        head = (
+            f"ply\nformat {'binary_little_endian' if binary else 'ascii'} 1.0\nelement vertex {len(verts)}\n"
+            "property double x\nproperty double y\nproperty double z\n"
+            f"element face {len(faces)}\nproperty list uchar int vertex_indices\nend_header\n"
+        ).encode()
         if binary:
             return head + verts.astype("<f8").tobytes() + b"".join(struct.pack("<B3i", 3, *f) for f in faces.tolist())
         rows = [f"{x!r} {y!r} {z!r}" for x, y, z in verts.tolist()] + [f"3 {a} {b} {c}" for a, b, c in faces.tolist()]
@@ -298,10 +308,40 @@ def test_well_formed_files_of_any_small_mesh(tmp_path, fmt, mesh):
 
 JSON_VALUES = st.recursive(
     st.none() | st.booleans() | st.integers(-(2**63), 2**63) | st.floats() | st.text(max_size=8),
-    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.sampled_from(
-        ["asset", "buffers", "bufferViews", "accessors", "meshes", "nodes", "scenes", "scene", "primitives",
-         "attributes", "POSITION", "indices", "count", "byteLength", "byteOffset", "componentType", "type",
-         "buffer", "bufferView", "mesh", "version", "mode", "uri"]), inner, max_size=5),
+    lambda inner: (
+        st.lists(inner, max_size=4)
+        | st.dictionaries(
+            st.sampled_from(
+                [
+                    "asset",
+                    "buffers",
+                    "bufferViews",
+                    "accessors",
+                    "meshes",
+                    "nodes",
+                    "scenes",
+                    "scene",
+                    "primitives",
+                    "attributes",
+                    "POSITION",
+                    "indices",
+                    "count",
+                    "byteLength",
+                    "byteOffset",
+                    "componentType",
+                    "type",
+                    "buffer",
+                    "bufferView",
+                    "mesh",
+                    "version",
+                    "mode",
+                    "uri",
+                ]
+            ),
+            inner,
+            max_size=5,
+        )
+    ),
     max_leaves=25,
 )
 
@@ -317,7 +357,10 @@ def _glb(json_bytes: bytes, bin_chunk: bytes | None, total: int | None, json_len
 
 def _huge_accessor_json(count: int, byte_length: int) -> dict:
     return {
-        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
         "buffers": [{"byteLength": byte_length}],
         "bufferViews": [{"buffer": 0, "byteLength": byte_length}],
         "accessors": [{"bufferView": 0, "componentType": 5126, "count": count, "type": "VEC3"}],
@@ -363,8 +406,10 @@ def test_obj_corner_cases_that_are_still_meshes(tmp_path, case):
 
 
 HUGE = 4_000_000_000
-PLY_HEAD = "ply\nformat {fmt} 1.0\nelement vertex {n}\nproperty float x\nproperty float y\nproperty float z\n" \
+PLY_HEAD = (
+    "ply\nformat {fmt} 1.0\nelement vertex {n}\nproperty float x\nproperty float y\nproperty float z\n"
     "element face {n}\nproperty list uchar int vertex_indices\nend_header\n"
+)
 HUGE_HEADERS = {
     "huge.ply": PLY_HEAD.format(fmt="binary_little_endian", n=HUGE).encode() + b"\0" * 64,
     "huge-ascii.ply": PLY_HEAD.format(fmt="ascii", n=HUGE).encode() + b"0 0 0\n" * 3,
@@ -379,16 +424,18 @@ HUGE_HEADERS = {
 
 @pytest.mark.parametrize("name", list(HUGE_HEADERS))
 def test_huge_declared_counts_fail_fast_without_allocating(tmp_path, name):
-    """A few bytes that declare billions of rows: refused in well under a second, with at
-    most a few MiB allocated (not the declared gigabytes)."""
+    """A few bytes that declare billions of rows: refused with at most a few MiB allocated
+    (not the declared gigabytes), under the same hang guard as every other file; how fast is
+    the benchmarks' business (scripts/bench)."""
     path = tmp_path / name
     path.write_bytes(HUGE_HEADERS[name])
 
     def names_the_file(error):
         assert name in str(error)
 
-    _, error = check_refused(lambda: load_mesh(path), 1.0, 8 * 2**20, name, MeshLoadError, "mesh: huge declared counts",
-                             names_the_file)
+    _, error = check_refused(
+        lambda: load_mesh(path), TIME_CAP_S, 8 * 2**20, name, MeshLoadError, "mesh: huge declared counts", names_the_file
+    )
     assert error is not None, f"{name}: loaded"
 
 
@@ -396,7 +443,11 @@ def test_huge_declared_counts_fail_fast_without_allocating(tmp_path, name):
 
 
 @fuzz(N * 2)
-@given(fmt=st.sampled_from(MESH_FORMATS), cut=st.floats(0, 1), flips=st.lists(st.tuples(st.floats(0, 1), st.integers(1, 255)), max_size=4))
+@given(
+    fmt=st.sampled_from(MESH_FORMATS),
+    cut=st.floats(0, 1),
+    flips=st.lists(st.tuples(st.floats(0, 1), st.integers(1, 255)), max_size=4),
+)
 def test_truncated_and_flipped_copies_of_valid_files(tmp_path, fmt, cut, flips):
     data = bytearray(_VALID[fmt][: int(len(_VALID[fmt]) * cut)])
     for where, mask in flips:

@@ -77,8 +77,9 @@ def _encode(explorer, img, target: str):
     def plain_message(error):
         assert str(error) and len(str(error)) < 300 and "Traceback" not in str(error), str(error)
 
-    codes, error = check_refused(lambda: explorer.vl.encode_images(img), TIME_CAP_S, MEMORY_CAP, "encode_images", VLError, target,
-                                 plain_message)
+    codes, error = check_refused(
+        lambda: explorer.vl.encode_images(img), TIME_CAP_S, MEMORY_CAP, "encode_images", VLError, target, plain_message
+    )
     if error is not None:
         return None
     assert codes.dtype == np.float32 and codes.shape[1] == explorer.vl.dim
@@ -93,13 +94,15 @@ DTYPES = st.sampled_from([np.uint8, np.float16, np.float32, np.float64, np.bool_
 @st.composite
 def arrays_of_any_shape(draw):
     dtype = draw(DTYPES)
-    shape = draw(st.one_of(
-        st.tuples(st.integers(0, 80), st.integers(0, 80)),
-        st.integers(28, 80).map(lambda s: (s, s)),
-        st.tuples(st.integers(0, 3), st.integers(0, 64), st.integers(0, 64)),
-        st.tuples(st.integers(30, 64), st.integers(30, 64), st.sampled_from([1, 3, 4])),
-        hnp.array_shapes(min_dims=0, max_dims=5, max_side=6),
-    ))
+    shape = draw(
+        st.one_of(
+            st.tuples(st.integers(0, 80), st.integers(0, 80)),
+            st.integers(28, 80).map(lambda s: (s, s)),
+            st.tuples(st.integers(0, 3), st.integers(0, 64), st.integers(0, 64)),
+            st.tuples(st.integers(30, 64), st.integers(30, 64), st.sampled_from([1, 3, 4])),
+            hnp.array_shapes(min_dims=0, max_dims=5, max_side=6),
+        )
+    )
     if dtype in (np.float16, np.float32, np.float64):
         elements = st.floats(-2, 2, width=16) | st.sampled_from([0.0, 1.0, float("nan"), float("inf")])
     else:
@@ -120,13 +123,29 @@ def test_arrays_of_any_shape_and_dtype(explorer, img):
     codes = _encode(explorer, img, "sketch: arrays of any shape/dtype (encode_images)")
     stack = [img] if img.ndim == 2 else list(img) if img.ndim == 3 and img.shape[-1] not in (3, 4) else None
     good = stack is not None and len(stack) > 0 and all(_valid(x) for x in stack)
-    assert (codes is not None) == good, f"{'accepted a bad' if codes is not None else 'refused a good'} sketch {img.shape} {img.dtype}"
+    assert (codes is not None) == good, (
+        f"{'accepted a bad' if codes is not None else 'refused a good'} sketch {img.shape} {img.dtype}"
+    )
     if codes is not None:
         assert len(codes) == len(stack)
 
 
-NOT_ARRAYS = [None, 5, 3.5, "a chair", b"\x89PNG", {"a": 1}, [], [[]], [[1, 2], [3]], [None], object(),
-              [_good_sketch(), "x"], torch.zeros(64, 64, requires_grad=True), (_good_sketch(), _good_sketch(48))]
+NOT_ARRAYS = [
+    None,
+    5,
+    3.5,
+    "a chair",
+    b"\x89PNG",
+    {"a": 1},
+    [],
+    [[]],
+    [[1, 2], [3]],
+    [None],
+    object(),
+    [_good_sketch(), "x"],
+    torch.zeros(64, 64, requires_grad=True),
+    (_good_sketch(), _good_sketch(48)),
+]
 
 
 @pytest.mark.parametrize("thing", NOT_ARRAYS, ids=lambda t: type(t).__name__)
@@ -138,8 +157,22 @@ def test_things_that_are_not_sketches(explorer, thing):
         assert codes is None
 
 
-@pytest.mark.parametrize("case", ["all white", "all black", "inverted", "10000 x 10000 float64", "1 x 1", "0 x 0",
-                                  "NaN in one pixel", "bool mask", "int64", "3-channel", "4-channel"])
+@pytest.mark.parametrize(
+    "case",
+    [
+        "all white",
+        "all black",
+        "inverted",
+        "10000 x 10000 float64",
+        "1 x 1",
+        "0 x 0",
+        "NaN in one pixel",
+        "bool mask",
+        "int64",
+        "3-channel",
+        "4-channel",
+    ],
+)
 def test_named_bad_sketches(explorer, started, case):
     good = _good_sketch(256)
     img = {
@@ -157,9 +190,19 @@ def test_named_bad_sketches(explorer, started, case):
     }[case]
     if img is None:  # 800 MB of float64 as a read-only view (no memory): refused before any copy
         img = np.broadcast_to(np.float64(1.0), (10_000, 10_000))
-    words = {"all white": "empty", "all black": "all ink", "inverted": "inverted", "10000 x 10000 float64": "at most",
-             "1 x 1": "at least 32", "0 x 0": "at least 32", "NaN in one pixel": "NaN", "bool mask": "boolean",
-             "int64": "dtype", "3-channel": "colour", "4-channel": "colour"}[case]
+    words = {
+        "all white": "empty",
+        "all black": "all ink",
+        "inverted": "inverted",
+        "10000 x 10000 float64": "at most",
+        "1 x 1": "at least 32",
+        "0 x 0": "at least 32",
+        "NaN in one pixel": "NaN",
+        "bool mask": "boolean",
+        "int64": "dtype",
+        "3-channel": "colour",
+        "4-channel": "colour",
+    }[case]
     _, error, _ = bounded(lambda: explorer.vl.encode_images(img), 1.0, 16 * 2**20, case)
     assert isinstance(error, VLError) and words in str(error), f"{case}: {error!r}"
     _, error, _ = bounded(lambda: explorer.sketch_direction(started, img), 1.0, 16 * 2**20, case)

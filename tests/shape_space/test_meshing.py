@@ -8,15 +8,11 @@ import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
+from tiny_shape_space import TINY
 
-from core.shape_space import SHAPE_SPACE_DIR, ShapeSpace, ShapeSpaceConfig, decode_grid, meshing
+from core.shape_space import SHAPE_SPACE_DIR, ShapeSpace, decode_grid, meshing
 from core.shapes.mesh import grid_to_mesh
 from core.threads import torch_threads
-
-TINY = ShapeSpaceConfig(
-    code_dim=32, input_resolution=16, encoder_channels=(8, 16, 16), volume_channels=(32, 16),
-    feature_channels=8, fourier_octaves=3, mlp_width=32,
-)
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +47,18 @@ def test_the_grid_query_is_the_decoders_query(tiny_decoder, res):
         assert meshing._GridQuery.fits(tiny_decoder, volume)
         coords = meshing._fine_axis(res)
         ijk = torch.randint(0, res, (3000, 3), generator=torch.Generator().manual_seed(1))
-        ijk[:8] = torch.tensor([[0, 0, 0], [res - 1] * 3, [0, res - 1, 0], [res - 1, 0, res - 1], [1, 2, 3], [res - 2] * 3, [0, 0, res - 1], [res // 2] * 3])
+        ijk[:8] = torch.tensor(
+            [
+                [0, 0, 0],
+                [res - 1] * 3,
+                [0, res - 1, 0],
+                [res - 1, 0, res - 1],
+                [1, 2, 3],
+                [res - 2] * 3,
+                [0, 0, res - 1],
+                [res // 2] * 3,
+            ]
+        )
         fast = meshing._GridQuery(tiny_decoder, volume, coords)(ijk)
         plain = tiny_decoder.query(volume, coords[ijk][None])[0]
     assert fast.shape == plain.shape
@@ -77,7 +84,9 @@ def _refine_with_unique(decoder, volume, coarse, band):
     rf = 2 * rc - 1
     fine = F.interpolate(coarse[None, None], size=(rf, rf, rf), mode="trilinear", align_corners=True)[0, 0]
     diag = np.sqrt(3.0) / (rc - 1)
-    corners = torch.stack([coarse[a : rc - 1 + a, b : rc - 1 + b, c : rc - 1 + c] for a in (0, 1) for b in (0, 1) for c in (0, 1)])
+    corners = torch.stack(
+        [coarse[a : rc - 1 + a, b : rc - 1 + b, c : rc - 1 + c] for a in (0, 1) for b in (0, 1) for c in (0, 1)]
+    )
     crossing = (corners.min(0).values < 0) & (corners.max(0).values > 0)
     active = crossing | (corners.abs().min(0).values < band * diag)
     cells = torch.nonzero(active)
@@ -166,7 +175,6 @@ def test_extracted_meshes_carry_outward_gradient_normals():
     assert dots.mean() > 0.98 and np.median(dots) > 0.99
     empty = meshing.grid_mesh_with_normals(np.ones((5, 5, 5), np.float32))
     assert len(empty.faces) == 0
-
 
 
 @pytest.mark.parametrize("category", ["chair", "table", "airplane", "car"])

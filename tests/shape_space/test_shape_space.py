@@ -8,20 +8,16 @@ import shutil
 import numpy as np
 import pytest
 import torch
+from tiny_shape_space import TINY
 
 from core.bundle import BundleError, load_bundle
-from core.shape_space import SHAPE_SPACE_DIR, ShapeSpace, ShapeSpaceConfig, decode_grid, export_bundle, load_shape_space
+from core.shape_space import SHAPE_SPACE_DIR, ShapeSpace, decode_grid, export_bundle, load_shape_space
 from core.shape_space.build import evaluate_shape_space
 from core.shape_space.data import PointSampling, make_samples
 from core.shape_space.metrics import PartRegions, iou
 from core.shape_space.train import TrainConfig, train, training_shapes
 from core.shapes import CATEGORIES, attributes, generate, sdf_grid, toggle
 from core.shapes.dataset import build_dataset
-
-TINY = ShapeSpaceConfig(
-    code_dim=32, input_resolution=16, encoder_channels=(8, 16, 16), volume_channels=(32, 16),
-    feature_channels=8, fourier_octaves=3, mlp_width=32,
-)
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +42,7 @@ def test_resumed_training_matches_an_uninterrupted_run(tiny_samples, tmp_path):
     train(_tiny_cfg(30), tmp_path / "b", samples=tiny_samples, progress=False, until=17)
     resumed, curve, _ = train(_tiny_cfg(30), tmp_path / "b", samples=tiny_samples, progress=False)
     assert curve[-1]["step"] == 30
-    for (k, a), (_, b) in zip(straight.state_dict().items(), resumed.state_dict().items()):
+    for (k, a), (_, b) in zip(straight.state_dict().items(), resumed.state_dict().items(), strict=True):
         assert torch.equal(a, b), k
 
 
@@ -139,7 +135,7 @@ def test_tampered_bundles_are_refused(tmp_path):
     with pytest.raises(BundleError, match="not safetensors"):
         load_shape_space(folder)
 
-    with pytest.raises(BundleError, match="manifest.json is missing"):
+    with pytest.raises(BundleError, match=r"manifest\.json is missing"):
         load_shape_space(tmp_path / "nowhere")
 
     folder, _ = _bundle(tmp_path / "5")
@@ -165,10 +161,14 @@ def test_the_chair_shape_space_ships():
 def test_shipped_weights_reconstruct_held_out_shapes(category):
     space = load_shape_space(category)
     assert space.manifest["metrics"]["shapes"] >= 200
-    test = build_dataset(category, space.manifest["dataset"]["n"], seed=space.manifest["dataset"]["seed"], use_cache=False).shapes("test")[:20]
+    test = build_dataset(
+        category, space.manifest["dataset"]["n"], seed=space.manifest["dataset"]["seed"], use_cache=False
+    ).shapes("test")[:20]
     ious = [iou(space.decode_grid(space.encode_shape(s), 65), sdf_grid(s, 65)) for s in test]
     assert np.mean(ious) > ISSUE_BAR, ious
-    assert abs(np.mean(ious) - space.manifest["metrics"]["iou_mean"]) < 0.05, "the manifest's metrics do not describe these weights"
+    assert abs(np.mean(ious) - space.manifest["metrics"]["iou_mean"]) < 0.05, (
+        "the manifest's metrics do not describe these weights"
+    )
     mesh = space.extract_mesh(space.encode_shape(test[0]), "preview")
     assert len(mesh.faces) > 500 and mesh.is_watertight
 

@@ -115,7 +115,7 @@ def test_bad_files_give_clear_errors(tmp_path):
         load_mesh(tmp_path / "nope.obj")
     with pytest.raises(MeshLoadError, match="unknown mesh format"):
         load_mesh(_write(tmp_path, "shape.xyz", "1 2 3\n"))
-    with pytest.raises(MeshLoadError, match="no faces|no triangle mesh"):
+    with pytest.raises(MeshLoadError, match=r"no faces|no triangle mesh"):
         load_mesh(_write(tmp_path, "points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n"))
     with pytest.raises(MeshLoadError, match="NaN or infinite"):
         load_mesh(_write(tmp_path, "nan.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n"))

@@ -61,7 +61,7 @@ def test_every_attribute_combination_fits_the_unit_cube(category):
         base = generate(category, seed)
         for values in itertools.product((False, True), repeat=len(names)):
             try:
-                shape = generate(category, seed, dict(zip(names, values)))
+                shape = generate(category, seed, dict(zip(names, values, strict=True)))
             except ShapeError:
                 continue  # a combination of parts that exclude each other
             assert shape.params == base.params

@@ -16,9 +16,9 @@ def test_batch_matches_one_by_one_in_order(monkeypatch):
     cats = ["chair", "table", "airplane", "car"] * 2 + [None]
     views = [augmentation_views(c, 3, seed=i)[-1] for i, c in enumerate(cats)]
     with pytest.warns(EmptySketchWarning, match="sketch 9"):
-        batch = render_sketches(objs + [trimesh.Trimesh()], views + [None], workers=2)
+        batch = render_sketches([*objs, trimesh.Trimesh()], [*views, None], workers=2)
     assert batch.shape == (10, 256, 256) and batch.dtype == np.uint8
-    for i, (obj, view) in enumerate(zip(objs, views)):
+    for i, (obj, view) in enumerate(zip(objs, views, strict=True)):
         assert batch[i].tobytes() == render_sketch(obj, view).tobytes(), f"sketch {i} differs"
     assert (batch[9] == 255).all()
 

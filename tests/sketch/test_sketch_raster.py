@@ -37,10 +37,10 @@ def test_depth_matches_ray_casting():
     pick = np.random.default_rng(0).choice(len(xs), 40, replace=False)
     origins = [
         ((x + 0.5 - 48) / scale) * basis[0] - ((y + 0.5 - 48) / scale) * basis[1] + 2 * basis[2]
-        for y, x in zip(ys[pick], xs[pick])
+        for y, x in zip(ys[pick], xs[pick], strict=True)
     ]
     locs, rays, _ = torus.ray.intersects_location(np.array(origins), np.tile(-basis[2], (len(origins), 1)))
-    for i, (y, x) in enumerate(zip(ys[pick], xs[pick])):
+    for i, (y, x) in enumerate(zip(ys[pick], xs[pick], strict=True)):
         hit = locs[rays == i]
         assert len(hit), "rasterised pixel with no ray hit"
         assert np.min(-(hit @ basis[2])) == pytest.approx(float(r.depth[y, x]), abs=2e-3)

@@ -35,7 +35,7 @@ def test_many_shapes_stay_in_the_ink_band():
     shapes = shapes_or_skip()
     objs = [shapes.generate(c, seed) for c in CATEGORIES for seed in range(1, 5)]
     imgs = render_sketches(objs, workers=1)
-    for shape, img in zip(objs, imgs):
+    for shape, img in zip(objs, imgs, strict=True):
         assert 0.01 <= ink_fraction(img) <= 0.25, f"{shape.category} seed {shape.seed}"
 
 
@@ -85,4 +85,6 @@ def test_every_part_shows_in_the_canonical_sketch_and_only_in_its_region(categor
             assert diff.sum() >= 50, f"{category} seed {seed}: {attribute} barely shows ({diff.sum()} px)"
             if len(shapes.toggled_attributes(shape, other)) == 1:
                 region = _region(view, *shapes.part_region(shape, attribute), 256)
-                assert diff[~region].sum() <= 0.05 * diff.sum(), f"{category} seed {seed}: {attribute} changes the sketch elsewhere"
+                assert diff[~region].sum() <= 0.05 * diff.sum(), (
+                    f"{category} seed {seed}: {attribute} changes the sketch elsewhere"
+                )

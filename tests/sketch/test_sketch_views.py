@@ -9,7 +9,7 @@ from core.sketch import CANONICAL_VIEWS, View, augmentation_views, canonical_vie
 
 
 def test_basis_is_right_handed_and_orthonormal():
-    for view in [View(), View(123.0, -30.0, 7.0)] + list(CANONICAL_VIEWS.values()):
+    for view in [View(), View(123.0, -30.0, 7.0), *CANONICAL_VIEWS.values()]:
         b = view.basis()
         assert np.allclose(b @ b.T, np.eye(3))
         assert np.allclose(np.cross(b[0], b[1]), b[2])

@@ -34,7 +34,7 @@ def bytes_to_unicode() -> dict[int, str]:
             bs.append(b)
             cs.append(256 + n)
             n += 1
-    return dict(zip(bs, (chr(c) for c in cs)))
+    return dict(zip(bs, (chr(c) for c in cs), strict=True))
 
 
 def write_clip_vocab(folder: Path, words=WORDS) -> int:
@@ -43,13 +43,13 @@ def write_clip_vocab(folder: Path, words=WORDS) -> int:
     vocab = alphabet + [c + "</w>" for c in alphabet]
     merges: list[tuple[str, str]] = []
     for w in words:  # spell each word left to right: "c h", "ch a", ..., "chai r</w>"
-        syms = list(w[:-1]) + [w[-1] + "</w>"]
+        syms = [*w[:-1], w[-1] + "</w>"]
         while len(syms) > 1:
             m = (syms[0], syms[1])
             if m not in merges:
                 merges.append(m)
                 vocab.append(m[0] + m[1])
-            syms = [m[0] + m[1]] + syms[2:]
+            syms = [m[0] + m[1], *syms[2:]]
     vocab += ["<|startoftext|>", "<|endoftext|>"]
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "vocab.json").write_text(json.dumps({t: i for i, t in enumerate(vocab)}, ensure_ascii=False), encoding="utf-8")

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,8 +16,6 @@ from core.sketch import render_sketch
 from core.vl import PromptTruncatedWarning
 from core.vl.embedded import EMBEDDED_DIR
 from core.vl.prompts import attribute_prompt_pair, category_prompt, training_prompt_pairs
-
-PARAPHRASES = Path(__file__).with_name("paraphrases.json")
 
 
 @pytest.fixture(scope="module")
@@ -126,7 +123,7 @@ def test_tampered_weights_are_refused(tmp_path):
     data = bytearray(weights.read_bytes())
     data[len(data) // 2] ^= 0xFF
     weights.write_bytes(bytes(data))
-    with pytest.raises(VLError, match="SHA-256|sha256|changed|damaged"):
+    with pytest.raises(VLError, match=r"SHA-256|sha256|changed|damaged"):
         core.vl.load(f"embedded:{folder}", cache=False)
 
 
@@ -148,7 +145,10 @@ def test_text_encoder_weights_are_pinned(monkeypatch):
 
 
 def test_paraphrases_are_never_produced_by_training_text():
-    data = json.loads(PARAPHRASES.read_text())
+    from core.vl.evaluate import PARAPHRASES, load_paraphrases
+
+    data = load_paraphrases()
+    assert set(json.loads(PARAPHRASES.read_text())) == {"_about", *CATEGORIES}
     paraphrases = {p.lower() for c in CATEGORIES for pairs in data[c].values() for pair in pairs for p in pair}
     assert len(paraphrases) >= 4 * 2 * sum(1 for _ in CATEGORIES)
     produced = set()
@@ -173,9 +173,15 @@ def test_tiny_configuration_trains_and_resumes_bit_for_bit(tmp_path, monkeypatch
     torch.set_num_threads(1)
     cfg = VLTrainConfig(
         data=VLDataConfig(dataset_n=40, train_per_category=8, test_per_category=2, pairs_per_attribute=1),
-        model=EmbeddedConfig(sketch=SketchTowerConfig(widths=(8, 16, 16, 32, 32), extra_convs=(0, 0, 0, 0, 0), hidden=64, dim=32),
-                             text_hidden=64),
-        steps=40, batch_pairs=8, warmup=4, lr=3e-3, log_every=10, checkpoint_every=10,
+        model=EmbeddedConfig(
+            sketch=SketchTowerConfig(widths=(8, 16, 16, 32, 32), extra_convs=(0, 0, 0, 0, 0), hidden=64, dim=32), text_hidden=64
+        ),
+        steps=40,
+        batch_pairs=8,
+        warmup=4,
+        lr=3e-3,
+        log_every=10,
+        checkpoint_every=10,
     )
     data = load_training_data(cfg, workers=1)
     resumed, curve, _ = train(cfg, tmp_path / "a", data, progress=False, until=20)
@@ -183,7 +189,7 @@ def test_tiny_configuration_trains_and_resumes_bit_for_bit(tmp_path, monkeypatch
     straight, curve_b, _ = train(cfg, tmp_path / "b", data, progress=False)
     assert curve[-1]["loss"] < curve[0]["loss"]
     assert [e["loss"] for e in curve] == [e["loss"] for e in curve_b]
-    for a, b in zip(resumed.state_dict().values(), straight.state_dict().values()):
+    for a, b in zip(resumed.state_dict().values(), straight.state_dict().values(), strict=True):
         assert torch.equal(a, b)
 
 
@@ -205,6 +211,6 @@ def test_the_mappers_extension_set_takes_the_training_anchors_after_the_training
     both = concatenate(base, extra)
     assert len(both) == len(base) + len(extra) and both.partner[len(base)] == len(base) + extra.partner[0]
     assert both.partner[both.partner[: len(base)]].tolist() == list(range(len(base)))
-    np.testing.assert_array_equal(both.clean[len(base):], extra.clean)
+    np.testing.assert_array_equal(both.clean[len(base) :], extra.clean)
     with pytest.raises(ValueError, match="no 40 beyond"):
         extension_set(cfg, "table", 40, workers=1)

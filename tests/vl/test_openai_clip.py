@@ -175,7 +175,7 @@ def test_bad_texts_raise(backend):
 def test_missing_vocab_files_refused(copy_dir):
     for name in ("vocab.json", "merges.txt", "tokenizer.json"):
         (copy_dir / name).unlink()
-    with pytest.raises(VLError, match="tokenizer.*vocab"):
+    with pytest.raises(VLError, match=r"tokenizer.*vocab"):
         core.vl.load("openai-clip:" + str(copy_dir), cache=False)
 
 
@@ -194,7 +194,7 @@ def test_empty_tokenizer_refused(copy_dir):
 def test_pickle_only_weights_refused(copy_dir):
     (copy_dir / "model.safetensors").unlink()
     (copy_dir / "pytorch_model.bin").write_bytes(b"\x80\x04not really a pickle, and never read")
-    with pytest.raises(VLError, match="pickle.*safetensors"):
+    with pytest.raises(VLError, match=r"pickle.*safetensors"):
         core.vl.load("openai-clip:" + str(copy_dir), cache=False)
 
 
