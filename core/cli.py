@@ -1,6 +1,7 @@
 """The headless ``clipxplore`` sub-commands (``clipxplore`` alone opens the app).
 
-Sub-commands: ``dataset``, ``build``, ``explore`` and ``bench``. Errors the user can fix print one clear line and exit with status 2.
+Sub-commands: ``dataset``, ``build``, ``explore`` and ``bench``. Errors the user can fix print one clear
+line and exit with status 2.
 """
 
 from __future__ import annotations
@@ -18,8 +19,7 @@ from core.errors import ClipXploreError
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="clipxplore",
-        description="Explore 3D shapes through a sketch, a sentence or a part. "
-        "With no sub-command, opens the desktop app.",
+        description="Explore 3D shapes through a sketch, a sentence or a part. With no sub-command, opens the desktop app.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     ds = sub.add_parser(
@@ -39,19 +39,39 @@ def _parser() -> argparse.ArgumentParser:
     ds.set_defaults(func=_cmd_dataset)
 
     build = sub.add_parser(
-        "build", help="build a category's engine bundle, or train one model the app ships (resumable)",
+        "build",
+        help="build a category's engine bundle, or train one model the app ships (resumable)",
         description="`clipxplore build --category chair` runs the whole pipeline (dataset, sketches, "
         "VL codes, shape space if missing, mapper, SVM directions, bundle) and prints its metrics. "
         "`build shape-space` and `build vl` train one model.",
     )
-    build.add_argument("--category", dest="bundle_category", metavar="CATEGORY", default=None, help="chair, table, airplane or car")
+    build.add_argument(
+        "--category", dest="bundle_category", metavar="CATEGORY", default=None, help="chair, table, airplane or car"
+    )
     build.add_argument("--vl", default="embedded", help='vision-language model: "embedded" or "openai-clip:PATH"')
-    build.add_argument("--out", dest="bundle_out", metavar="DIR", type=Path, default=None, help="bundle folder (default: resources/bundles/CATEGORY)")
-    build.add_argument("--mapper-steps", metavar="N", type=int, default=None, help="mapper training steps (default: the shipped schedule)")
-    build.add_argument("--extra-anchors", metavar="N", type=int, default=None,
-                       help="train the mapper on N more training shapes (and toggled partners) than the VL model saw (default 0)")
-    build.add_argument("--calibrate-only", action="store_true",
-                       help="only calibrate the existing bundle's default α and each attribute's gain on validation cases (about 4-5 minutes)")
+    build.add_argument(
+        "--out",
+        dest="bundle_out",
+        metavar="DIR",
+        type=Path,
+        default=None,
+        help="bundle folder (default: resources/bundles/CATEGORY)",
+    )
+    build.add_argument(
+        "--mapper-steps", metavar="N", type=int, default=None, help="mapper training steps (default: the shipped schedule)"
+    )
+    build.add_argument(
+        "--extra-anchors",
+        metavar="N",
+        type=int,
+        default=None,
+        help="train the mapper on N more training shapes (and toggled partners) than the VL model saw (default 0)",
+    )
+    build.add_argument(
+        "--calibrate-only",
+        action="store_true",
+        help="only calibrate the existing bundle's default α and each attribute's gain on validation cases (about 4-5 minutes)",
+    )
     build.set_defaults(func=_cmd_build_bundle)
     what = build.add_subparsers(dest="model", metavar="MODEL")
     ss = what.add_parser("shape-space", help="train, evaluate and export E_S/D_S of a category")
@@ -61,10 +81,17 @@ def _parser() -> argparse.ArgumentParser:
     ss.add_argument("--workdir", type=Path, default=None, help="checkpoints and cached samples (resumes from here)")
     ss.add_argument("--eval-shapes", type=int, default=None, help="held-out shapes to evaluate on (default 200)")
     ss.add_argument("--threads", type=int, default=None, help="torch CPU threads")
-    ss.add_argument("--train-sets", type=int, default=None,
-                    help="learn from the training splits of this many datasets (seeds 0, 1, ...; default 1)")
-    ss.add_argument("--evaluate-only", action="store_true",
-                    help="only evaluate the built shape space again and write its metrics (no training)")
+    ss.add_argument(
+        "--train-sets",
+        type=int,
+        default=None,
+        help="learn from the training splits of this many datasets (seeds 0, 1, ...; default 1)",
+    )
+    ss.add_argument(
+        "--evaluate-only",
+        action="store_true",
+        help="only evaluate the built shape space again and write its metrics (no training)",
+    )
     ss.set_defaults(func=_cmd_build_shape_space)
     vl = what.add_parser("vl", help="train, evaluate and export the embedded vision-language model (all categories)")
     vl.add_argument("--steps", type=int, default=None, help="training steps (default: the shipped schedule)")
@@ -73,14 +100,19 @@ def _parser() -> argparse.ArgumentParser:
     vl.add_argument("--threads", type=int, default=None, help="torch CPU threads")
     vl.set_defaults(func=_cmd_build_vl)
     ex = sub.add_parser(
-        "explore", help="explore from one shape along one direction, headless",
+        "explore",
+        help="explore from one shape along one direction, headless",
         description="Start from a shape (seed:N or a mesh file), pick one direction (attribute, text or sketch edit) "
         "and write the input, result and candidate meshes, sketches and summary.json to --out.",
     )
     ex.add_argument("--category", required=True, help="chair, table, airplane or car")
     ex.add_argument("--shape", required=True, help="seed:123 for a procedural shape, or a mesh file (OBJ/PLY/STL/OFF/GLB)")
-    ex.add_argument("--up", default="auto", metavar="AXIS",
-                    help="up axis of a mesh file: auto (guess it), x, y, z, -x, -y or -z (default auto)")
+    ex.add_argument(
+        "--up",
+        default="auto",
+        metavar="AXIS",
+        help="up axis of a mesh file: auto (guess it), x, y, z, -x, -y or -z (default auto)",
+    )
     group = ex.add_mutually_exclusive_group(required=True)
     group.add_argument("--attribute", nargs="+", metavar="A", help="attributes to toggle (+A adds, -A removes)")
     group.add_argument("--text", nargs="+", metavar="T", help="target description, or input and target descriptions")
@@ -93,13 +125,16 @@ def _parser() -> argparse.ArgumentParser:
     ex.add_argument("--json", action="store_true", help="print the summary as JSON")
     ex.set_defaults(func=_cmd_explore)
     bench = sub.add_parser(
-        "bench", help="benchmark every exploration mode against the paper's baselines (bench.json + report.md)",
+        "bench",
+        help="benchmark every exploration mode against the paper's baselines (bench.json + report.md)",
         description="Held-out cases per category (add a part the shape lacks, remove one it has), judged exactly "
         "against the generator's toggle(S, A); baselines, the model analysis and speed. --quick takes under a minute.",
     )
     bench.add_argument("--out", required=True, type=Path, help="output folder (bench.json, report.md, PNG figures)")
     bench.add_argument("--quick", action="store_true", help="two categories, two cases each, small baseline sample")
-    bench.add_argument("--categories", nargs="+", default=None, metavar="C", help="categories (default: all four; quick: chair table)")
+    bench.add_argument(
+        "--categories", nargs="+", default=None, metavar="C", help="categories (default: all four; quick: chair table)"
+    )
     bench.add_argument("--cases", type=int, default=None, help="cases per category (default 26; quick 2)")
     bench.add_argument("--speed-repeats", type=int, default=None, help="shapes for the speed section (0 skips it)")
     bench.add_argument("--seed", type=int, default=0)
@@ -135,8 +170,17 @@ def _cmd_explore(args: argparse.Namespace) -> int:
     from core.explore.headless import run_explore
 
     summary = run_explore(
-        args.category, args.shape, args.out, attribute=args.attribute, text=args.text, sketch=args.sketch,
-        alpha=args.alpha, candidates=args.candidates, auto_alpha=args.auto_alpha, vl=args.vl, up=args.up,
+        args.category,
+        args.shape,
+        args.out,
+        attribute=args.attribute,
+        text=args.text,
+        sketch=args.sketch,
+        alpha=args.alpha,
+        candidates=args.candidates,
+        auto_alpha=args.auto_alpha,
+        vl=args.vl,
+        up=args.up,
     )
     if args.json:
         print(json.dumps(summary, indent=2))
@@ -185,8 +229,13 @@ def _cmd_build_shape_space(args: argparse.Namespace) -> int:
         print(json.dumps(manifest["metrics"], indent=2))
         return 0
     manifest = build_shape_space(
-        args.category, steps=args.steps, out=args.out, workdir=args.workdir,
-        eval_shapes=args.eval_shapes, threads=args.threads, train_sets=args.train_sets,
+        args.category,
+        steps=args.steps,
+        out=args.out,
+        workdir=args.workdir,
+        eval_shapes=args.eval_shapes,
+        threads=args.threads,
+        train_sets=args.train_sets,
     )
     print(json.dumps(manifest["metrics"], indent=2))
     return 0

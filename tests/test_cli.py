@@ -15,7 +15,10 @@ from app.launcher import main
 
 def test_dataset_command_writes_meshes_grids_and_records(tmp_path):
     out = tmp_path / "ds"
-    assert main(["dataset", "--category", "table", "--n", "5", "--out", str(out), "--resolution", "32", "--mesh-resolution", "48"]) == 0
+    assert (
+        main(["dataset", "--category", "table", "--n", "5", "--out", str(out), "--resolution", "32", "--mesh-resolution", "48"])
+        == 0
+    )
     records = [json.loads(line) for line in (out / "shapes.jsonl").read_text().splitlines()]
     assert len(records) == 5
     assert {r["split"] for r in records} == {"train", "val", "test"}
@@ -48,7 +51,9 @@ def test_console_script_without_a_display_says_so_and_exits_2():
 
 
 def test_console_script_help_lists_every_sub_command():
-    out = subprocess.run([sys.executable, "-m", "app.launcher", "--help"], cwd=REPO, capture_output=True, text=True, timeout=60, check=False)
+    out = subprocess.run(
+        [sys.executable, "-m", "app.launcher", "--help"], cwd=REPO, capture_output=True, text=True, timeout=60, check=False
+    )
     assert out.returncode == 0
     for command in ("dataset", "build", "explore"):
         assert command in out.stdout

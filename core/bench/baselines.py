@@ -37,6 +37,8 @@ class ShapeSpaceSVM:
     def direction(self, attribute: str, sign: float, basis: str = "svm") -> np.ndarray:
         k = self.names.index(attribute)
         normals, gaps = (self.normals, self.gaps) if basis == "svm" else (self.pair_normals, self.pair_gaps)
+        if normals is None or gaps is None:
+            raise ValueError(f"the shape-space baseline has no {basis!r} directions")
         return (sign * gaps[k] * normals[k]).astype(np.float32)
 
     def positions(self, z: np.ndarray) -> np.ndarray:
@@ -46,15 +48,16 @@ class ShapeSpaceSVM:
 
 
 def _cache_path(ex: Explorer, cfg: VLDataConfig, limit: int | None) -> Path:
-    fields = {"files": ex.manifest["shape_space"]["files"], "data": cfg.key(), "limit": limit}
+    fields: dict[str, object] = {"files": dict(ex.bundle_manifest.shape_space_files), "data": cfg.key(), "limit": limit}
     if limit is not None:  # a limit keeps anchors and their partners (it once kept the first shapes)
         fields["keep"] = "anchors+partners"
     key = json.dumps(fields, sort_keys=True)
     return cache_root() / "bench" / f"shape-codes-{ex.category}-{hashlib.sha256(key.encode()).hexdigest()[:12]}.npy"
 
 
-def training_shape_codes(ex: Explorer, limit: int | None = None, progress: bool = False,
-                         workers: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def training_shape_codes(
+    ex: Explorer, limit: int | None = None, progress: bool = False, workers: int = 2
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(z̄ of the bundle's training shapes, their labels, partner, toggled: the toggle pairs as
     :func:`core.vl.data.training_pairs` gives them); codes cached under $CLIPXPLORE_CACHE/bench.
     ``limit`` keeps that many shapes: the first ``limit // 2`` anchors and their partners."""
@@ -71,7 +74,9 @@ def training_shape_codes(ex: Explorer, limit: int | None = None, progress: bool 
         z = np.load(path, allow_pickle=False)
         if len(z) == len(shapes):
             return z, labels, partner, toggled
-    grids = compute_grids(shapes, ex.space.config.input_resolution, workers=workers if len(shapes) >= 256 else 1, progress=progress)
+    grids = compute_grids(
+        shapes, ex.space.config.input_resolution, workers=workers if len(shapes) >= 256 else 1, progress=progress
+    )
     z = shape_codes(ex.space, grids).astype(np.float32)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.stem + ".tmp.npy")
@@ -80,8 +85,9 @@ def training_shape_codes(ex: Explorer, limit: int | None = None, progress: bool 
     return z, labels, partner, toggled
 
 
-def shape_space_svm(ex: Explorer, per_class: int | None = None, limit: int | None = None, progress: bool = False,
-                    workers: int = 2) -> ShapeSpaceSVM:
+def shape_space_svm(
+    ex: Explorer, per_class: int | None = None, limit: int | None = None, progress: bool = False, workers: int = 2
+) -> ShapeSpaceSVM:
     """The baseline's directions, trained like the bundle's (``BundleBuildConfig``'s sample size, C, seed)."""
     build = BundleBuildConfig()
     z, labels, partner, toggled = training_shape_codes(ex, limit, progress, workers)

@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from core.bench.measures import FD_COMPONENTS
-from core.bench.run import METHODS, MODES, PERTURB_VOXELS, TARGETS
+from core.bench.run import METHODS, PERTURB_VOXELS, TARGETS
+from core.explore.contract import MODES
 from core.shapes import toggle
 from core.shapes.mesh import grid_to_mesh, shape_mesh
 
@@ -81,7 +82,7 @@ def alpha_curves(bench: dict, out: Path) -> list[str]:
     for cat, res in bench["categories"].items():
         name = f"alpha_{cat}.png"
         with _figure(out / name, 1, 3, figsize=(10, 3)) as (_, axes):
-            for ax, mode in zip(axes, MODES):
+            for ax, mode in zip(axes, MODES, strict=True):
                 key = KEY[mode]
                 for i, m in enumerate(METHODS[mode]):
                     curve = res["curves"][mode].get(m)
@@ -105,8 +106,10 @@ def example_strips(bench: dict, extras: dict, out: Path, size: int = 150) -> lis
     names = []
     for cat, ex in extras.items():
         shape, attr = ex["shape"], ex["attribute"]
-        fixed = [("input S", render_shaded(shape_mesh(shape, 96), size=size, category=cat)),
-                 (f"toggle(S, {attr})", render_shaded(shape_mesh(toggle(shape, attr), 96), size=size, category=cat))]
+        fixed = [
+            ("input S", render_shaded(shape_mesh(shape, 96), size=size, category=cat)),
+            (f"toggle(S, {attr})", render_shaded(shape_mesh(toggle(shape, attr), 96), size=size, category=cat)),
+        ]
         cols = 2 + max(len(v) for v in METHODS.values())
         name = f"examples_{cat}.png"
         with _figure(out / name, len(MODES), cols, figsize=(1.7 * cols, 1.9 * len(MODES))) as (fig, axes):
@@ -114,7 +117,11 @@ def example_strips(bench: dict, extras: dict, out: Path, size: int = 150) -> lis
                 panels = list(fixed)
                 for m in METHODS[mode]:
                     mesh = grid_to_mesh(ex["grids"][mode][m])
-                    img = render_shaded(mesh, size=size, category=cat) if len(mesh.faces) else np.full((size, size, 3), 255, np.uint8)
+                    img = (
+                        render_shaded(mesh, size=size, category=cat)
+                        if len(mesh.faces)
+                        else np.full((size, size, 3), 255, np.uint8)
+                    )
                     panels.append((m, img))
                 for c in range(cols):
                     ax = axes[r, c]
@@ -132,68 +139,128 @@ def markdown(bench: dict, figures: dict[str, list[str]]) -> str:
     lines = [
         f"# Exploration benchmark{' (quick)' if bench['quick'] else ''}",
         "",
-        (f"`clipxplore bench{' --quick' if bench['quick'] else ''}`: {cfg['cases']} held-out cases per category "
-        f"(half additions, half removals, cycling over attributes), judged exactly against toggle(S, A) at 64³. "
-        f"Seed {cfg['seed']}; {bench['seconds']:.0f} s on {bench['machine']['cpus']} CPUs "
-        f"(load average at the end {bench['machine']['load_average']})."),
+        (
+            f"`clipxplore bench{' --quick' if bench['quick'] else ''}`: {cfg['cases']} held-out cases per category "
+            f"(half additions, half removals, cycling over attributes), judged exactly against toggle(S, A) at 64³. "
+            f"Seed {cfg['seed']}; {bench['seconds']:.0f} s on {bench['machine']['cpus']} CPUs "
+            f"(load average at the end {bench['machine']['load_average']})."
+        ),
         "",
-        ("Measures: **success** — the result looks like toggle(S, A) rather than S inside A's part region; "
-        "**preservation** — share of the other attributes kept as toggle(S, A) has them (same test, T as reference); **gt_iou** — IoU with "
-        "toggle(S, A); **clip_s** — cosine of the result's sketch embedding with E_T(T') (text) or E_I(I') (sketch); "
-        f"**fd** — Fréchet distance between Gaussian fits of VL sketch embeddings of the results and of "
-        f"{cfg['fd_reference']} dataset sketches, in the reference's top {FD_COMPONENTS} principal axes (the paper's "
-        "FID needs Inception weights, which cannot be had offline; lower is closer to the dataset). "
-        f"**best α**: the best of {cfg['alphas']} candidates along the trajectory and the default (what a user picking "
-        "among candidates gets; chosen by the exact judge, so it is an upper bound)."),
+        (
+            "Measures: **success** — the result looks like toggle(S, A) rather than S inside A's part region; "
+            "**preservation** — share of the other attributes kept as toggle(S, A) has them (same test, T as reference); "
+            "**gt_iou** — IoU with "
+            "toggle(S, A); **clip_s** — cosine of the result's sketch embedding with E_T(T') (text) or E_I(I') (sketch); "
+            f"**fd** — Fréchet distance between Gaussian fits of VL sketch embeddings of the results and of "
+            f"{cfg['fd_reference']} dataset sketches, in the reference's top {FD_COMPONENTS} principal axes (the paper's "
+            "FID needs Inception weights, which cannot be had offline; lower is closer to the dataset). "
+            f"**best α**: the best of {cfg['alphas']} candidates along the trajectory and the default (what a user picking "
+            "among candidates gets; chosen by the exact judge, so it is an upper bound)."
+        ),
         "",
         "## Targets",
         "",
-        "| category | attribute success ≥ 0.85 | preservation ≥ 0.85 | gt_iou ≥ 0.75 | text success ≥ 0.75 | sketch gt_iou ≥ 0.80 | ours ahead of every baseline |",
+        "| category | attribute success ≥ 0.85 | preservation ≥ 0.85 | gt_iou ≥ 0.75 | text success ≥ 0.75 "
+        "| sketch gt_iou ≥ 0.80 | ours ahead of every baseline |",
         "|---|---|---|---|---|---|---|",
     ]
     for cat, t in bench["targets"].items():
         ahead = all(v["ahead"] for mode in MODES for v in t[mode]["ahead_of_baselines"].values())
         behind = [f"{mode}/{m}" for mode in MODES for m, v in t[mode]["ahead_of_baselines"].items() if not v["ahead"]]
-        cells = [f"{_fmt(t[mode][k]['value'])} {'✓' if t[mode][k]['met'] else '✗'}"
-                 for mode, k in (("attribute", "success"), ("attribute", "preservation"), ("attribute", "gt_iou"), ("text", "success"), ("sketch", "gt_iou"))]
+        cells = [
+            f"{_fmt(t[mode][k]['value'])} {'✓' if t[mode][k]['met'] else '✗'}"
+            for mode, k in (
+                ("attribute", "success"),
+                ("attribute", "preservation"),
+                ("attribute", "gt_iou"),
+                ("text", "success"),
+                ("sketch", "gt_iou"),
+            )
+        ]
         lines.append(f"| {cat} | {' | '.join(cells)} | {'✓' if ahead else '✗ behind: ' + ', '.join(behind)} |")
-    lines += ["", "Targets: " + "; ".join(f"{m}: " + ", ".join(f"{k} ≥ {v}" for k, v in b.items()) for m, b in TARGETS.items())
-              + "; and ours ahead on success × preservation (sketch: gt_iou) of every baseline of its mode.", ""]
+    lines += [
+        "",
+        "Targets: "
+        + "; ".join(f"{m}: " + ", ".join(f"{k} ≥ {v}" for k, v in b.items()) for m, b in TARGETS.items())
+        + "; and ours ahead on success × preservation (sketch: gt_iou) of every baseline of its mode.",
+        "",
+    ]
     for cat, res in bench["categories"].items():
         lines += [f"## {cat}", ""]
         if "attribute_basis" in res:
-            lines += [(f"Attribute mode, ours: each attribute's calibrated basis and gain per sign, mostly the {res['attribute_basis']} "
-                       "directions (the bundle's calibration chose them); ours_other_basis: the other basis for every attribute, "
-                       "one class gap per unit of α, an ablation."), ""]
-        lines += [("Sketch mode, ours: the edit decoded where the drawing changed (F(c̃ + αΔ)'s features there, F(c̃)'s elsewhere); "
-                   "ours_global: the paper's D_S(F(c̃ + αΔ)) everywhere, with its own automatic α, an ablation; "
-                   "no_edit: D_S(F(c̃)) unedited, a reference for gt_iou (it does not make the edit), not a baseline."), ""]
-        lines += ["| mode | method | α | success | preservation | s × p | gt_iou | clip_s | fd | best α: s × p | best α: gt_iou |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+            lines += [
+                (
+                    "Attribute mode, ours: each attribute's calibrated basis and gain per sign, mostly the "
+                    f"{res['attribute_basis']} "
+                    "directions (the bundle's calibration chose them); ours_other_basis: the other basis for every attribute, "
+                    "one class gap per unit of α, an ablation."
+                ),
+                "",
+            ]
+        lines += [
+            (
+                "Sketch mode, ours: the edit decoded where the drawing changed (F(c̃ + αΔ)'s features there, F(c̃)'s elsewhere); "
+                "ours_global: the paper's D_S(F(c̃ + αΔ)) everywhere, with its own automatic α, an ablation; "
+                "no_edit: D_S(F(c̃)) unedited, a reference for gt_iou (it does not make the edit), not a baseline."
+            ),
+            "",
+        ]
+        lines += [
+            "| mode | method | α | success | preservation | s × p | gt_iou | clip_s | fd | best α: s × p | best α: gt_iou |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
         for mode in MODES:
             for m in METHODS[mode]:
                 r = res[mode][m]
-                lines.append(f"| {mode} | {m} | {_fmt(r['alpha'])} | {_fmt(r['success'])} | {_fmt(r['preservation'])} | "
-                             f"{_fmt(r['success_x_preservation'])} | {_fmt(r['gt_iou'])} | {_fmt(r.get('clip_s'))} | {_fmt(r['fd'])} | "
-                             f"{_fmt(r['best_alpha']['success_x_preservation'])} | {_fmt(r['best_alpha']['gt_iou'])} |")
-        lines += ["", "Adding vs removing (ours, default α): " + "; ".join(
-            f"{mode} " + ", ".join(f"{k} success {_fmt(v['success'])} / gt_iou {_fmt(v['gt_iou'])}"
-                                   for k, v in res[mode]["ours"]["by_direction"].items()) for mode in MODES) + ".", ""]
+                lines.append(
+                    f"| {mode} | {m} | {_fmt(r['alpha'])} | {_fmt(r['success'])} | {_fmt(r['preservation'])} | "
+                    f"{_fmt(r['success_x_preservation'])} | {_fmt(r['gt_iou'])} | {_fmt(r.get('clip_s'))} | {_fmt(r['fd'])} | "
+                    f"{_fmt(r['best_alpha']['success_x_preservation'])} | {_fmt(r['best_alpha']['gt_iou'])} |"
+                )
+        lines += [
+            "",
+            "Adding vs removing (ours, default α): "
+            + "; ".join(
+                f"{mode} "
+                + ", ".join(
+                    f"{k} success {_fmt(v['success'])} / gt_iou {_fmt(v['gt_iou'])}"
+                    for k, v in res[mode]["ours"]["by_direction"].items()
+                )
+                for mode in MODES
+            )
+            + ".",
+            "",
+        ]
         rc = res["recon"]
-        lines += [(f"Model analysis (reconstruction IoU with S): shape space alone D_S(E_S(S)) **{_fmt(rc['shape_space_iou'])}**, "
-                  f"from c = E_I(I) **{_fmt(rc['mapper_iou'])}**, from c̃ (co-optimized) **{_fmt(rc['coopt_iou'])}**. "
-                  f"Judge accuracy on the cases' exact shapes S / toggle(S, A) under smooth SDF noise of {PERTURB_VOXELS} voxel: "
-                  f"**{_fmt(res['judge_accuracy'])}**; on their shape-space reconstructions D_S(E_S(S)) / D_S(E_S(toggle(S, A))): "
-                  f"**{_fmt(res['judge_accuracy_reconstructed'])}** (where the shape space loses or blurs the part, no method can show it). "
-                  f"{res['seconds']:.0f} s."), ""]
+        lines += [
+            (
+                f"Model analysis (reconstruction IoU with S): shape space alone D_S(E_S(S)) **{_fmt(rc['shape_space_iou'])}**, "
+                f"from c = E_I(I) **{_fmt(rc['mapper_iou'])}**, from c̃ (co-optimized) **{_fmt(rc['coopt_iou'])}**. "
+                f"Judge accuracy on the cases' exact shapes S / toggle(S, A) under smooth SDF noise of {PERTURB_VOXELS} voxel: "
+                f"**{_fmt(res['judge_accuracy'])}**; on their shape-space reconstructions D_S(E_S(S)) / D_S(E_S(toggle(S, A))): "
+                f"**{_fmt(res['judge_accuracy_reconstructed'])}** "
+                "(where the shape space loses or blurs the part, no method can show it). "
+                f"{res['seconds']:.0f} s."
+            ),
+            "",
+        ]
         for name in figures.get(cat, []):
             lines += [f"![{name}]({name})", ""]
     lines += ["## Figures", ""] + [f"![{n}]({n})" for n in figures.get("_modes", [])] + [""]
     if bench["speed_ms"]:
         s = bench["speed_ms"]
-        lines += ["## Speed", "", (f"Medians in ms on {bench['speed_category']} shapes ({bench['config']['speed_repeats']} shapes; "
-                  f"{bench['machine']['cpus']} CPUs, {bench['machine']['torch_threads']} torch threads, torch {bench['machine']['torch']}):"), "",
-                  "| stage | ms |", "|---|---|"]
+        lines += [
+            "## Speed",
+            "",
+            (
+                f"Medians in ms on {bench['speed_category']} shapes ({bench['config']['speed_repeats']} shapes; "
+                f"{bench['machine']['cpus']} CPUs, {bench['machine']['torch_threads']} torch threads, "
+                f"torch {bench['machine']['torch']}):"
+            ),
+            "",
+            "| stage | ms |",
+            "|---|---|",
+        ]
         lines += [f"| {k} | {v:.1f} |" for k, v in s.items()]
         lines.append("")
     return "\n".join(lines)

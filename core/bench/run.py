@@ -26,19 +26,20 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import platform
 import time
 import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-import torch
 from tqdm import tqdm
 
 from core.bench.baselines import ShapeSpaceSVM, shape_space_svm
 from core.bench.measures import FrechetReference, cosine
+from core.bench.speed import machine, speed
+from core.explore.config import ExploreConfig
+from core.explore.contract import MODES
 from core.explore.evaluate import Case, cases
-from core.explore.explorer import ExploreConfig, Explorer, load_explorer
+from core.explore.explorer import Explorer, load_explorer
 from core.explore.judge import JUDGE_RESOLUTION, CaseJudge
 from core.shapes import CATEGORIES, toggle
 from core.shapes.dataset import build_dataset
@@ -48,7 +49,6 @@ from core.threads import torch_threads
 from core.vl.prompts import attribute_prompt_pair
 
 VERSION = 1
-MODES = ("attribute", "text", "sketch")
 METHODS = {
     "attribute": ("ours", "ours_other_basis", "svm_shape_space", "pairs_shape_space"),
     "text": ("ours", "mapper_direct", "no_coopt"),
@@ -60,7 +60,11 @@ ABLATIONS = {"ours_other_basis", "ours_global"}
 # D_S(F(c̃)) unedited: what the whole-shape gt_iou gives for keeping S (a part is a small share of the
 # volume, so not editing scores high: chairs 0.754 on the issue's protocol), a reference, not a baseline
 REFERENCES = {"no_edit"}
-TARGETS = {"attribute": {"success": 0.85, "preservation": 0.85, "gt_iou": 0.75}, "text": {"success": 0.75}, "sketch": {"gt_iou": 0.80}}
+TARGETS = {
+    "attribute": {"success": 0.85, "preservation": 0.85, "gt_iou": 0.75},
+    "text": {"success": 0.75},
+    "sketch": {"gt_iou": 0.80},
+}
 
 
 @dataclass(frozen=True)
@@ -70,7 +74,9 @@ class BenchConfig:
     alphas: int = 4  # candidates along each trajectory for the best-α figures
     auto_n: int = 16  # candidates the automatic α chooses from (the app's default)
     svm_per_class: int | None = None  # shape-space baseline sample (None: the bundle's, 1,200)
-    svm_limit: int | None = None  # training shapes the baselines may use: the first limit / 2 anchors and their partners (None: all)
+    svm_limit: int | None = (
+        None  # training shapes the baselines may use: the first limit / 2 anchors and their partners (None: all)
+    )
     fd_reference: int = 200  # dataset sketches for the Fréchet reference
     speed_category: str = "chair"
     speed_repeats: int = 5
@@ -86,8 +92,15 @@ class BenchConfig:
     @classmethod
     def quick_run(cls, **kw) -> BenchConfig:
         """Under a minute on 2 cores: two categories, two cases each, smaller baseline and reference."""
-        base = {"categories": ("chair", "table"), "cases": 2, "svm_per_class": 200, "svm_limit": 600, "fd_reference": 32,
-                    "speed_repeats": 1, "quick": True}
+        base = {
+            "categories": ("chair", "table"),
+            "cases": 2,
+            "svm_per_class": 200,
+            "svm_limit": 600,
+            "fd_reference": 32,
+            "speed_repeats": 1,
+            "quick": True,
+        }
         return cls(**{**base, **kw})
 
 
@@ -131,8 +144,11 @@ class _CaseRun:
         points = sorted({float(default_alpha), *(float(a) for a in alphas)})
         judged = {a: self.judged(z_of_alpha(a), a) for a in points}
         best = max(points, key=lambda a: (_score(mode, judged[a].scores), -abs(a - default_alpha)))
-        return {"default": judged[float(default_alpha)], "best": judged[best],
-                "curve": [{"alpha": a, **judged[a].scores} for a in points]}
+        return {
+            "default": judged[float(default_alpha)],
+            "best": judged[best],
+            "curve": [{"alpha": a, **judged[a].scores} for a in points],
+        }
 
     def single(self, z: np.ndarray) -> dict:
         j = self.judged(z, None)
@@ -196,7 +212,10 @@ def run_case(ex: Explorer, svm: ShapeSpaceSVM, case: Case, cfg: BenchConfig) -> 
     auto_raw = ex.auto_alpha(st_raw, d, edited, n=cfg.auto_n)
     d_global = dataclasses.replace(d, region=None)
     auto_global = ex.auto_alpha(st, d_global, edited, n=cfg.auto_n)
-    ours = lambda al: ex.grid_at(st, d, al, JUDGE_RESOLUTION)
+
+    def ours(al: float) -> np.ndarray:
+        return ex.grid_at(st, d, al, JUDGE_RESOLUTION)
+
     results["sketch"] = {
         "ours": run.trajectory("sketch", ours, auto.alpha, grid_s),
         "ours_global": run.trajectory("sketch", lambda al: F(st.clip_code_opt + al * d.vector), auto_global.alpha, grid_s),
@@ -219,9 +238,14 @@ def run_case(ex: Explorer, svm: ShapeSpaceSVM, case: Case, cfg: BenchConfig) -> 
                         j.scores["clip_s"] = 0.0 if emb is None else cosine(emb, targets[mode])
 
     # the model analysis: reconstruction from c, from c̃, and of the shape space alone
-    recon_iou = lambda z: run.judge.source_iou(run.grid(z))
-    out["recon"] = {"shape_space_iou": recon_iou(st.shape_code), "mapper_iou": recon_iou(F(st.clip_code)),
-                    "coopt_iou": recon_iou(F(st.clip_code_opt))}
+    def recon_iou(z: np.ndarray) -> float:
+        return run.judge.source_iou(run.grid(z))
+
+    out["recon"] = {
+        "shape_space_iou": recon_iou(st.shape_code),
+        "mapper_iou": recon_iou(F(st.clip_code)),
+        "coopt_iou": recon_iou(F(st.clip_code_opt)),
+    }
     # the judge on reconstructions: D_S(E_S(S)) is not edited, D_S(E_S(toggle(S, A))) is
     z_t = ex.space.encode_shape(toggle(case.shape, a))
     out["judge"] = {
@@ -262,8 +286,12 @@ def _mean(xs) -> float:
 
 
 def _summary(mode: str, judged: list[dict], reference: FrechetReference) -> dict:
-    s = {"n": len(judged), "success": _mean(j["success"] for j in judged), "preservation": _mean(j["preservation"] for j in judged),
-         "gt_iou": _mean(j["gt_iou"] for j in judged)}
+    s = {
+        "n": len(judged),
+        "success": _mean(j["success"] for j in judged),
+        "preservation": _mean(j["preservation"] for j in judged),
+        "gt_iou": _mean(j["gt_iou"] for j in judged),
+    }
     s["success_x_preservation"] = _mean(j["success"] * j["preservation"] for j in judged)
     if mode != "attribute":
         s["clip_s"] = _mean(j["clip_s"] for j in judged)
@@ -284,15 +312,19 @@ def summarise_category(rows: list[dict], reference: FrechetReference) -> dict:
             m["best_alpha"] = _summary(mode, best, reference)
             m["by_direction"] = {
                 k: _summary(mode, [r["results"][mode][method]["default"].scores for r in rows if r["add"] == add], reference)
-                for k, add in (("add", True), ("remove", False)) if any(r["add"] == add for r in rows)}
+                for k, add in (("add", True), ("remove", False))
+                if any(r["add"] == add for r in rows)
+            }
             alphas = [r["results"][mode][method]["default"].alpha for r in rows]
             m["alpha"] = None if alphas[0] is None else _mean(alphas)
             out[mode][method] = m
     out["recon"] = {k: _mean(r["recon"][k] for r in rows) for k in ("shape_space_iou", "mapper_iou", "coopt_iou")}
     out["judge_accuracy"] = _mean(x for r in rows for x in r["judge"]["perturbed"])
     out["judge_accuracy_reconstructed"] = _mean(x for r in rows for x in r["judge"]["reconstructed"])
-    out["curves"] = {mode: {method: _curve(rows, mode, method) for method in METHODS[mode]
-                            if rows[0]["results"][mode][method]["curve"]} for mode in MODES}
+    out["curves"] = {
+        mode: {method: _curve(rows, mode, method) for method in METHODS[mode] if rows[0]["results"][mode][method]["curve"]}
+        for mode in MODES
+    }
     return out
 
 
@@ -304,8 +336,15 @@ def _curve(rows: list[dict], mode: str, method: str) -> list[dict]:
         for p in r["results"][mode][method]["curve"]:
             if p["alpha"] != default or mode != "sketch":
                 by_alpha.setdefault(round(p["alpha"], 4), []).append(p)
-    return [{"alpha": a, "n": len(ps), **{k: _mean(p[k] for p in ps) for k in ("success", "preservation", "gt_iou")},
-             "success_x_preservation": _mean(p["success"] * p["preservation"] for p in ps)} for a, ps in sorted(by_alpha.items())]
+    return [
+        {
+            "alpha": a,
+            "n": len(ps),
+            **{k: _mean(p[k] for p in ps) for k in ("success", "preservation", "gt_iou")},
+            "success_x_preservation": _mean(p["success"] * p["preservation"] for p in ps),
+        }
+        for a, ps in sorted(by_alpha.items())
+    ]
 
 
 def fd_reference(ex: Explorer, n: int, seed: int = 0) -> FrechetReference:
@@ -326,58 +365,11 @@ def targets_met(categories: dict) -> dict:
             key = "gt_iou" if mode == "sketch" else "success_x_preservation"
             t[mode]["ahead_of_baselines"] = {
                 m: {"ours": ours[key], "baseline": res[mode][m][key], "ahead": bool(ours[key] > res[mode][m][key])}
-                for m in METHODS[mode] if m != "ours" and m not in ABLATIONS | REFERENCES}
+                for m in METHODS[mode]
+                if m != "ours" and m not in ABLATIONS | REFERENCES
+            }
         out[cat] = t
     return out
-
-
-def speed(ex: Explorer, repeats: int) -> dict:
-    """Medians (ms) for start, one preview, 8 final candidates and automatic α over 16, split by stage."""
-    shapes = ex.demo_shapes(max(repeats, 1))[:repeats]
-    t: dict[str, list[float]] = {}
-
-    def add(k, v):
-        t.setdefault(k, []).append(1000.0 * v)
-
-    for s in shapes:
-        t0 = time.perf_counter()
-        st = ex.start(s)
-        add("start", time.perf_counter() - t0)
-        for k in ("render_s", "encode_s", "co_optimize_s"):
-            add("start_" + k[:-2], st.timings[k])
-        d = ex.attribute_direction(ex.attributes[0])
-        for i, a in enumerate(np.linspace(0.05, 1.0, 7)):  # a new α each time: no cache hits
-            code = ex.code_at(st, d, float(a) + 1e-3 * (len(t.get("preview", [])) + i))
-            t0 = time.perf_counter()
-            z = ex.map(code)
-            t1 = time.perf_counter()
-            grid = ex.space.decode_grid(z, "preview")
-            t2 = time.perf_counter()
-            grid_to_mesh(grid)
-            t3 = time.perf_counter()
-            add("preview", t3 - t0)
-            add("preview_map", t1 - t0)
-            add("preview_decode", t2 - t1)
-            add("preview_marching_cubes", t3 - t2)
-        t0 = time.perf_counter()
-        ex.candidates(st, ex.attribute_direction({ex.attributes[1]: 1.0}), 8, "final")
-        add("candidates_8", time.perf_counter() - t0)
-        edited = render_sketch(toggle(s, ex.attributes[2]), size=ex.cfg.sketch_size, category=ex.category)
-        t0 = time.perf_counter()
-        ex.auto_alpha(st, ex.sketch_direction(st, edited), edited, n=16)
-        add("auto_alpha", time.perf_counter() - t0)
-    return {k: round(float(np.median(v)), 1) for k, v in t.items()}
-
-
-def machine() -> dict:
-    import os
-
-    try:
-        load = [round(x, 2) for x in os.getloadavg()]
-    except OSError:
-        load = None
-    return {"platform": platform.platform(), "processor": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
-            "torch_threads": torch.get_num_threads(), "torch": torch.__version__, "load_average": load}
 
 
 def _run_category(cat: str, cfg: BenchConfig, case_list: list[Case], done=None) -> tuple[str, dict, dict, list[dict]]:
@@ -441,21 +433,40 @@ def run_bench(cfg: BenchConfig = BenchConfig(), progress: bool = True, log=print
         log(f"speed: {cfg.speed_repeats} shapes of {cfg.speed_category}")
         speed_ms = speed(load_explorer(cfg.speed_category, cfg=cfg.explore_config()), cfg.speed_repeats)
     bench = {
-        "version": VERSION, "quick": cfg.quick, "config": dataclasses.asdict(cfg), "categories": categories,
-        "targets": targets_met(categories), "speed_ms": speed_ms, "speed_category": cfg.speed_category,
-        "machine": machine(), "seconds": round(time.perf_counter() - t_all, 1), "cases": rows_out,
+        "version": VERSION,
+        "quick": cfg.quick,
+        "config": dataclasses.asdict(cfg),
+        "categories": categories,
+        "targets": targets_met(categories),
+        "speed_ms": speed_ms,
+        "speed_category": cfg.speed_category,
+        "machine": machine(),
+        "seconds": round(time.perf_counter() - t_all, 1),
+        "cases": rows_out,
     }
     return bench, extras
 
 
 def _row_json(r: dict) -> dict:
-    res = {mode: {m: {w: {"alpha": v[w].alpha, **{k: x for k, x in v[w].scores.items() if k != "embedding"}} for w in ("default", "best")}
-                  for m, v in methods.items()} for mode, methods in r["results"].items()}
+    res = {
+        mode: {
+            m: {
+                w: {"alpha": v[w].alpha, **{k: x for k, x in v[w].scores.items() if k != "embedding"}}
+                for w in ("default", "best")
+            }
+            for m, v in methods.items()
+        }
+        for mode, methods in r["results"].items()
+    }
     return {**{k: v for k, v in r.items() if k not in ("results", "shape")}, "results": res}
 
 
 def _example(rows: list[dict]) -> dict:
     """The first addition case's shapes (result grids at 64³) for the report's example strips."""
     r = next((r for r in rows if r["add"]), rows[0])
-    return {"shape": r["shape"], "attribute": r["attribute"], "add": r["add"],
-            "grids": {mode: {m: v["default"].grid for m, v in methods.items()} for mode, methods in r["results"].items()}}
+    return {
+        "shape": r["shape"],
+        "attribute": r["attribute"],
+        "add": r["add"],
+        "grids": {mode: {m: v["default"].grid for m, v in methods.items()} for mode, methods in r["results"].items()},
+    }

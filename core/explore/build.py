@@ -13,8 +13,10 @@ import dataclasses
 import hashlib
 import json
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -25,12 +27,12 @@ from core.mapper.model import CLIP2Shape
 from core.mapper.train import MapperPairs, MapperTrainConfig, train_mapper
 from core.shape_space.metrics import iou
 from core.shape_space.space import SHAPE_SPACE_DIR, ShapeSpaceModel, load_shape_space
-from core.shapes import attributes, sdf_grid
+from core.shapes import Shape, attributes, sdf_grid
 from core.shapes.dataset import build_dataset, cache_root, compute_grids
 from core.threads import torch_threads
 from core.vl import load as load_vl
 from core.vl.base import VLBackend
-from core.vl.data import VLDataConfig, concatenate, extension_set, training_set
+from core.vl.data import SketchSet, VLDataConfig, concatenate, extension_set, training_set
 
 EVAL_RESOLUTION = 65  # "IoU at 64³", as the shape space reports it
 
@@ -52,10 +54,11 @@ class BundleBuildConfig:
     seed: int = 0
 
 
-def _stage(path: Path, make):
+def _stage(path: Path, make: Callable[[], np.ndarray]) -> np.ndarray:
     """Load ``path`` (.npy) if cached, else compute and save it."""
     if path.exists():
-        return np.load(path, allow_pickle=False)
+        cached: np.ndarray = np.load(path, allow_pickle=False)
+        return cached
     arr = make()
     tmp = path.with_name(path.stem + ".tmp.npy")
     np.save(tmp, arr, allow_pickle=False)
@@ -71,11 +74,16 @@ def shape_codes(space: ShapeSpaceModel, grids: np.ndarray, batch: int = 64) -> n
     return np.concatenate([space.encode_grids(np.asarray(grids[i : i + batch], np.float32)) for i in range(0, len(grids), batch)])
 
 
-def svm_directions(codes: np.ndarray, labels: np.ndarray, names: tuple[str, ...], per_class: int, c: float, seed: int):
+def svm_directions(
+    codes: np.ndarray, labels: np.ndarray, names: tuple[str, ...], per_class: int, c: float, seed: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, dict[str, Any]]]:
     """Per attribute: unit normal of a linear SVM (positive side = has it), class gap, offset, accuracy."""
     from sklearn.svm import LinearSVC
 
-    normals, gaps, offsets, info = [], [], [], {}
+    normals: list[np.ndarray] = []
+    gaps: list[float] = []
+    offsets: list[float] = []
+    info: dict[str, dict[str, Any]] = {}
     rng = np.random.default_rng([seed, 17])
     for k, name in enumerate(names):
         pos = np.flatnonzero(labels[:, k] > 0.5)
@@ -96,7 +104,9 @@ def svm_directions(codes: np.ndarray, labels: np.ndarray, names: tuple[str, ...]
     return np.stack(normals), np.array(gaps, np.float32), np.array(offsets, np.float32), info
 
 
-def toggle_pairs(labels: np.ndarray, partner: np.ndarray, toggled: np.ndarray):
+def toggle_pairs(
+    labels: np.ndarray, partner: np.ndarray, toggled: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The training set's toggle pairs (S, toggle(S, A)), each once: (first rows, their partners,
     the attribute slot toggled, whether the first row has it), in row order."""
     first = np.flatnonzero((partner > np.arange(len(partner))) & (toggled >= 0))
@@ -104,8 +114,9 @@ def toggle_pairs(labels: np.ndarray, partner: np.ndarray, toggled: np.ndarray):
     return first, partner[first], k, labels[first, k] > 0.5
 
 
-def pair_directions(codes: list[np.ndarray], labels: np.ndarray, partner: np.ndarray, toggled: np.ndarray,
-                    names: tuple[str, ...]):
+def pair_directions(
+    codes: list[np.ndarray], labels: np.ndarray, partner: np.ndarray, toggled: np.ndarray, names: tuple[str, ...]
+) -> tuple[np.ndarray, np.ndarray, dict[str, dict[str, Any]]]:
     """Per attribute A: the mean of c(S with A) − c(S without A) over the training set's toggle
     pairs (S, toggle(S, A)), averaged over the sketch variants in ``codes`` (one (N, m) array each,
     rows in the order of ``labels``); returns its unit vector, its length (the class gap of a pair)
@@ -130,8 +141,9 @@ def pair_directions(codes: list[np.ndarray], labels: np.ndarray, partner: np.nda
     return np.stack(normals), np.array(gaps, np.float32), info
 
 
-def edit_pair_rows(codes: list[np.ndarray], z: np.ndarray, labels: np.ndarray, partner: np.ndarray, toggled: np.ndarray,
-                   deltas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def edit_pair_rows(
+    codes: list[np.ndarray], z: np.ndarray, labels: np.ndarray, partner: np.ndarray, toggled: np.ndarray, deltas: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Mapper rows that teach F the attribute step: for each toggle pair (S, S') of attribute A,
     c(S) ± Δ_A → z(S') and c(S') ∓ Δ_A → z(S), the sign toward S' having A or not; Δ_A = ``deltas[A]``
     (the pair direction times its gap), for every sketch variant in ``codes``."""
@@ -142,8 +154,16 @@ def edit_pair_rows(codes: list[np.ndarray], z: np.ndarray, labels: np.ndarray, p
     return np.concatenate(c_out), np.concatenate(z_out)
 
 
-def co_optimized_rows(c_opt: np.ndarray, c_clean: np.ndarray, codes: list[np.ndarray], z: np.ndarray, labels: np.ndarray,
-                      partner: np.ndarray, toggled: np.ndarray, deltas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def co_optimized_rows(
+    c_opt: np.ndarray,
+    c_clean: np.ndarray,
+    codes: list[np.ndarray],
+    z: np.ndarray,
+    labels: np.ndarray,
+    partner: np.ndarray,
+    toggled: np.ndarray,
+    deltas: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
     """Mapper rows that start where the engine starts, at the co-optimized code c̃(S) of each
     training shape (``c_opt``, from its clean sketch code ``c_clean``): c̃(S) → z(S); and for each
     toggle pair (S, S') of attribute A, both ways, the sketch step c̃(S) + (c(S') − c(S)) → z(S')
@@ -163,11 +183,22 @@ def co_optimized_rows(c_opt: np.ndarray, c_clean: np.ndarray, codes: list[np.nda
     return np.concatenate(c_out), np.concatenate(z_out)
 
 
-def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = None, workdir: Path | None = None,
-                 cfg: BundleBuildConfig = BundleBuildConfig(), progress: bool = True, log=print) -> dict:
+def build_bundle(
+    category: str,
+    vl_spec: str = "embedded",
+    out: Path | None = None,
+    workdir: Path | None = None,
+    cfg: BundleBuildConfig = BundleBuildConfig(),
+    progress: bool = True,
+    log: Callable[[str], None] = print,
+) -> dict[str, Any]:
     vl = load_vl(vl_spec)
     out = Path(out) if out is not None else bundle_dir(category, vl)
-    workdir = Path(workdir) if workdir is not None else cache_root() / "train" / f"bundle-{category}-{vl.content_hash[:12]}-{cfg.data.key()}"
+    workdir = (
+        Path(workdir)
+        if workdir is not None
+        else cache_root() / "train" / f"bundle-{category}-{vl.content_hash[:12]}-{cfg.data.key()}"
+    )
     workdir.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
     if not (SHAPE_SPACE_DIR / category / "manifest.json").exists():
@@ -182,7 +213,7 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
     space_key = hashlib.sha256(json.dumps(space_files, sort_keys=True).encode()).hexdigest()[:12]
     r = space.config.input_resolution
 
-    def codes_of(ss, tag: str):
+    def codes_of(ss: SketchSet, tag: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Clean and hand-drawn sketch codes and shape codes of a sketch set, each stage cached."""
         log(f"[{category}] vision-language codes of {2 * len(ss)} sketches{tag}")
         c_clean = _stage(workdir / f"c_clean{tag}.npy", lambda: clip_codes(vl, ss.clean))
@@ -198,11 +229,16 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
         extra = extension_set(cfg.data, category, cfg.mapper.extra_anchors)
         more = codes_of(extra, f"-extension{cfg.mapper.extra_anchors}")
         ss = concatenate(ss, extra)
-        c_clean, c_hand, z = (np.concatenate(pair) for pair in zip((c_clean, c_hand, z), more))
+        c_clean, c_hand, z = (np.concatenate(pair) for pair in zip((c_clean, c_hand, z), more, strict=True))
     names = attributes(category)
     labels = ss.attrs[:, : len(names)]
     normals, gaps, pair_info = pair_directions([c_clean, c_hand], labels, ss.partner, ss.toggled, names)
-    mcfg = MapperTrainConfig(**{**cfg.mapper.__dict__, "mapper": type(cfg.mapper.mapper)(**{**cfg.mapper.mapper.__dict__, "in_dim": vl.dim, "out_dim": z.shape[1]})})
+    mcfg = MapperTrainConfig(
+        **{
+            **cfg.mapper.__dict__,
+            "mapper": type(cfg.mapper.mapper)(**{**cfg.mapper.mapper.__dict__, "in_dim": vl.dim, "out_dim": z.shape[1]}),
+        }
+    )
     deltas = normals * gaps[:, None]
     c_in, z_out = [c_clean, c_hand], [z, z]
     if mcfg.edit_pairs:
@@ -211,22 +247,28 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
         z_out.append(z_edit)
     first_cfg = dataclasses.replace(mcfg, coopt_rows=False)  # F of the first pass, whose c̃ the rows start from
 
-    def fit(train_cfg: MapperTrainConfig, c_rows: list, z_rows: list, desc: str):
+    def fit(
+        train_cfg: MapperTrainConfig, c_rows: list[np.ndarray], z_rows: list[np.ndarray], desc: str
+    ) -> tuple[CLIP2Shape, list[dict[str, float]], float, int]:
         pairs = MapperPairs(np.concatenate(c_rows).astype(np.float32), np.concatenate(z_rows).astype(np.float32))
         # one thread: a 512-wide MLP on batches of 256 gains little from a second core and
         # crawls when anything else runs (measured: 60 -> 2 steps/s)
         with torch_threads(1):
-            return (*train_mapper(train_cfg, pairs, workdir / f"mapper-{train_cfg.key()}-{space_key}", progress=progress, desc=desc),
-                    len(pairs.clip_codes))
+            return (
+                *train_mapper(train_cfg, pairs, workdir / f"mapper-{train_cfg.key()}-{space_key}", progress=progress, desc=desc),
+                len(pairs.clip_codes),
+            )
 
     mapper, curve, seconds, n_rows = fit(first_cfg, c_in, z_out, f"mapper {category}")
     if mcfg.coopt_rows:
-        from core.explore.explorer import co_optimize_batch
+        from core.explore.start import co_optimize_batch
 
         log(f"[{category}] co-optimized codes of the {len(ss)} training shapes")
         with torch_threads(2):
-            c_opt = _stage(workdir / f"c_opt-{first_cfg.key()}-{space_key}.npy",
-                           lambda: co_optimize_batch(mapper, c_clean, z, progress=progress, desc=f"co-optimize {category}")[0])
+            c_opt = _stage(
+                workdir / f"c_opt-{first_cfg.key()}-{space_key}.npy",
+                lambda: co_optimize_batch(mapper, c_clean, z, progress=progress, desc=f"co-optimize {category}")[0],
+            )
         c_rows, z_rows = co_optimized_rows(c_opt, c_clean, [c_clean, c_hand], z, labels, ss.partner, ss.toggled, deltas)
         first_seconds = seconds
         mapper, curve, seconds, n_rows = fit(mcfg, [*c_in, c_rows], [*z_out, z_rows], f"mapper {category} (from c̃)")
@@ -244,9 +286,13 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
     tensors = {
         "mapper": {k: v.half() for k, v in mapper.state_dict().items()},
         # the engine's attribute directions (toggle pairs), and the SVM hyperplanes beside them
-        "directions": {"normals": torch.from_numpy(normals), "gaps": torch.from_numpy(gaps),
-                       "svm_normals": torch.from_numpy(svm_normals), "svm_gaps": torch.from_numpy(svm_gaps),
-                       "svm_offsets": torch.from_numpy(offsets)},
+        "directions": {
+            "normals": torch.from_numpy(normals),
+            "gaps": torch.from_numpy(gaps),
+            "svm_normals": torch.from_numpy(svm_normals),
+            "svm_gaps": torch.from_numpy(svm_gaps),
+            "svm_offsets": torch.from_numpy(offsets),
+        },
         "codes": {"train_sample": torch.from_numpy(sample).half()},
     }
     manifest = {
@@ -256,12 +302,18 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
         "dims": {"clip": vl.dim, "shape": int(z.shape[1])},
         "vl": vl.describe(),
         "shape_space": {"folder": f"shape_space/{category}", "files": space_files},
-        "mapper": {"config": mcfg.mapper.to_json(), "train": {"config": mcfg.to_json(), "seconds": round(seconds, 1), "curve": curve,
-                                                              "pairs": n_rows}},
+        "mapper": {
+            "config": mcfg.mapper.to_json(),
+            "train": {"config": mcfg.to_json(), "seconds": round(seconds, 1), "curve": curve, "pairs": n_rows},
+        },
         "directions": list(names),
         "attribute_directions": "toggle_pairs",
-        "demo_shapes": [s.to_json() for s in test[-cfg.demo_shapes:]],
-        "data": {"vl_data_key": cfg.data.key(), "shapes": len(ss), "dataset": {k: ds.manifest[k] for k in ("n", "seed", "records_sha256", "generator_version")}},
+        "demo_shapes": [s.to_json() for s in test[-cfg.demo_shapes :]],
+        "data": {
+            "vl_data_key": cfg.data.key(),
+            "shapes": len(ss),
+            "dataset": {k: ds.manifest[k] for k in ("n", "seed", "records_sha256", "generator_version")},
+        },
         "metrics": metrics,
         "build_seconds": round(time.perf_counter() - t_start, 1),
     }
@@ -273,7 +325,7 @@ def build_bundle(category: str, vl_spec: str = "embedded", out: Path | None = No
     return manifest
 
 
-def calibrate_bundle(category: str, vl: str | VLBackend = "embedded", folder: Path | None = None, n: int = 80) -> dict:
+def calibrate_bundle(category: str, vl: str | VLBackend = "embedded", folder: Path | None = None, n: int = 80) -> dict[str, Any]:
     """Calibrate the default α of each mode on validation cases and write them into the
     bundle's manifest (``alphas``); the weights are untouched. Returns the new manifest."""
     from core.explore.evaluate import calibrate_alphas
@@ -289,7 +341,15 @@ def calibrate_bundle(category: str, vl: str | VLBackend = "embedded", folder: Pa
     return update_manifest(folder, alphas=alphas)
 
 
-def evaluate_bundle(category, vl, space, mapper: CLIP2Shape, shapes, train_codes: np.ndarray, progress: bool = False) -> dict:
+def evaluate_bundle(
+    category: str,
+    vl: VLBackend,
+    space: ShapeSpaceModel,
+    mapper: CLIP2Shape,
+    shapes: Sequence[Shape],
+    train_codes: np.ndarray,
+    progress: bool = False,
+) -> dict[str, Any]:
     """Co-optimization ablation on held-out shapes: IoU of D_S(E_S(S)), D_S(F(c)), D_S(F(c̃)) with S.
 
     The engine is made before the bundle exists, so its manifest holds no metrics yet: the
@@ -297,29 +357,38 @@ def evaluate_bundle(category, vl, space, mapper: CLIP2Shape, shapes, train_codes
     part of what is measured here)."""
     from tqdm import tqdm
 
-    from core.explore.explorer import ExploreConfig, Explorer
+    from core.explore.config import ExploreConfig
+    from core.explore.explorer import Explorer
 
     tensors = {
         "directions": {"normals": torch.zeros(1, vl.dim), "gaps": torch.ones(1)},
         "codes": {"train_sample": torch.from_numpy(np.asarray(train_codes, np.float32))},
     }
-    manifest = {"directions": ["_"], "metrics": {"iou_co_optimized": 1.0}}
+    manifest: dict[str, Any] = {"directions": ["_"], "metrics": {"iou_co_optimized": 1.0}}
     ex = Explorer(category, vl, space, mapper, manifest, tensors, ExploreConfig())
+
+    def grid(z: np.ndarray) -> np.ndarray:
+        return space.decode_grid(z, EVAL_RESOLUTION)
+
     rows = []
     for s in tqdm(shapes, desc=f"evaluate {category} bundle", disable=not progress):
         truth = sdf_grid(s, EVAL_RESOLUTION)
         t0 = time.perf_counter()
         st = ex.start(s)
         start_s = time.perf_counter() - t0
-        grid = lambda z: space.decode_grid(z, EVAL_RESOLUTION)
-        rows.append({
-            "encoder": iou(grid(st.shape_code), truth),
-            "mapped": iou(grid(ex.map(st.clip_code)), truth),
-            "co_optimized": iou(grid(ex.map(st.clip_code_opt)), truth),
-            "iterations": st.iterations,
-            "start_s": start_s,
-        })
-    mean = lambda k: float(np.mean([r[k] for r in rows]))
+        rows.append(
+            {
+                "encoder": iou(grid(st.shape_code), truth),
+                "mapped": iou(grid(ex.map(st.clip_code)), truth),
+                "co_optimized": iou(grid(ex.map(st.clip_code_opt)), truth),
+                "iterations": st.iterations,
+                "start_s": start_s,
+            }
+        )
+
+    def mean(k: str) -> float:
+        return float(np.mean([r[k] for r in rows]))
+
     return {
         "eval_shapes": len(rows),
         "iou_encoder": mean("encoder"),
@@ -329,4 +398,3 @@ def evaluate_bundle(category, vl, space, mapper: CLIP2Shape, shapes, train_codes
         "co_opt_iterations_mean": mean("iterations"),
         "start_seconds_median": float(np.median([r["start_s"] for r in rows])),
     }
-

@@ -23,6 +23,7 @@ in plain words what it means for the user.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
@@ -47,7 +48,7 @@ class Calibration:
     distance_edge: float  # that distance's edge_percentile
     codes: int  # training codes in the sample
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         return {k: round(float(v), 4) if isinstance(v, float) else v for k, v in asdict(self).items()}
 
 
@@ -58,7 +59,9 @@ def calibrate(iou_typical: float, train_codes: np.ndarray, cfg: ConfidenceConfig
     d2 = np.maximum(sq[:, None] + sq[None, :] - 2.0 * codes @ codes.T, 0.0)
     np.fill_diagonal(d2, np.inf)
     nearest = np.sqrt(d2.min(axis=1))
-    return Calibration(float(iou_typical), float(np.median(nearest)), float(np.percentile(nearest, cfg.edge_percentile)), len(codes))
+    return Calibration(
+        float(iou_typical), float(np.median(nearest)), float(np.percentile(nearest, cfg.edge_percentile)), len(codes)
+    )
 
 
 @dataclass(frozen=True)
@@ -73,7 +76,7 @@ class Confidence:
     code_distance: float  # of the sketch code c to the nearest training code
     calibration: Calibration
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         out = {k: (round(float(v), 4) if isinstance(v, float) else v) for k, v in asdict(self).items() if k != "calibration"}
         out["calibration"] = self.calibration.to_json()
         return out
@@ -93,15 +96,30 @@ def distance_score(distance: float, cal: Calibration, cfg: ConfidenceConfig = Co
     return float((cal.distance_edge / distance) ** 2)
 
 
-def confidence(category: str, reconstruction_iou: float, encoder_iou: float, code_distance: float,
-               cal: Calibration, cfg: ConfidenceConfig = ConfidenceConfig()) -> Confidence:
+def confidence(
+    category: str,
+    reconstruction_iou: float,
+    encoder_iou: float,
+    code_distance: float,
+    cal: Calibration,
+    cfg: ConfidenceConfig = ConfidenceConfig(),
+) -> Confidence:
     """The confidence figure of a start from its measures and the bundle's calibration."""
     fit = fit_score(reconstruction_iou, cal, cfg)
     near = distance_score(code_distance, cal, cfg)
     value = float(np.sqrt(fit * near))
     level = "high" if value >= cfg.high else ("medium" if value >= cfg.low else "low")
-    return Confidence(value, level, _message(category, level, fit, near, reconstruction_iou, encoder_iou),
-                      fit, near, float(reconstruction_iou), float(encoder_iou), float(code_distance), cal)
+    return Confidence(
+        value,
+        level,
+        _message(category, level, fit, near, reconstruction_iou, encoder_iou),
+        fit,
+        near,
+        float(reconstruction_iou),
+        float(encoder_iou),
+        float(code_distance),
+        cal,
+    )
 
 
 def _message(category: str, level: str, fit: float, near: float, iou: float, encoder_iou: float) -> str:

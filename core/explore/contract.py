@@ -15,6 +15,7 @@ from typing import Any, Literal, Protocol, get_args
 import numpy as np
 import trimesh
 
+from core.errors import ExploreError
 from core.explore.confidence import Calibration, Confidence
 
 Mode = Literal["attribute", "text", "sketch"]
@@ -22,6 +23,13 @@ MODES: tuple[Mode, ...] = get_args(Mode)
 Resolution = str | int  # "preview", "final" or a grid size
 
 Progress = Callable[[int, int, float], None]
+
+
+def check_mode(mode: str) -> Mode:
+    """``mode`` if it is one of :data:`MODES`, else an :class:`ExploreError` that lists them."""
+    if mode not in MODES:
+        raise ExploreError(f"unknown mode {mode!r}: choose one of {', '.join(MODES)}")
+    return mode  # narrowed to Mode by the test above
 
 
 @dataclass
@@ -114,9 +122,7 @@ class ExplorerProtocol(Protocol):
 
     def render_sketch(self, mesh: Any) -> np.ndarray: ...
 
-    def start(
-        self, obj: Any, progress: Progress | None = None, cancel: threading.Event | None = None
-    ) -> StartResult: ...
+    def start(self, obj: Any, progress: Progress | None = None, cancel: threading.Event | None = None) -> StartResult: ...
 
     def direction(self, spec: DirectionSpec, start: StartResult | None = None) -> Direction: ...
 
@@ -128,8 +134,6 @@ class ExplorerProtocol(Protocol):
         self, start: StartResult, direction: Direction, n: int = 8, resolution: Resolution = "preview"
     ) -> list[Candidate]: ...
 
-    def auto_alpha(
-        self, start: StartResult, direction: Direction, edited_sketch: np.ndarray, n: int = 16
-    ) -> AutoAlpha: ...
+    def auto_alpha(self, start: StartResult, direction: Direction, edited_sketch: np.ndarray, n: int = 16) -> AutoAlpha: ...
 
     def confidence_calibration(self) -> Calibration: ...

@@ -7,11 +7,14 @@ judges them exactly by :mod:`core.explore.judge`.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any, TypeVar
 
 import numpy as np
 
 from core.errors import ShapeError
+from core.explore.contract import Direction
 from core.explore.explorer import Explorer
 from core.explore.judge import JUDGE_RESOLUTION, CaseJudge
 from core.shapes import Shape, attributes, toggle
@@ -56,7 +59,16 @@ def cases(category: str, n_add: int, n_remove: int, dataset_n: int = 5000, seed:
 
 # the slider's ranges: attribute (-1.5, 1.5), text (0, 2); an attribute's own α may go past the
 # slider's end (its gain stretches the direction: at α 1.5 a gain of 2 is 3 class gaps)
-ALPHA_GRID = {"attribute": (0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0), "text": (0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0)}
+Scores = dict[float, float]  # {α: score}
+Verdict = dict[str, Any]  # the judge's (core.explore.judge.CaseJudge.judge)
+CaseScores = tuple[str, bool, dict[str, Scores]]  # (attribute, adds it, {basis: {α: score}}) of one case
+Judgements = dict[tuple[str, str | None], dict[float, list[Verdict]]]  # {(mode, basis or None): {α: verdict per case}}
+K = TypeVar("K")
+
+ALPHA_GRID: dict[str, tuple[float, ...]] = {
+    "attribute": (0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0),
+    "text": (0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0),
+}
 MIN_ATTRIBUTE_CASES = 4  # fewer validation cases of an attribute and sign than this: it keeps the mode's α
 
 
@@ -69,16 +81,23 @@ def pick_alpha(scores: dict[float, float], tolerance: float = CALIBRATION_TOLERA
     return float(min(al for al, v in scores.items() if v >= top - tolerance))
 
 
-def pick_basis(scores: dict, tolerance: float = CALIBRATION_TOLERANCE):
+def pick_basis(scores: Mapping[K, Scores], tolerance: float = CALIBRATION_TOLERANCE) -> K:
     """The attribute basis to keep, from each basis's {α: score}: bases whose best score is within
     ``tolerance`` of the best tie, as α do, and the one whose :func:`pick_alpha` is smaller wins
     (then the toggle pairs)."""
     level = max(max(v.values()) for v in scores.values()) - tolerance
-    return min((b for b, v in scores.items() if max(v.values()) >= level), key=lambda b: (pick_alpha(scores[b], tolerance), b != "pairs"))
+    return min(
+        (b for b, v in scores.items() if max(v.values()) >= level), key=lambda b: (pick_alpha(scores[b], tolerance), b != "pairs")
+    )
 
 
-def pick_attribute_alphas(rows, mode_alpha: float, mode_basis: str, tolerance: float = CALIBRATION_TOLERANCE,
-                          min_cases: int = MIN_ATTRIBUTE_CASES) -> dict:
+def pick_attribute_alphas(
+    rows: Iterable[CaseScores],
+    mode_alpha: float,
+    mode_basis: str,
+    tolerance: float = CALIBRATION_TOLERANCE,
+    min_cases: int = MIN_ATTRIBUTE_CASES,
+) -> dict[str, dict[str, dict[str, Any]]]:
     """Each attribute's own basis and α per sign, from ``rows`` of (attribute, add, {basis: {α:
     score}}) (one per validation case): of the (basis, α) whose mean score over its cases is within
     ``tolerance`` of the best, the mode's basis and then the smaller α win; where it has fewer than
@@ -87,37 +106,45 @@ def pick_attribute_alphas(rows, mode_alpha: float, mode_basis: str, tolerance: f
     mode's default α each attribute moves as far as suits it.
     Returns {attribute: {"add" | "remove": {"basis", "alpha", "gain", "cases", "by_alpha",
     "best_by_basis"}}}, ``by_alpha`` the mean scores on the chosen basis."""
-    groups: dict = {}
+    groups: dict[tuple[str, bool], list[dict[str, Scores]]] = {}
     for attribute, add, scores in rows:
         groups.setdefault((attribute, bool(add)), []).append(scores)
-    out: dict = {}
+    out: dict[str, dict[str, dict[str, Any]]] = {}
     for (attribute, add), group in sorted(groups.items()):
         means = {b: {al: float(np.mean([g[b][al] for g in group])) for al in by} for b, by in group[0].items()}
         basis, alpha = mode_basis, float(mode_alpha)
         if len(group) >= min_cases:
             top = max(v for by in means.values() for v in by.values())
-            basis, alpha = min(((b, al) for b, by in means.items() for al, v in by.items() if v >= top - tolerance),
-                               key=lambda o: (o[0] != mode_basis, o[1]))
+            basis, alpha = min(
+                ((b, al) for b, by in means.items() for al, v in by.items() if v >= top - tolerance),
+                key=lambda o: (o[0] != mode_basis, o[1]),
+            )
         out.setdefault(attribute, {})["add" if add else "remove"] = {
-            "basis": basis, "alpha": float(alpha), "gain": float(alpha) / float(mode_alpha), "cases": len(group),
+            "basis": basis,
+            "alpha": float(alpha),
+            "gain": float(alpha) / float(mode_alpha),
+            "cases": len(group),
             "by_alpha": {str(al): v for al, v in means[basis].items()},
-            "best_by_basis": {b: max(by.values()) for b, by in means.items()}}
+            "best_by_basis": {b: max(by.values()) for b, by in means.items()},
+        }
     return out
 
 
-def validation_judgements(ex: Explorer, n: int, grid: dict = ALPHA_GRID) -> tuple[list, dict]:
+def validation_judgements(
+    ex: Explorer, n: int, grid: Mapping[str, Sequence[float]] = ALPHA_GRID
+) -> tuple[list[tuple[str, bool]], Judgements]:
     """The judge's verdict on ``n`` validation additions and ``n`` removals at every α of ``grid``
     (its modes: "attribute", on every basis without the calibrated gains, and "text"). Returns
     the (attribute, add) of each case and {(mode, basis or None): {α: [verdict per case]}}."""
     bases = ex.attribute_bases
-    rows = {(m, b): {a: [] for a in grid[m]} for m in grid for b in (bases if m == "attribute" else (None,))}
+    rows: Judgements = {(m, b): {a: [] for a in grid[m]} for m in grid for b in (bases if m == "attribute" else (None,))}
     keys = []
     for case in cases(ex.category, n, n, split="val"):
         a = case.attribute
         judge = CaseJudge(case.shape, a)
         st = ex.start(case.shape)
         keys.append((a, case.add))
-        directions = {}
+        directions: dict[tuple[str, str | None], Direction] = {}
         if "attribute" in grid:
             directions.update({("attribute", b): ex.attribute_direction({a: 1.0 if case.add else -1.0}, basis=b) for b in bases})
         if "text" in grid:
@@ -129,7 +156,9 @@ def validation_judgements(ex: Explorer, n: int, grid: dict = ALPHA_GRID) -> tupl
     return keys, rows
 
 
-def calibrate_alphas(ex: Explorer, n: int = 80, grid: dict = ALPHA_GRID, tolerance: float = CALIBRATION_TOLERANCE) -> dict:
+def calibrate_alphas(
+    ex: Explorer, n: int = 80, grid: Mapping[str, Sequence[float]] = ALPHA_GRID, tolerance: float = CALIBRATION_TOLERANCE
+) -> dict[str, dict[str, Any]]:
     """Default α per mode: the grid value with the best mean success × preservation on validation cases.
 
     Validation shapes only (never test): ``n`` additions and ``n`` removals. The score is the
@@ -151,7 +180,7 @@ def calibrate_alphas(ex: Explorer, n: int = 80, grid: dict = ALPHA_GRID, toleran
     """
     bases = ex.attribute_bases
     keys, rows = validation_judgements(ex, n, grid)
-    tables = {}
+    tables: dict[tuple[str, str | None], dict[float, dict[str, float]]] = {}
     for key, by_alpha in rows.items():
         tables[key] = {
             alpha: {
@@ -162,17 +191,23 @@ def calibrate_alphas(ex: Explorer, n: int = 80, grid: dict = ALPHA_GRID, toleran
             }
             for alpha, js in by_alpha.items()
         }
-    out = {}
+    out: dict[str, dict[str, Any]] = {}
     for m in grid:
         top = ex.alpha_range(m)[1]
         scores = {b: {al: v["score"] for al, v in tables[mode, b].items() if al <= top} for mode, b in tables if mode == m}
         basis = pick_basis(scores, tolerance)
-        by_alpha = lambda b, m=m: {str(al): v for al, v in tables[m, b].items()}
-        out[m] = {"alpha": pick_alpha(scores[basis], tolerance), "by_alpha": by_alpha(basis), "cases": 2 * n, "split": "val"}
+
+        def table_of(b: str | None, m: str = m) -> dict[str, dict[str, float]]:
+            return {str(al): v for al, v in tables[m, b].items()}
+
+        out[m] = {"alpha": pick_alpha(scores[basis], tolerance), "by_alpha": table_of(basis), "cases": 2 * n, "split": "val"}
         if m == "attribute":
+            assert basis is not None  # attribute mode's tables are per basis
             out[m]["basis"] = basis
-            out[m]["by_basis"] = {b: {"best_score": max(sc.values()), "by_alpha": by_alpha(b)} for b, sc in scores.items()}
-            per_case = [(a, add, {b: {al: js[i]["success"] * js[i]["preservation"] for al, js in rows[m, b].items()} for b in bases})
-                        for i, (a, add) in enumerate(keys)]
+            out[m]["by_basis"] = {b: {"best_score": max(sc.values()), "by_alpha": table_of(b)} for b, sc in scores.items()}
+            per_case = [
+                (a, add, {b: {al: js[i]["success"] * js[i]["preservation"] for al, js in rows[m, b].items()} for b in bases})
+                for i, (a, add) in enumerate(keys)
+            ]
             out[m]["by_attribute"] = pick_attribute_alphas(per_case, out[m]["alpha"], basis, tolerance)
     return out

@@ -10,17 +10,20 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
+import trimesh
 
 from core.errors import ExploreError
-from core.explore.explorer import Explorer, StartResult, load_explorer
-from core.shapes import generate
+from core.explore.contract import DirectionSpec, Mode, StartResult
+from core.explore.explorer import Explorer, load_explorer
+from core.shapes import Shape, generate
 from core.shapes.mesh import export_mesh, load_mesh
 
 
-def parse_shape(spec: str, category: str, up: str = "auto"):
+def parse_shape(spec: str, category: str, up: str = "auto") -> Shape | trimesh.Trimesh:
     """``seed:123`` (a procedural shape) or a mesh path."""
     if spec.startswith("seed:"):
         try:
@@ -60,7 +63,7 @@ def attribute_weights(ex: Explorer, start: StartResult, names: list[str]) -> dic
     return out
 
 
-def _write_mesh(mesh, folder: Path, stem: str) -> list[str]:
+def _write_mesh(mesh: trimesh.Trimesh, folder: Path, stem: str) -> list[str]:
     names = []
     for ext in ("obj", "glb"):
         export_mesh(mesh, folder / f"{stem}.{ext}")
@@ -68,15 +71,30 @@ def _write_mesh(mesh, folder: Path, stem: str) -> list[str]:
     return names
 
 
-def run_explore(category: str, shape: str, out: Path, *, attribute: list[str] | None = None, text: list[str] | None = None,
-                sketch: list[str] | None = None, alpha: float | None = None, candidates: int | None = None,
-                auto_alpha: bool = False, vl: str = "embedded", up: str = "auto", resolution: str = "final") -> dict:
-    modes = [m for m, v in (("attribute", attribute), ("text", text), ("sketch", sketch)) if v]
-    if len(modes) != 1:
+def run_explore(
+    category: str,
+    shape: str,
+    out: Path,
+    *,
+    attribute: list[str] | None = None,
+    text: list[str] | None = None,
+    sketch: list[str] | None = None,
+    alpha: float | None = None,
+    candidates: int | None = None,
+    auto_alpha: bool = False,
+    vl: str = "embedded",
+    up: str = "auto",
+    resolution: str = "final",
+) -> dict[str, Any]:
+    options: tuple[tuple[Mode, list[str] | None], ...] = (("attribute", attribute), ("text", text), ("sketch", sketch))
+    given = [(m, v) for m, v in options if v]
+    if len(given) != 1:
         raise ExploreError("give exactly one of --attribute, --text or --sketch")
-    mode = modes[0]
+    mode, args = given[0]
     if auto_alpha and mode != "sketch":
         raise ExploreError("--auto-alpha needs --sketch (it compares candidates' sketches with the edited one)")
+    if mode == "text" and not all(a.strip() for a in args):
+        raise ExploreError('a description is empty: type a few words, e.g. "a chair with armrests"')
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -85,51 +103,71 @@ def run_explore(category: str, shape: str, out: Path, *, attribute: list[str] | 
     timings = {"load_s": time.perf_counter() - t0}
     start = ex.start(obj)
     timings["start_s"] = start.seconds
-    files = _write_mesh(start.input_mesh, out, "input") + _write_mesh(ex.decode(start.clip_code_opt, resolution), out, "reconstruction")
+    files = _write_mesh(start.input_mesh, out, "input") + _write_mesh(
+        ex.decode(start.clip_code_opt, resolution), out, "reconstruction"
+    )
     cv2.imwrite(str(out / "sketch.png"), start.sketch)
     files.append("sketch.png")
     edited = None
     calibration = None
+    base = start  # the start the direction is taken from
     if mode == "attribute":
-        weights = attribute_weights(ex, start, attribute)
-        direction = ex.attribute_direction(weights)
-        calibration = {a: dict(zip(("basis", "gain"), ex.attribute_calibration(a, w > 0))) for a, w in weights.items()}
+        weights = attribute_weights(ex, start, args)
+        spec = DirectionSpec("attribute", weights=weights)
+        calibration = {
+            a: dict(zip(("basis", "gain"), ex.attribute_calibration(a, w > 0), strict=True)) for a, w in weights.items()
+        }
     elif mode == "text":
-        if len(text) not in (1, 2):
+        if len(args) not in (1, 2):
             raise ExploreError("--text takes the target description, or the input and target descriptions")
-        source, target = (None, text[0]) if len(text) == 1 else (text[0], text[1])
-        direction = ex.text_direction(target, source, start)
+        spec = DirectionSpec("text", target=args[-1], source=args[0] if len(args) == 2 else "")
     else:
-        if len(sketch) not in (1, 2):
+        if len(args) not in (1, 2):
             raise ExploreError("--sketch takes the edited sketch, or the input and edited sketches")
-        edited = read_sketch(sketch[-1])
-        base = start
-        if len(sketch) == 2:
-            base = _with_sketch(ex, start, read_sketch(sketch[0]))
-        direction = ex.sketch_direction(base, edited)
+        edited = read_sketch(args[-1])
+        if len(args) == 2:
+            base = _with_sketch(ex, start, read_sketch(args[0]))
+        spec = DirectionSpec("sketch", sketch=edited)
+    direction = ex.direction(spec, base)
+    if edited is not None:
         cv2.imwrite(str(out / "edited.png"), edited)
         files.append("edited.png")
-    summary: dict = {
-        "category": category, "shape": shape, "mode": mode, "direction": {"label": direction.label, "norm": direction.norm},
-        "vl": ex.vl.describe(), "alpha_range": list(ex.alpha_range(mode)),
-        "co_optimization": {"iterations": start.iterations, "loss_first": start.loss_curve[0], "loss_last": start.loss_curve[-1],
-                            "loss_curve": start.loss_curve[:: max(1, len(start.loss_curve) // 50)]},
-        "present": start.present, "description": start.description,
-        "confidence": start.confidence.to_json(),
+    summary: dict[str, Any] = {
+        "category": category,
+        "shape": shape,
+        "mode": mode,
+        "direction": {"label": direction.label, "norm": direction.norm},
+        "vl": ex.vl.describe(),
+        "alpha_range": list(ex.alpha_range(mode)),
+        "co_optimization": {
+            "iterations": start.iterations,
+            "loss_first": start.loss_curve[0],
+            "loss_last": start.loss_curve[-1],
+            "loss_curve": start.loss_curve[:: max(1, len(start.loss_curve) // 50)],
+        },
+        "present": start.present,
+        "description": start.description,
+        "confidence": start.confidence.to_json() if start.confidence is not None else None,
         "fit": start.fit,
     }
     if calibration is not None:  # what a unit of α means for each attribute: its basis and gain (docs/explore.md)
         summary["direction"]["calibration"] = calibration
     if mode == "sketch":  # a local edit changes the share of the shape space's cube seen through the changed strokes
         summary["direction"].update(local=direction.region is not None, region_fraction=direction.region_fraction)
-    if not shape.startswith("seed:"):
+    if isinstance(obj, trimesh.Trimesh):  # a mesh file, not seed:N
         summary["orientation"] = {"up": obj.metadata.get("up", up), "up_asked": up, "quarter_turns": start.turns}
     t1 = time.perf_counter()
-    if auto_alpha:
+    if auto_alpha and edited is not None:  # --auto-alpha comes with --sketch (checked above)
         auto = ex.auto_alpha(start, direction, edited, n=candidates or 16)
-        summary["auto_alpha"] = {"alpha": auto.alpha, "index": auto.index, "measure": auto.measure,
-                                 "candidates": [{"alpha": c.alpha, "similarity": s, "drawing_distance_px": dd if np.isfinite(dd) else None}
-                                                for c, s, dd in zip(auto.candidates, auto.similarities, auto.distances)]}
+        summary["auto_alpha"] = {
+            "alpha": auto.alpha,
+            "index": auto.index,
+            "measure": auto.measure,
+            "candidates": [
+                {"alpha": c.alpha, "similarity": s, "drawing_distance_px": dd if np.isfinite(dd) else None}
+                for c, s, dd in zip(auto.candidates, auto.similarities, auto.distances, strict=True)
+            ],
+        }
         alpha = auto.alpha
     elif candidates:
         cands = ex.candidates(start, direction, candidates, resolution)
@@ -165,4 +203,3 @@ def _with_sketch(ex: Explorer, start: StartResult, sketch: np.ndarray) -> StartR
     import dataclasses
 
     return dataclasses.replace(start, sketch=sketch, clip_code=ex.vl.encode_images(sketch)[0])
-

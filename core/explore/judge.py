@@ -14,6 +14,8 @@ judged edited and D_S(E_S(S)) not.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from core.errors import ShapeError
@@ -69,7 +71,7 @@ class CaseJudge:
             kept.append(with_t >= with_flipped)
         return float(np.mean(kept)) if kept else 1.0
 
-    def judge(self, result: np.ndarray) -> dict:
+    def judge(self, result: np.ndarray) -> dict[str, Any]:
         """success, preservation and gt_iou of a result (a JUDGE_RESOLUTION³ SDF grid)."""
         r = self._inside(result)
         return {"success": bool(self.shows_edit(r)), "preservation": self.preservation(r), "gt_iou": self.gt_iou(r)}

@@ -32,14 +32,15 @@ def edit_region(sketch: np.ndarray, edited: np.ndarray, pad: int) -> np.ndarray:
     edited = np.asarray(edited, np.float32)
     if edited.shape != sketch.shape:
         edited = cv2.resize(edited, sketch.shape[::-1], interpolation=cv2.INTER_AREA)
-    changed = ((sketch < INK) ^ (edited < INK)).astype(np.uint8)
+    changed: np.ndarray = ((sketch < INK) ^ (edited < INK)).astype(np.uint8)
     if pad > 0:
         changed = cv2.dilate(changed, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * pad + 1, 2 * pad + 1)))
     # paper that the border cannot reach without crossing the region is enclosed by it
     outside = np.ones((changed.shape[0] + 2, changed.shape[1] + 2), np.uint8)
     outside[1:-1, 1:-1] = 1 - changed
     cv2.floodFill(outside, None, (0, 0), 2)
-    return (changed > 0) | (outside[1:-1, 1:-1] == 1)
+    region: np.ndarray = (changed > 0) | (outside[1:-1, 1:-1] == 1)
+    return region
 
 
 def region_weights(region: np.ndarray, view: View, side: int) -> np.ndarray:
@@ -52,4 +53,5 @@ def region_weights(region: np.ndarray, view: View, side: int) -> np.ndarray:
     inside = (x >= 0) & (x < size) & (y >= 0) & (y < size)
     col = np.clip(np.floor(x).astype(np.int64), 0, size - 1)
     row = np.clip(np.floor(y).astype(np.int64), 0, size - 1)
-    return (region[row, col] & inside).astype(np.float32).reshape(side, side, side)
+    weights: np.ndarray = (region[row, col] & inside).astype(np.float32).reshape(side, side, side)
+    return weights

@@ -64,8 +64,11 @@ def test_the_judge_reads_every_attribute_of_exact_shapes(category):
 
 def test_an_edit_thinner_than_a_voxel_is_not_judged():
     """Some roof racks are sub-voxel at 64³: such a case is refused rather than judged by chance."""
-    invisible = [(s, "roof_rack") for s in (generate("car", k) for k in range(60))
-                 if s.attributes["roof_rack"] and not _judgeable(s, "roof_rack")]
+    invisible = [
+        (s, "roof_rack")
+        for s in (generate("car", k) for k in range(60))
+        if s.attributes["roof_rack"] and not _judgeable(s, "roof_rack")
+    ]
     assert invisible, "expected at least one car whose roof rack no 64³ voxel sees"
     with pytest.raises(ShapeError, match="no voxel"):
         CaseJudge(*invisible[0])
@@ -99,9 +102,11 @@ def test_ours_must_lead_the_baselines_but_not_the_ablation_or_the_unedited_refer
     def scores(**by_method):
         return {m: {"success": 0.9, "preservation": 0.9, "gt_iou": v, "success_x_preservation": v} for m, v in by_method.items()}
 
-    res = {"attribute": scores(ours=0.8, ours_other_basis=0.85, svm_shape_space=0.5, pairs_shape_space=0.7),
-           "text": scores(ours=0.8, mapper_direct=0.4, no_coopt=0.6),
-           "sketch": scores(ours=0.7, ours_vl_pick=0.6, edited_sketch_recon=0.5, no_coopt=0.55, no_edit=0.75)}
+    res = {
+        "attribute": scores(ours=0.8, ours_other_basis=0.85, svm_shape_space=0.5, pairs_shape_space=0.7),
+        "text": scores(ours=0.8, mapper_direct=0.4, no_coopt=0.6),
+        "sketch": scores(ours=0.7, ours_vl_pick=0.6, edited_sketch_recon=0.5, no_coopt=0.55, no_edit=0.75),
+    }
     t = targets_met({"chair": res})["chair"]
     assert set(t["attribute"]["ahead_of_baselines"]) == {"svm_shape_space", "pairs_shape_space"}
     assert set(t["sketch"]["ahead_of_baselines"]) == {"ours_vl_pick", "edited_sketch_recon", "no_coopt"}

@@ -47,12 +47,17 @@ def test_the_attribute_basis_is_the_better_one_and_ties_go_to_the_smaller_alpha(
 
 
 def test_each_attribute_gets_its_own_basis_and_alpha_and_a_gain_over_the_modes():
-    grid = lambda a, b, c: {1.0: a, 1.5: b, 2.0: c}
+    def grid(a, b, c):
+        return {1.0: a, 1.5: b, 2.0: c}
+
     flat = {"svm": grid(0.0, 0.0, 0.0)}
-    rows = [("shelf", True, {**flat, "pairs": grid(0.0, 0.5, 1.0)})] * 3 + [("shelf", True, {**flat, "pairs": grid(0.0, 1.0, 0.9)})] \
-        + [("shelf", False, {"pairs": grid(1.0, 0.5, 0.0), "svm": grid(1.0, 1.0, 1.0)})] * 4 \
-        + [("legs", True, {"pairs": grid(0.2, 0.2, 0.2), "svm": grid(0.2, 0.9, 0.9)})] * 4 \
+    rows = (
+        [("shelf", True, {**flat, "pairs": grid(0.0, 0.5, 1.0)})] * 3
+        + [("shelf", True, {**flat, "pairs": grid(0.0, 1.0, 0.9)})]
+        + [("shelf", False, {"pairs": grid(1.0, 0.5, 0.0), "svm": grid(1.0, 1.0, 1.0)})] * 4
+        + [("legs", True, {"pairs": grid(0.2, 0.2, 0.2), "svm": grid(0.2, 0.9, 0.9)})] * 4
         + [("drawer", True, {"pairs": grid(1.0, 1.0, 1.0), "svm": grid(0.0, 0.0, 0.0)})] * 2
+    )
     out = pick_attribute_alphas(rows, mode_alpha=1.0, mode_basis="pairs", min_cases=4)
     shelf = out["shelf"]["add"]
     assert (shelf["basis"], shelf["alpha"], shelf["gain"]) == ("pairs", 2.0, 2.0)  # mean 0.975 against 0.625
@@ -60,7 +65,11 @@ def test_each_attribute_gets_its_own_basis_and_alpha_and_a_gain_over_the_modes()
     assert (out["shelf"]["remove"]["basis"], out["shelf"]["remove"]["alpha"]) == ("pairs", 1.0)  # a tie: the mode's basis
     assert (out["legs"]["add"]["basis"], out["legs"]["add"]["alpha"]) == ("svm", 1.5)  # the other basis, its smaller α
     assert out["legs"]["add"]["by_alpha"]["1.5"] == pytest.approx(0.9)
-    assert (out["drawer"]["add"]["basis"], out["drawer"]["add"]["alpha"], out["drawer"]["add"]["cases"]) == ("pairs", 1.0, 2)  # too few
+    assert (out["drawer"]["add"]["basis"], out["drawer"]["add"]["alpha"], out["drawer"]["add"]["cases"]) == (
+        "pairs",
+        1.0,
+        2,
+    )  # too few
     halved = pick_attribute_alphas(rows, mode_alpha=1.0, mode_basis="pairs", min_cases=4, tolerance=0.5)
     assert halved["shelf"]["add"]["alpha"] == 1.5  # within the tolerance of the best, the smaller
     few = pick_attribute_alphas(rows, mode_alpha=1.5, mode_basis="svm", min_cases=1)["drawer"]["add"]
@@ -74,7 +83,12 @@ def test_an_attributes_basis_and_gain_apply_to_its_own_sign_unless_a_basis_is_fo
     ex = load_explorer("chair", folder=folder)
     a, b = ex.attributes[:2]
     mode, other = ex.attribute_basis, next(x for x in ex.attribute_bases if x != ex.attribute_basis)
-    raw = {(x, w, basis): ex.attribute_direction({x: w}, basis=basis).vector for x in (a, b) for w in (1.0, -1.0) for basis in (mode, other)}
+    raw = {
+        (x, w, basis): ex.attribute_direction({x: w}, basis=basis).vector
+        for x in (a, b)
+        for w in (1.0, -1.0)
+        for basis in (mode, other)
+    }
     attr = {**attr, "by_attribute": {a: {"add": {"basis": other, "gain": 2.0}, "remove": {"basis": mode, "gain": 0.5}}}}
     alphas = {**ex.manifest["alphas"], "attribute": attr}
     update_manifest(folder, alphas=alphas)
@@ -83,13 +97,22 @@ def test_an_attributes_basis_and_gain_apply_to_its_own_sign_unless_a_basis_is_fo
     assert ex.attribute_calibration(b, True) == (mode, 1.0)  # none calibrated: the mode's basis, no gain
     np.testing.assert_allclose(ex.attribute_direction(a).vector, 2.0 * raw[a, 1.0, other], rtol=1e-6)
     np.testing.assert_allclose(ex.attribute_direction({a: -1.0}).vector, 0.5 * raw[a, -1.0, mode], rtol=1e-6)
-    np.testing.assert_allclose(ex.attribute_direction({a: 1.0, b: -1.0}).vector, 2.0 * raw[a, 1.0, other] + raw[b, -1.0, mode], rtol=1e-5, atol=1e-7)
+    np.testing.assert_allclose(
+        ex.attribute_direction({a: 1.0, b: -1.0}).vector, 2.0 * raw[a, 1.0, other] + raw[b, -1.0, mode], rtol=1e-5, atol=1e-7
+    )
     for basis in (mode, other):  # a forced basis is uncalibrated
         np.testing.assert_allclose(ex.attribute_direction(a, basis=basis).vector, raw[a, 1.0, basis])
-    for bad in ({a: {"add": {"gain": float("nan")}}}, {a: {"add": {"gain": -1.0}}}, {"wings": {"add": {"gain": 1.0}}},
-                {a: {"sideways": {"gain": 1.0}}}, {a: {"add": {}}}, {a: "2"}, {a: {"add": {"gain": 1.0, "basis": "pca"}}}):
+    for bad in (
+        {a: {"add": {"gain": float("nan")}}},
+        {a: {"add": {"gain": -1.0}}},
+        {"wings": {"add": {"gain": 1.0}}},
+        {a: {"sideways": {"gain": 1.0}}},
+        {a: {"add": {}}},
+        {a: "2"},
+        {a: {"add": {"gain": 1.0, "basis": "pca"}}},
+    ):
         update_manifest(folder, alphas={**alphas, "attribute": {**attr, "by_attribute": bad}})
-        with pytest.raises(BundleError, match="calibrated gain.*--calibrate-only"):
+        with pytest.raises(BundleError, match=r"calibrated gain.*--calibrate-only"):
             load_explorer("chair", folder=folder)
 
 
@@ -106,7 +129,10 @@ def test_calibration_writes_alphas_the_engine_then_uses(tmp_path):
         assert all(0.0 <= s <= 1.0 for s in scores)
     attr = manifest["alphas"]["attribute"]
     assert set(attr["by_basis"]) == {"svm", "pairs"}  # both bases scored, the better one kept
-    assert attr["by_basis"][attr["basis"]]["best_score"] >= max(v["best_score"] for v in attr["by_basis"].values()) - CALIBRATION_TOLERANCE
+    assert (
+        attr["by_basis"][attr["basis"]]["best_score"]
+        >= max(v["best_score"] for v in attr["by_basis"].values()) - CALIBRATION_TOLERANCE
+    )
     assert attr["by_alpha"] == attr["by_basis"][attr["basis"]]["by_alpha"]
     assert attr["alpha"] <= 1.5  # the mode's α is one the slider reaches
     for a, signs in attr["by_attribute"].items():  # one add and one remove case: too few for an α of its own
@@ -163,9 +189,13 @@ def test_edit_pair_rows_step_each_pair_toward_its_partner():
     c, t = edit_pair_rows(codes, z, labels, partner, toggled, delta)
     assert c.shape == (8, 2) and t.shape == (8, 1)
     # clean sketches: c(0) + Δ → z(2), c(1) − Δ → z(3) (1 has it, 3 does not), then the way back
-    np.testing.assert_array_equal(c[:4], [codes[0][0] + delta[0], codes[0][1] - delta[0], codes[0][2] - delta[0], codes[0][3] + delta[0]])
+    np.testing.assert_array_equal(
+        c[:4], [codes[0][0] + delta[0], codes[0][1] - delta[0], codes[0][2] - delta[0], codes[0][3] + delta[0]]
+    )
     np.testing.assert_array_equal(t[:4, 0], [2.0, 3.0, 0.0, 1.0])
-    np.testing.assert_array_equal(c[4:], [codes[1][0] + delta[0], codes[1][1] - delta[0], codes[1][2] - delta[0], codes[1][3] + delta[0]])
+    np.testing.assert_array_equal(
+        c[4:], [codes[1][0] + delta[0], codes[1][1] - delta[0], codes[1][2] - delta[0], codes[1][3] + delta[0]]
+    )
 
 
 def test_co_optimized_rows_step_from_the_co_optimized_codes():
@@ -179,10 +209,24 @@ def test_co_optimized_rows_step_from_the_co_optimized_codes():
     np.testing.assert_array_equal(c[:4], c_opt)
     np.testing.assert_array_equal(t[:4, 0], [0.0, 1.0, 2.0, 3.0])
     # the sketch step: c̃(S) + c(S') − c(S) → z(S') with I' clean, then drawn by hand
-    np.testing.assert_allclose(c[4:8], [c_opt[0] + clean[2] - clean[0], c_opt[1] + clean[3] - clean[1],
-                                        c_opt[2] + clean[0] - clean[2], c_opt[3] + clean[1] - clean[3]])
-    np.testing.assert_allclose(c[8:12], [c_opt[0] + hand[2] - clean[0], c_opt[1] + hand[3] - clean[1],
-                                         c_opt[2] + hand[0] - clean[2], c_opt[3] + hand[1] - clean[3]])
+    np.testing.assert_allclose(
+        c[4:8],
+        [
+            c_opt[0] + clean[2] - clean[0],
+            c_opt[1] + clean[3] - clean[1],
+            c_opt[2] + clean[0] - clean[2],
+            c_opt[3] + clean[1] - clean[3],
+        ],
+    )
+    np.testing.assert_allclose(
+        c[8:12],
+        [
+            c_opt[0] + hand[2] - clean[0],
+            c_opt[1] + hand[3] - clean[1],
+            c_opt[2] + hand[0] - clean[2],
+            c_opt[3] + hand[1] - clean[3],
+        ],
+    )
     np.testing.assert_array_equal(t[4:12, 0], [2.0, 3.0, 0.0, 1.0] * 2)
     # the attribute step from c̃, toward the partner having A or not
     np.testing.assert_allclose(c[12:], [c_opt[0] + delta[0], c_opt[1] - delta[0], c_opt[2] - delta[0], c_opt[3] + delta[0]])

@@ -28,15 +28,29 @@ def _check_outputs(out, summary):
 
 def test_attribute_mode_with_candidates_and_json(tmp_path, capsys):
     out = tmp_path / "attr"
-    rc = main(["explore", "--category", "chair", "--shape", "seed:123", "--attribute", "armrests",
-               "--candidates", "3", "--out", str(out), "--json"])
+    rc = main(
+        [
+            "explore",
+            "--category",
+            "chair",
+            "--shape",
+            "seed:123",
+            "--attribute",
+            "armrests",
+            "--candidates",
+            "3",
+            "--out",
+            str(out),
+            "--json",
+        ]
+    )
     assert rc == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary == json.loads((out / "summary.json").read_text())
     assert summary["mode"] == "attribute" and len(summary["candidates"]) == 3
     assert summary["co_optimization"]["loss_last"] <= summary["co_optimization"]["loss_first"]
     assert summary["direction"]["norm"] > 0 and "code_distance" in summary["confidence"]
-    (name, cal), = summary["direction"]["calibration"].items()  # what α means for the attribute it edits
+    ((name, cal),) = summary["direction"]["calibration"].items()  # what α means for the attribute it edits
     assert name == "armrests" and cal["basis"] in ("svm", "pairs") and cal["gain"] > 0
     for c in summary["candidates"]:
         assert (out / c["mesh"]).is_file()
@@ -45,8 +59,25 @@ def test_attribute_mode_with_candidates_and_json(tmp_path, capsys):
 
 def test_text_mode(tmp_path, capsys):
     out = tmp_path / "text"
-    assert main(["explore", "--category", "table", "--shape", "seed:5", "--text", "a table", "a table with a drawer",
-                 "--alpha", "0.8", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "explore",
+                "--category",
+                "table",
+                "--shape",
+                "seed:5",
+                "--text",
+                "a table",
+                "a table with a drawer",
+                "--alpha",
+                "0.8",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     summary = json.loads((out / "summary.json").read_text())
     assert summary["mode"] == "text" and summary["alpha"] == pytest.approx(0.8)
     _check_outputs(out, summary)
@@ -61,8 +92,26 @@ def test_sketch_mode_with_auto_alpha_and_a_mesh_file(tmp_path, capsys):
     mesh_file = tmp_path / "chair.obj"
     export_mesh(shape_mesh(shape, 64), mesh_file)
     out = tmp_path / "sketch"
-    assert main(["explore", "--category", "chair", "--shape", str(mesh_file), "--sketch", str(edited),
-                 "--auto-alpha", "--candidates", "4", "--out", str(out), "--json"]) == 0
+    assert (
+        main(
+            [
+                "explore",
+                "--category",
+                "chair",
+                "--shape",
+                str(mesh_file),
+                "--sketch",
+                str(edited),
+                "--auto-alpha",
+                "--candidates",
+                "4",
+                "--out",
+                str(out),
+                "--json",
+            ]
+        )
+        == 0
+    )
     summary = json.loads(capsys.readouterr().out)
     auto = summary["auto_alpha"]
     assert len(auto["candidates"]) == 4 and summary["alpha"] == auto["alpha"]

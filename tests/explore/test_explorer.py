@@ -43,7 +43,8 @@ def test_start_co_optimizes_towards_the_shape_code(chair, started):
     assert started.sketch.shape == (256, 256) and started.sketch.dtype == np.uint8
     assert started.loss_curve[-1] < started.loss_curve[0]
     assert np.linalg.norm(chair.map(started.clip_code_opt) - started.shape_code) < np.linalg.norm(
-        chair.map(started.clip_code) - started.shape_code)
+        chair.map(started.clip_code) - started.shape_code
+    )
     assert len(started.reconstruction.faces) > 100
     assert started.description.startswith("a chair")
 
@@ -108,7 +109,9 @@ def test_attribute_directions_are_the_toggle_pairs_with_the_svm_kept_beside(chai
     assert chair.attribute_basis == chair.manifest["alphas"]["attribute"]["basis"]  # the calibration's choice
     pairs, svm = chair.attribute_direction("stretchers", basis="pairs"), chair.attribute_direction("stretchers", basis="svm")
     basis, gain = chair.attribute_calibration("stretchers", True)  # the calibration's choice for adding them
-    np.testing.assert_allclose(chair.attribute_direction("stretchers").vector, gain * {"pairs": pairs, "svm": svm}[basis].vector, rtol=1e-6)
+    np.testing.assert_allclose(
+        chair.attribute_direction("stretchers").vector, gain * {"pairs": pairs, "svm": svm}[basis].vector, rtol=1e-6
+    )
     cos = float(pairs.vector @ svm.vector) / (pairs.norm * svm.norm)
     assert 0.8 < cos < 0.9999  # close to the SVM's normal, not the same
     k = chair.attributes.index("stretchers")
@@ -208,7 +211,7 @@ def test_corrupted_or_mismatched_bundle_is_refused(tmp_path, chair):
     data = bytearray(mapper.read_bytes())
     data[-10] ^= 0xFF
     mapper.write_bytes(bytes(data))
-    with pytest.raises(BundleError, match="SHA-256|sha256|changed|damaged"):
+    with pytest.raises(BundleError, match=r"SHA-256|sha256|changed|damaged"):
         load_explorer("chair", folder=folder)
     shutil.rmtree(folder)
     shutil.copytree(BUNDLES_DIR / "chair", folder)

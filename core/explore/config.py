@@ -1,0 +1,57 @@
+"""The engine's settings (:class:`ExploreConfig`), one set per Explorer."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from core.explore.confidence import ConfidenceConfig
+
+
+@dataclass(frozen=True)
+class ExploreConfig:
+    sketch_size: int = 256
+    co_opt_lr: float = 2e-4  # the paper's
+    co_opt_iterations: int = 2000  # the paper's (an upper bound: it stops early once the loss stalls)
+    # The loss stalls once it fell by less than co_opt_min_gain (a fraction) over the last
+    # co_opt_window steps. It never stops falling altogether, but past that point the fit does
+    # not change: on 12 held-out chairs IoU(D_S(F(c̃)), S) is 0.828 at 500 steps and 0.835
+    # at 2,000 (tables 0.659 / 0.664), while c̃ keeps drifting from the sketch codes.
+    co_opt_window: int = 100
+    co_opt_min_gain: float = 0.10
+    progress_every: int = 50
+    alpha_ranges: tuple[tuple[str, tuple[float, float]], ...] = (
+        ("attribute", (-1.5, 1.5)),
+        ("text", (0.0, 2.0)),
+        ("sketch", (0.0, 2.0)),
+    )
+    default_alphas: tuple[tuple[str, float], ...] = (("attribute", 1.0), ("text", 1.0), ("sketch", 1.0))
+    category_temperature: float = 0.02
+    cache_size: int = 96
+    # a mesh is turned about its up axis by the quarter turn E_S rebuilds best (files face
+    # any way; the shape space knows shapes facing +z), if that beats no turn by this IoU
+    face_front: bool = True
+    face_front_margin: float = 0.02
+    # automatic α picks the candidate whose rendered sketch is closest to I': "drawing" (the
+    # strokes, by drawing_distance) or "vl" (the paper's, cos of E_I). On 20 validation edits
+    # per category, IoU with the true edit at the pick: drawing 0.582/0.591/0.626/0.882,
+    # vl 0.497/0.530/0.498/0.827 (chair/table/airplane/car); E_I rates sketches that overshoot
+    # the edit as close.
+    auto_alpha_measure: str = "drawing"
+    # a text direction keeps to the span of the training sketch codes' top text_axes principal
+    # axes (0: all of it). E_T(T') - E_T(T) also moves along axes sketch codes never vary on,
+    # which F never saw. On 20 validation cases per category at α = 1, success 0.70/0.45/0.70/
+    # 0.80 -> 0.70/0.60/0.75/0.80, IoU with the true edit 0.435/0.322/0.485/0.764 -> 0.467/0.320/
+    # 0.525/0.818 (chair/table/airplane/car; 16, 32 or 64 axes gained less).
+    text_axes: int = 8
+    # a sketch edit changes the shape where the drawing changed: D_S reads F(c̃ + αΔ)'s features
+    # on the voxels seen through the edited region (the changed strokes widened by
+    # sketch_region_pad px and what they enclose) and F(c̃)'s elsewhere (core.explore.local). On 50
+    # validation edits per category, IoU with the true edit at the automatic α 0.704/0.654/0.756/0.925
+    # -> 0.830/0.763/0.844/0.948 (chair/table/airplane/car; tables at 4 px 0.766, 12 px 0.756, with
+    # fewer additions shown: 0.72 and 0.76 against 0.84)
+    local_sketch_edits: bool = True
+    sketch_region_pad: int = 8
+    confidence: ConfidenceConfig = field(default_factory=ConfidenceConfig)
+
+
+DEFAULT_CONFIG = ExploreConfig()  # the defaults, shared (the config is frozen)

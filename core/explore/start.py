@@ -1,0 +1,345 @@
+"""Starting from an input: its grid and front, I, c = E_I(I), z̄ = E_S(S), the co-optimization
+c -> c̃ (one code, or many at once for the build), how well the result holds the input and
+the confidence figure."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import torch
+import trimesh
+
+from core.errors import ExploreCancelled, ExploreError, VLError
+from core.explore.bundle import BundleManifest
+from core.explore.confidence import Calibration, Confidence, calibrate
+from core.explore.confidence import confidence as confidence_figure
+from core.explore.config import DEFAULT_CONFIG, ExploreConfig
+from core.explore.contract import Progress, StartResult
+from core.explore.trajectory import Trajectory
+from core.mapper.model import CLIP2Shape, InputGradient
+from core.shape_space.metrics import iou
+from core.shape_space.space import ShapeSpaceModel
+from core.shapes import CATEGORIES, Shape, sdf_grid
+from core.shapes.mesh import MeshSDFConfig, mesh_to_sdf_grid
+from core.sketch import render_sketch
+from core.threads import torch_threads
+from core.vl.base import VLBackend
+from core.vl.prompts import attribute_prompt_pair, category_prompt, describe_attributes
+
+
+class Starter:
+    """Starts of one category's engine; remembers the last one (``last``)."""
+
+    def __init__(
+        self,
+        category: str,
+        vl: VLBackend,
+        space: ShapeSpaceModel,
+        mapper: CLIP2Shape,
+        cfg: ExploreConfig,
+        manifest: BundleManifest,
+        train_codes: np.ndarray,
+        trajectory: Trajectory,
+    ):
+        self.category = category
+        self.vl = vl
+        self.space = space
+        self.cfg = cfg
+        self.attributes = manifest.directions
+        self._manifest = manifest
+        self._train_codes = train_codes
+        self._trajectory = trajectory  # F and the decode cache: the reconstruction is the first mesh along it
+        self._input_gradient = InputGradient(mapper)
+        self._lock = threading.Lock()
+        self.last: StartResult | None = None
+        self._category_codes: np.ndarray | None = None
+        self._pair_codes: np.ndarray | None = None
+        self._calibration: Calibration | None = None
+
+    # --- what the bundle and the VL space say about an input ------------------------------------
+    def demo_shapes(self, n: int = 24) -> list[Shape]:
+        return [Shape.from_json(s) for s in self._manifest.demo_shapes[:n]]
+
+    def guess_category(self, sketch: np.ndarray) -> dict[str, float]:
+        """Zero-shot category probabilities of a sketch (softmax over "a chair", "a table"...)."""
+        if self._category_codes is None:
+            self._category_codes = self.vl.encode_texts([category_prompt(c) for c in CATEGORIES])
+        sims = self.vl.encode_images(sketch)[0] @ self._category_codes.T
+        p = np.exp((sims - sims.max()) / self.cfg.category_temperature)
+        p /= p.sum()
+        return {c: float(v) for c, v in zip(CATEGORIES, p, strict=True)}
+
+    def read_attributes(self, clip_code: np.ndarray) -> dict[str, bool]:
+        """Zero-shot part presence from a sketch code: closer to "with A" than "without A"."""
+        if self._pair_codes is None:  # (A, 2, m): every "with A" / "without A" prompt, encoded once
+            prompts = [p for a in self.attributes for p in attribute_prompt_pair(self.category, a)]
+            self._pair_codes = self.vl.encode_texts(prompts).reshape(len(self.attributes), 2, -1)
+        sims = self._pair_codes @ np.asarray(clip_code, np.float32)
+        return {a: bool(s[0] > s[1]) for a, s in zip(self.attributes, sims, strict=True)}
+
+    # --- start -------------------------------------------------------------------------------
+    def input_grid(self, obj: Shape | trimesh.Trimesh) -> tuple[np.ndarray, trimesh.Trimesh]:
+        """The input's SDF grid at the encoder's resolution, and the mesh shown for it."""
+        r = self.space.config.input_resolution
+        if isinstance(obj, Shape):
+            from core.shapes.mesh import shape_mesh
+
+            return sdf_grid(obj, r), shape_mesh(obj, 128)
+        if isinstance(obj, trimesh.Trimesh):
+            if len(obj.faces) == 0:
+                raise ExploreError("the mesh has no faces: there is nothing to explore")
+            return mesh_to_sdf_grid(obj, MeshSDFConfig(resolution=r)), obj
+        raise ExploreError(f"start() takes a procedural Shape or a trimesh.Trimesh, got {type(obj).__name__}")
+
+    def face_front(self, mesh: trimesh.Trimesh, grid: np.ndarray) -> tuple[trimesh.Trimesh, np.ndarray, int, list[float]]:
+        """Turn a mesh about its up axis (y) by the quarter turn that E_S rebuilds best.
+
+        Mesh files face any way, the shape space knows shapes facing +z. The four turns
+        of the grid are exact (the grid is symmetric about the centre); each is encoded and
+        decoded at the encoder's resolution and compared with itself. No turn is kept unless
+        another beats it by ``face_front_margin`` IoU. Returns the turned mesh, its grid,
+        the number of quarter turns (counter-clockwise seen from above) and the four IoUs.
+        """
+        r = self.space.config.input_resolution
+        grids = np.stack([np.ascontiguousarray(np.rot90(grid, -k, axes=(0, 2))) for k in range(4)])
+        codes = self.space.encode_grids(grids)
+        scores = [iou(self.space.decode_grid(z, r), g) for z, g in zip(codes, grids, strict=True)]
+        best = int(np.argmax(scores))
+        if best == 0 or scores[best] < scores[0] + self.cfg.face_front_margin:
+            return mesh, grid, 0, scores
+        rotation = trimesh.transformations.rotation_matrix(best * np.pi / 2, [0, 1, 0])  # type: ignore[no-untyped-call]  # trimesh is untyped
+        turn = np.rint(rotation[:3, :3])
+        turned = trimesh.Trimesh(np.asarray(mesh.vertices) @ turn.T, mesh.faces, process=False)
+        turned.metadata.update(mesh.metadata)
+        turned.metadata["turns"] = best
+        return turned, grids[best], best, scores
+
+    def start(
+        self, obj: Shape | trimesh.Trimesh, progress: Progress | None = None, cancel: threading.Event | None = None
+    ) -> StartResult:
+        """Render I, c = E_I(I), z̄ = E_S(S), then co-optimize c -> c̃ with F frozen.
+
+        A mesh is first turned to face the shape space's front (``face_front``); the result
+        carries how well the shape space holds the input and the confidence figure.
+        """
+        if isinstance(obj, Shape) and obj.category != self.category:
+            raise ExploreError(f"this is a {obj.category}, but the loaded model explores {self.category}s: switch category first")
+        t0 = time.perf_counter()
+        timings: dict[str, float] = {}
+        grid, input_mesh = self.input_grid(obj)
+        turns = 0
+        turn_scores: list[float] = []
+        if isinstance(obj, trimesh.Trimesh) and self.cfg.face_front:
+            input_mesh, grid, turns, turn_scores = self.face_front(obj, grid)
+        timings["grid_s"] = time.perf_counter() - t0
+        shown = input_mesh if isinstance(obj, trimesh.Trimesh) else obj
+        sketch = render_sketch(shown, size=self.cfg.sketch_size, category=self.category)
+        timings["render_s"] = time.perf_counter() - t0 - timings["grid_s"]
+        try:
+            c = self.vl.encode_images(sketch)[0]
+        except VLError as exc:
+            raise ExploreError(f"the input's sketch cannot be encoded ({exc}): is the mesh empty or outside the view?") from None
+        z_bar = self.space.encode_grids(grid[None])[0]
+        timings["encode_s"] = time.perf_counter() - t0 - timings["grid_s"] - timings["render_s"]
+        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(z_bar))):
+            raise ExploreError("encoding the input gave NaN values: the shape may be degenerate")
+        t1 = time.perf_counter()
+        c_opt, curve = self.co_optimize(c, z_bar, progress, cancel)
+        timings["co_optimize_s"] = time.perf_counter() - t1
+        present = dict(obj.attributes) if isinstance(obj, Shape) else self.read_attributes(c)
+        recon = self._trajectory.decode(c_opt, "preview")
+        t2 = time.perf_counter()
+        fit = self.fit(shown, z_bar, c, c_opt)
+        fit["turn_ious"] = [round(float(x), 4) for x in turn_scores]
+        conf = self.confidence(fit)
+        timings["confidence_s"] = time.perf_counter() - t2
+        result = StartResult(
+            source=obj,
+            sketch=sketch,
+            clip_code=c,
+            clip_code_opt=c_opt,
+            shape_code=z_bar,
+            loss_curve=curve,
+            iterations=len(curve),
+            seconds=time.perf_counter() - t0,
+            input_mesh=input_mesh,
+            reconstruction=recon,
+            description=describe_attributes(self.category, present),
+            present=present,
+            timings=timings,
+            turns=turns,
+            fit=fit,
+            confidence=conf,
+        )
+        self.last = result
+        return result
+
+    def co_optimize(
+        self, c: np.ndarray, z_bar: np.ndarray, progress: Progress | None = None, cancel: threading.Event | None = None
+    ) -> tuple[np.ndarray, list[float]]:
+        """c̃ = argmin ||F(c) - z̄||² from c (Adam, F frozen), stopping early once the loss stalls
+        (``co_opt_min_gain`` over ``co_opt_window`` steps).
+
+        The gradient comes from :class:`core.mapper.model.InputGradient` and the Adam step is
+        written out (``adam_step``, shared with :func:`co_optimize_batch`): for a single code,
+        bookkeeping is most of a step's cost.
+        """
+        code = torch.tensor(np.asarray(c, np.float32))
+        target = torch.from_numpy(np.asarray(z_bar, np.float32))
+        with torch_threads(1):
+            return self._co_optimize_loop(code, target, progress, cancel)
+
+    def _co_optimize_loop(
+        self, code: torch.Tensor, target: torch.Tensor, progress: Progress | None, cancel: threading.Event | None
+    ) -> tuple[np.ndarray, list[float]]:
+        cfg = self.cfg
+        m = torch.zeros_like(code)
+        v = torch.zeros_like(code)
+        curve: list[float] = []
+        best = earlier = float("inf")  # the lowest loss so far; the lowest co_opt_window steps ago
+        best_code = code.clone()
+        window, keep = cfg.co_opt_window, 1.0 - cfg.co_opt_min_gain
+        for it in range(cfg.co_opt_iterations):
+            if cancel is not None and cancel.is_set():
+                raise ExploreCancelled("loading was cancelled")
+            value, grad = self._input_gradient(code, target)
+            if not np.isfinite(value):
+                raise ExploreError("co-optimization diverged (NaN loss)")
+            curve.append(value)
+            if value <= best:
+                best, best_code = value, code.clone()
+            if it >= window:
+                earlier = min(earlier, curve[it - window])
+                if best > keep * earlier:
+                    break  # stalled: it fell by less than co_opt_min_gain in co_opt_window steps
+            adam_step(code, grad, m, v, it + 1, cfg.co_opt_lr)
+            if progress is not None and (it + 1) % cfg.progress_every == 0:
+                progress(it + 1, cfg.co_opt_iterations, value)
+        if progress is not None:
+            progress(len(curve), len(curve), curve[-1])
+        return best_code.numpy(), curve
+
+    # --- how well the input is held, and the confidence figure --------------------------------
+    def fit(self, obj: Shape | trimesh.Trimesh, z_bar: np.ndarray, c: np.ndarray, c_opt: np.ndarray) -> dict[str, Any]:
+        """IoU at 64³ of D_S(F(c̃)) and of D_S(z̄) with the input's SDF grid (``obj``: the Shape,
+        or the mesh as turned), and the distances of c and c̃ to the nearest training code."""
+        r = self.cfg.confidence.fit_resolution
+        grid = sdf_grid(obj, r) if isinstance(obj, Shape) else mesh_to_sdf_grid(obj, MeshSDFConfig(resolution=r))
+        return {
+            "resolution": int(r),
+            "reconstruction_iou": iou(self.space.decode_grid(self._trajectory.map(c_opt), r), grid),
+            "encoder_iou": iou(self.space.decode_grid(z_bar, r), grid),
+            "code_distance": self.code_distance(c_opt),
+            "sketch_code_distance": self.code_distance(c),
+        }
+
+    def code_distance(self, clip_code: np.ndarray) -> float:
+        """Distance of a code to its nearest training code (the bundle's sample)."""
+        d = np.linalg.norm(self._train_codes - np.asarray(clip_code, np.float32)[None], axis=1)
+        return float(d.min())
+
+    def confidence_calibration(self) -> Calibration:
+        """The bundle's held-out mean IoU (its manifest's metrics; measured on the demo shapes
+        if a bundle lacks it) and its training codes' nearest-neighbour distances."""
+        with self._lock:
+            if self._calibration is not None:
+                return self._calibration
+        typical = self._manifest.iou_co_optimized
+        if typical is None:
+            r = self.cfg.confidence.fit_resolution
+            shapes = self.demo_shapes(12)
+            if not shapes:
+                raise ExploreError(
+                    f"the {self.category} bundle has neither metrics nor held-out shapes to calibrate the confidence figure on"
+                )
+            codes = self.space.encode_grids(np.stack([sdf_grid(s, self.space.config.input_resolution) for s in shapes]))
+            typical = float(
+                np.mean([iou(self.space.decode_grid(z, r), sdf_grid(s, r)) for z, s in zip(codes, shapes, strict=True)])
+            )
+        cal = calibrate(float(typical), self._train_codes, self.cfg.confidence)
+        with self._lock:
+            self._calibration = cal
+        return cal
+
+    def confidence(self, fit: Mapping[str, Any]) -> Confidence:
+        """The confidence figure (core.explore.confidence) of a start's ``fit``."""
+        return confidence_figure(
+            self.category,
+            fit["reconstruction_iou"],
+            fit["encoder_iou"],
+            fit["sketch_code_distance"],
+            self.confidence_calibration(),
+            self.cfg.confidence,
+        )
+
+
+def adam_step(
+    code: torch.Tensor,
+    grad: torch.Tensor,
+    m: torch.Tensor,
+    v: torch.Tensor,
+    step: int,
+    lr: float,
+    rows: torch.Tensor | None = None,
+) -> None:
+    """One Adam update of ``code`` in place (torch.optim.Adam's defaults: β = (0.9, 0.999), ε = 1e-8),
+    ``step`` counted from 1; ``rows`` (B,) bool moves only those rows of a batch (the moments still
+    advance for all)."""
+    beta1, beta2, eps = 0.9, 0.999, 1e-8
+    m.mul_(beta1).add_(grad, alpha=1 - beta1)
+    v.mul_(beta2).addcmul_(grad, grad, value=1 - beta2)
+    denom = (v / (1 - beta2**step)).sqrt_().add_(eps)
+    code.addcdiv_(m if rows is None else m * rows[:, None], denom, value=-lr / (1 - beta1**step))
+
+
+@torch.inference_mode()
+def co_optimize_batch(
+    mapper: CLIP2Shape,
+    codes: np.ndarray,
+    targets: np.ndarray,
+    cfg: ExploreConfig = DEFAULT_CONFIG,
+    progress: bool = False,
+    desc: str = "co-optimization",
+) -> tuple[np.ndarray, np.ndarray]:
+    """:meth:`Starter.co_optimize` for many codes at once: (c̃ (B, m), iterations (B,)).
+
+    Each row runs its own Adam and its own stall test, exactly as a single start would (Adam is
+    per coordinate and the rows' losses do not interact), so row i is what ``co_optimize(codes[i],
+    targets[i])`` returns up to floating-point rounding; a stopped row stays as it is while the
+    others go on. The build uses it for the co-optimized codes of the training shapes.
+    """
+    from tqdm import tqdm
+
+    grad_of = InputGradient(mapper)
+    code = torch.tensor(np.asarray(codes, np.float32))
+    target = torch.from_numpy(np.asarray(targets, np.float32))
+    n = len(code)
+    m, v = torch.zeros_like(code), torch.zeros_like(code)
+    window, keep = cfg.co_opt_window, 1.0 - cfg.co_opt_min_gain
+    history = torch.full((cfg.co_opt_iterations, n), float("inf"))
+    best, earlier = torch.full((n,), float("inf")), torch.full((n,), float("inf"))
+    best_code, active = code.clone(), torch.ones(n, dtype=torch.bool)
+    iterations = torch.zeros(n, dtype=torch.long)
+    bar = tqdm(total=cfg.co_opt_iterations, desc=desc, unit="step", disable=not progress)
+    for it in range(cfg.co_opt_iterations):
+        value, grad = grad_of.batch(code, target)
+        if not bool(torch.isfinite(value[active]).all()):
+            raise ExploreError("co-optimization diverged (NaN loss)")
+        history[it] = value
+        iterations += active
+        better = active & (value <= best)
+        best = torch.where(better, value, best)
+        best_code[better] = code[better]
+        if it >= window:
+            earlier = torch.minimum(earlier, history[it - window])
+            active &= best <= keep * earlier
+        bar.update(1)
+        if not bool(active.any()):
+            break
+        adam_step(code, grad, m, v, it + 1, cfg.co_opt_lr, rows=active)
+    bar.close()
+    return best_code.numpy(), iterations.numpy()
