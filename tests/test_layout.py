@@ -30,7 +30,8 @@ def test_import_contract_catches_a_qt_import_in_core(tmp_path):
     shutil.copytree(REPO / "core", tmp_path / "core", ignore=shutil.ignore_patterns("__pycache__"))
     (tmp_path / "app").mkdir()
     (tmp_path / "app" / "__init__.py").write_text("")
-    (tmp_path / "core" / "shapes" / "leak.py").write_text("def f():\n    from PySide6.QtWidgets import QWidget\n    return QWidget\n")
+    leak = "def f():\n    from PySide6.QtWidgets import QWidget\n    return QWidget\n"
+    (tmp_path / "core" / "shapes" / "leak.py").write_text(leak)
     shutil.copy(REPO / "pyproject.toml", tmp_path / "pyproject.toml")
     out = subprocess.run(
         [str(LINT_IMPORTS), "--no-cache"],
