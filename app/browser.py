@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,10 +20,18 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from core.shapes import CATEGORIES
+from core.shapes import CATEGORIES, Shape
 from core.shapes.mesh import MESH_FORMATS, UP_CHOICES
 
-UP_AXIS_NAMES = {"auto": "Auto (guess)", "y": "+Y (most files)", "z": "+Z (CAD, Blender)", "x": "+X", "-y": "−Y", "-z": "−Z", "-x": "−X"}
+UP_AXIS_NAMES = {
+    "auto": "Auto (guess)",
+    "y": "+Y (most files)",
+    "z": "+Z (CAD, Blender)",
+    "x": "+X",
+    "-y": "−Y",
+    "-z": "−Z",
+    "-x": "−X",
+}
 
 
 @dataclass(frozen=True)
@@ -70,7 +79,7 @@ class ShapeBrowser(QWidget):
     def __init__(self, config: BrowserConfig | None = None, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.config = config or BrowserConfig()
-        self._shapes: list = []
+        self._shapes: list[Shape] = []
         self._thumbnailed: list[bool] = []
         self._placeholder_icon: QIcon | None = None
         layout = QVBoxLayout(self)
@@ -155,7 +164,7 @@ class ShapeBrowser(QWidget):
         self._thumbnailed = []
         self.status.setText(f"Loading {category} shapes…")
 
-    def set_shapes(self, shapes: list, thumbnails: list[np.ndarray] = ()) -> None:
+    def set_shapes(self, shapes: Sequence[Shape], thumbnails: Sequence[np.ndarray] = ()) -> None:
         """List ``shapes`` with the pictures of the first ones; the others show a blank tile
         until :meth:`set_thumbnails` brings theirs (every shape can be clicked at once)."""
         self.list.clear()
@@ -165,7 +174,7 @@ class ShapeBrowser(QWidget):
         for i, shape in enumerate(self._shapes):
             item = QListWidgetItem(placeholder, "")
             item.setData(Qt.ItemDataRole.UserRole, i)
-            parts = [a.replace("_", " ") for a, on in getattr(shape, "attributes", {}).items() if on]
+            parts = [a.replace("_", " ") for a, on in shape.attributes.items() if on]
             item.setToolTip(f"{shape.category} #{shape.seed}" + (f": {', '.join(parts)}" if parts else ""))
             self.list.addItem(item)
         self.set_thumbnails(0, list(thumbnails))
@@ -195,7 +204,7 @@ class ShapeBrowser(QWidget):
     def set_message(self, text: str) -> None:
         self.status.setText(text)
 
-    def shapes(self) -> list:
+    def shapes(self) -> list[Shape]:
         return list(self._shapes)
 
     def item_rect_center(self, index: int):

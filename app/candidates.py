@@ -120,7 +120,7 @@ class CandidateStrip(QWidget):
         self.clear()
         self._alphas = [float(a) for a in alphas]
         self.auto_index = auto_index
-        for i, (alpha, thumb) in enumerate(zip(self._alphas, thumbnails)):
+        for i, (alpha, thumb) in enumerate(zip(self._alphas, thumbnails, strict=True)):
             text = f"α {alpha:.2f}"
             if i == auto_index:
                 text = f"{AUTO_MARK} {text}"

@@ -95,13 +95,15 @@ class SketchCanvas(QWidget):
     sketchEdited = Signal(object)
     liveSketch = Signal(object)
 
-    def __init__(self, config: CanvasConfig | None = None, style: SketchStyle | None = None, parent: QWidget | None = None) -> None:
+    def __init__(
+        self, config: CanvasConfig | None = None, style: SketchStyle | None = None, parent: QWidget | None = None
+    ) -> None:
         super().__init__(parent)
         self.config = config or CanvasConfig()
-        self.style = style or DEFAULT_STYLE
+        self.sketch_style = style or DEFAULT_STYLE
         size = self.config.sketch_size
         self.undo_stack = QUndoStack(self)
-        self._original = np.full((size, size), self.style.paper, np.uint8)
+        self._original = np.full((size, size), self.sketch_style.paper, np.uint8)
         self._image = to_qimage(self._original)
         self._overlay_image = self._make_overlay(self._original)
         self._overlay = False
@@ -127,7 +129,7 @@ class SketchCanvas(QWidget):
 
     def pen_width(self) -> float:
         """Pen width in sketch pixels: the shared style's width for a sketch of this size."""
-        return pen_width_px(self.sketch_size, self.style)
+        return pen_width_px(self.sketch_size, self.sketch_style)
 
     def eraser_width(self) -> float:
         return self.pen_width() * self.config.eraser_factor
@@ -167,7 +169,7 @@ class SketchCanvas(QWidget):
         return not np.array_equal(self.sketch(), self._original)
 
     def is_blank(self) -> bool:
-        return bool(np.all(self.sketch() == self.style.paper))
+        return bool(np.all(self.sketch() == self.sketch_style.paper))
 
     def reset(self) -> None:
         """Back to the rendered sketch (undoable)."""
@@ -176,7 +178,7 @@ class SketchCanvas(QWidget):
 
     def clear(self) -> None:
         """An empty page (undoable), to draw from scratch."""
-        blank = np.full_like(self._original, self.style.paper)
+        blank = np.full_like(self._original, self.sketch_style.paper)
         if not np.array_equal(self.sketch(), blank):
             self._apply(to_qimage(blank), "Clear sketch")
 
@@ -196,7 +198,7 @@ class SketchCanvas(QWidget):
         size = self.sketch_size
         if sketch.shape != (size, size):
             sketch = cv2.resize(sketch.astype(np.uint8), (size, size), interpolation=cv2.INTER_AREA)
-            sketch = np.where(sketch < 128, self.style.ink, self.style.paper)
+            sketch = np.where(sketch < 128, self.sketch_style.ink, self.sketch_style.paper)
         return sketch.astype(np.uint8)
 
     def _make_overlay(self, sketch: np.ndarray) -> QImage:
@@ -248,7 +250,7 @@ class SketchCanvas(QWidget):
     # --- drawing -------------------------------------------------------------------------
 
     def _pen(self, eraser: bool) -> QPen:
-        grey = self.style.paper if eraser else self.style.ink
+        grey = self.sketch_style.paper if eraser else self.sketch_style.ink
         width = self.eraser_width() if eraser else self.pen_width()
         return QPen(QColor(grey, grey, grey), width, Qt.PenStyle.SolidLine, Qt.PenCapStyle.RoundCap, Qt.PenJoinStyle.RoundJoin)
 
@@ -306,5 +308,7 @@ class SketchCanvas(QWidget):
         if below >= 2.5 * self.fontMetrics().height():
             painter.setPen(QColor(*self.config.hint_colour))
             hint = QRectF(8, rect.bottom() + 6, self.width() - 16, below - 12)
-            painter.drawText(hint, int(Qt.AlignmentFlag.AlignHCenter | Qt.AlignmentFlag.AlignTop | Qt.TextFlag.TextWordWrap), CANVAS_HINT)
+            painter.drawText(
+                hint, int(Qt.AlignmentFlag.AlignHCenter | Qt.AlignmentFlag.AlignTop | Qt.TextFlag.TextWordWrap), CANVAS_HINT
+            )
         painter.end()

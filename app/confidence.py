@@ -3,14 +3,19 @@
 The engine's :class:`core.explore.confidence.Confidence` says whether the input lies
 within what the shape space can represent (the paper's third limitation); this label shows
 its level and figure, coloured, with the engine's sentence and the measures behind it in
-the tooltip. It takes any object with the same attributes (the tests' fake engine).
+the tooltip.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 from PySide6.QtWidgets import QLabel, QWidget
+
+if TYPE_CHECKING:
+    import trimesh
+
+    from core.explore.confidence import Confidence
 
 LEVEL_COLOURS = {"high": "#2e7d32", "medium": "#b26a00", "low": "#c62828"}
 EXPLANATION = (
@@ -22,31 +27,28 @@ EXPLANATION = (
 )
 
 
-def confidence_text(conf: Any) -> tuple[str, str]:
+def confidence_text(conf: Confidence | None) -> tuple[str, str]:
     """The label's text (rich text) and tooltip for a confidence figure (or None: empty)."""
     if conf is None:
         return "", ""
-    level = str(getattr(conf, "level", ""))
-    value = float(getattr(conf, "value", 0.0))
-    colour = LEVEL_COLOURS.get(level, "#555555")
-    text = f'Confidence: <b style="color:{colour}">{level}</b> ({value:.2f})'
-    lines = [str(getattr(conf, "message", "")), ""]
-    iou = getattr(conf, "reconstruction_iou", None)
-    cal = getattr(conf, "calibration", None)
-    if iou is not None:
-        typical = f" (the model's test shapes: {cal.iou_typical:.0%} on average)" if cal is not None else ""
-        lines.append(f"Reconstruction overlap: {float(iou):.0%}{typical}")
-    dist = getattr(conf, "code_distance", None)
-    if dist is not None:
-        typical = f" (training shapes: {cal.distance_median:.2f} typically, {cal.distance_edge:.2f} at most for 95%)" if cal is not None else ""
-        lines.append(f"Distance of the sketch code to the training codes: {float(dist):.2f}{typical}")
-    lines += ["", EXPLANATION]
+    colour = LEVEL_COLOURS.get(conf.level, "#555555")
+    text = f'Confidence: <b style="color:{colour}">{conf.level}</b> ({conf.value:.2f})'
+    cal = conf.calibration
+    lines = [
+        conf.message,
+        "",
+        f"Reconstruction overlap: {conf.reconstruction_iou:.0%} (the model's test shapes: {cal.iou_typical:.0%} on average)",
+        f"Distance of the sketch code to the training codes: {conf.code_distance:.2f} "
+        f"(training shapes: {cal.distance_median:.2f} typically, {cal.distance_edge:.2f} at most for 95%)",
+        "",
+        EXPLANATION,
+    ]
     return text, "\n".join(lines).strip()
 
 
-def orientation_note(mesh: Any) -> str:
+def orientation_note(mesh: trimesh.Trimesh | None) -> str:
     """How a loaded mesh was stood up and turned, from its metadata (empty for other inputs)."""
-    meta = getattr(mesh, "metadata", None) or {}
+    meta = mesh.metadata if mesh is not None else {}
     parts = []
     if "up" in meta:
         parts.append(f"loaded with {str(meta['up']).upper().replace('-', '−')} up")
@@ -61,10 +63,10 @@ class ConfidenceLabel(QLabel):
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.setObjectName("confidenceLabel")
-        self.conf: Any = None
+        self.conf: Confidence | None = None
         self.set_confidence(None)
 
-    def set_confidence(self, conf: Any, mesh: Any = None) -> None:
+    def set_confidence(self, conf: Confidence | None, mesh: trimesh.Trimesh | None = None) -> None:
         self.conf = conf
         text, tip = confidence_text(conf)
         note = orientation_note(mesh) if conf is not None else ""
@@ -76,4 +78,4 @@ class ConfidenceLabel(QLabel):
         """The label's text without markup (for tests and screen readers)."""
         if self.conf is None:
             return ""
-        return f"Confidence: {self.conf.level} ({float(self.conf.value):.2f})"
+        return f"Confidence: {self.conf.level} ({self.conf.value:.2f})"

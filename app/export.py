@@ -13,9 +13,8 @@ from app.files import atomic_target, atomic_write_bytes
 from core.shapes.mesh import export_mesh
 
 MESH_EXPORT_FORMATS = ("obj", "ply", "stl", "glb")
-MESH_EXPORT_FILTER = ";;".join(
-    f"{name} (*.{ext})" for ext, name in zip(MESH_EXPORT_FORMATS, ("Wavefront OBJ", "Stanford PLY", "STL", "glTF binary"))
-)
+MESH_EXPORT_NAMES = ("Wavefront OBJ", "Stanford PLY", "STL", "glTF binary")
+MESH_EXPORT_FILTER = ";;".join(f"{name} (*.{ext})" for ext, name in zip(MESH_EXPORT_FORMATS, MESH_EXPORT_NAMES, strict=True))
 SKETCH_EXPORT_FILTER = "PNG image (*.png)"
 
 

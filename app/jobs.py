@@ -1,8 +1,8 @@
 """The engine calls the window makes, as plain functions that run on the worker thread.
 
 Each job takes what it needs as arguments (the explorer, the start result, the
-direction), calls ``core.explore`` through the ``Explorer`` interface (core/explore/api.md)
-and returns a small result record. Nothing here touches Qt or VTK; the window posts these
+direction), calls the engine through its contract (:class:`core.explore.contract.ExplorerProtocol`,
+core/explore/api.md) and returns a small result record. Nothing here touches Qt or VTK; the window posts these
 functions to :class:`app.workers.EngineQueue` and receives the records on the GUI thread.
 The GUI thread never calls an Explorer method itself, not even a cheap one: the engine
 takes one caller at a time.
@@ -12,25 +12,31 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-MODES = ("attribute", "text", "sketch")
-Explorer = Any  # core.explore.Explorer (duck-typed: the app codes against api.md, not the class)
+from core.explore.contract import MODES, Candidate, Direction, DirectionSpec, ExplorerProtocol, StartResult
+
+if TYPE_CHECKING:
+    import trimesh
+
+    from core.shapes import Shape
+
+ExplorerFactory = Callable[[str], ExplorerProtocol]
 
 
 class ExplorerCache:
     """One explorer per category, built on first use by the injected factory (worker thread)."""
 
-    def __init__(self, factory: Callable[[str], Explorer]) -> None:
+    def __init__(self, factory: ExplorerFactory) -> None:
         self._factory = factory
         self._lock = threading.Lock()
-        self._explorers: dict[str, Explorer] = {}
+        self._explorers: dict[str, ExplorerProtocol] = {}
 
-    def get(self, category: str) -> Explorer:
+    def get(self, category: str) -> ExplorerProtocol:
         with self._lock:
             ex = self._explorers.get(category)
         if ex is None:
@@ -51,28 +57,26 @@ class Cancelled(Exception):
 # --- thumbnails ---------------------------------------------------------------------------
 
 
-def shaded_thumbnail(mesh: Any, size: int, category: str | None) -> np.ndarray:
-    """A small shaded picture of a mesh or Shape, (size, size, 3) uint8 (a blank one when empty)."""
+def shaded_thumbnail(mesh: trimesh.Trimesh, size: int, category: str | None) -> np.ndarray:
+    """A small shaded picture of a mesh, (size, size, 3) uint8 (a blank one when empty)."""
     from core.sketch import ShadedStyle, render_shaded
 
-    faces = getattr(mesh, "faces", None)
-    if faces is not None and len(faces) == 0:
+    if len(mesh.faces) == 0:
         return np.broadcast_to(np.array(ShadedStyle().background, np.uint8), (size, size, 3)).copy()
     return render_shaded(mesh, size=size, category=category)
 
 
-def sketch_thumbnail(shape: Any, size: int) -> np.ndarray:
+def sketch_thumbnail(shape: Shape, size: int) -> np.ndarray:
     """A small rendered sketch of a Shape, (size, size) uint8: the browser's thumbnails."""
     from core.sketch import render_sketch
 
     return render_sketch(shape, size=size)
 
 
-def display_ready(mesh: Any) -> Any:
+def display_ready(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     """Compute a decoded mesh's vertex normals here, on the worker (trimesh caches them on
     the mesh), so that the viewport's smooth shading costs the GUI thread nothing."""
-    faces = getattr(mesh, "faces", None)
-    if faces is not None and len(faces) and hasattr(mesh, "vertex_normals"):
+    if len(mesh.faces):
         mesh.vertex_normals  # noqa: B018  (computed and cached)
     return mesh
 
@@ -90,11 +94,12 @@ class EngineInfo:
     default_alphas: Mapping[str, float]
 
 
-def engine_info(ex: Explorer) -> EngineInfo:
+def engine_info(ex: ExplorerProtocol) -> EngineInfo:
+    ranges = {m: ex.alpha_range(m) for m in MODES}
     return EngineInfo(
-        category=str(ex.category),
+        category=ex.category,
         attributes=tuple(ex.attributes),
-        alpha_ranges={m: tuple(float(v) for v in ex.alpha_range(m)) for m in MODES},
+        alpha_ranges={m: (float(lo), float(hi)) for m, (lo, hi) in ranges.items()},
         default_alphas={m: float(ex.default_alpha(m)) for m in MODES},
     )
 
@@ -102,7 +107,7 @@ def engine_info(ex: Explorer) -> EngineInfo:
 @dataclass(frozen=True)
 class Demos:
     category: str
-    shapes: list[Any]
+    shapes: list[Shape]
     thumbnails: list[np.ndarray]  # of the first shapes (all, or as many as asked for)
     info: EngineInfo
 
@@ -123,7 +128,7 @@ class Thumbnails:
     images: list[np.ndarray]
 
 
-def thumbnails_job(category: str, shapes: list[Any], start: int, size: int) -> Thumbnails:
+def thumbnails_job(category: str, shapes: list[Shape], start: int, size: int) -> Thumbnails:
     """Sketch thumbnails of ``shapes`` (no explorer call)."""
     return Thumbnails(category, start, [sketch_thumbnail(s, size) for s in shapes])
 
@@ -132,7 +137,7 @@ def thumbnails_job(category: str, shapes: list[Any], start: int, size: int) -> T
 class LoadedMesh:
     path: Path
     up: str
-    mesh: Any  # trimesh.Trimesh, normalised
+    mesh: trimesh.Trimesh  # normalised
     guesses: Mapping[str, float]  # category -> probability
     category: str  # the best guess (or the category asked for)
 
@@ -147,23 +152,23 @@ def load_mesh_job(cache: ExplorerCache, path: Path, up: str, guess_with: str, ca
         return LoadedMesh(Path(path), up, mesh, {category: 1.0}, category)
     ex = cache.get(guess_with)
     guesses = {str(k): float(v) for k, v in ex.guess_category(ex.render_sketch(mesh)).items()}
-    best = max(guesses, key=guesses.get) if guesses else guess_with
+    best = max(guesses, key=lambda c: guesses[c]) if guesses else guess_with
     return LoadedMesh(Path(path), up, mesh, guesses, best)
 
 
 @dataclass(frozen=True)
 class Started:
     category: str
-    obj: Any  # the Shape or trimesh that was explored
-    start: Any  # StartResult
-    explorer: Explorer
+    obj: Shape | trimesh.Trimesh  # what was explored
+    start: StartResult
+    explorer: ExplorerProtocol
     info: EngineInfo
 
 
 def start_job(
     cache: ExplorerCache,
     category: str,
-    obj: Any,
+    obj: Shape | trimesh.Trimesh,
     progress: Callable[[int, int, float], None],
     cancel: threading.Event,
 ) -> Started:
@@ -185,46 +190,26 @@ def start_job(
 
 
 @dataclass(frozen=True)
-class DirectionSpec:
-    """What the user asked for in one mode, as plain data (compared to skip repeats)."""
-
-    mode: str
-    weights: Mapping[str, float] = field(default_factory=dict)  # attribute mode
-    target: str = ""  # text mode
-    source: str = ""
-    sketch: np.ndarray | None = field(default=None, repr=False, compare=False)  # sketch mode
-
-
-@dataclass(frozen=True)
 class Explored:
     """A direction and the mesh at one alpha along it."""
 
     spec: DirectionSpec
-    direction: Any  # Direction
+    direction: Direction
     alpha: float
     resolution: str
-    mesh: Any
+    mesh: trimesh.Trimesh
 
 
-def make_direction(ex: Explorer, start: Any, spec: DirectionSpec) -> Any:
-    if spec.mode == "attribute":
-        return ex.attribute_direction(dict(spec.weights))
-    if spec.mode == "text":
-        return ex.text_direction(target=spec.target, source=spec.source or None)
-    if spec.mode == "sketch":
-        return ex.sketch_direction(start, spec.sketch)
-    raise ValueError(f"unknown mode {spec.mode!r}")
-
-
-def direction_job(ex: Explorer, start: Any, spec: DirectionSpec, alpha: float, resolution: str) -> Explored:
-    d = make_direction(ex, start, spec)
+def direction_job(ex: ExplorerProtocol, start: StartResult, spec: DirectionSpec, alpha: float, resolution: str) -> Explored:
+    d = ex.direction(spec, start)
     mesh = display_ready(ex.mesh_at(start, d, float(alpha), resolution=resolution))
     return Explored(spec, d, float(alpha), resolution, mesh)
 
 
-def warm_text_job(ex: Explorer) -> None:
+def warm_text_job(ex: ExplorerProtocol) -> None:
     """Load the text encoder ahead of the first text direction: the embedded backend loads
-    it on first use (about 2 s), so the window asks for it when the user opens text mode."""
+    it on first use (about 2 s), so the window asks for it when the user opens text mode.
+    (The VL backend is the engine's own business, not part of the contract: looked up.)"""
     tower = getattr(getattr(ex, "vl", None), "text_tower", None)
     load = getattr(tower, "load", None)
     if callable(load):
@@ -233,46 +218,43 @@ def warm_text_job(ex: Explorer) -> None:
 
 @dataclass(frozen=True)
 class MeshAt:
-    direction: Any
+    direction: Direction
     alpha: float
     resolution: str
-    mesh: Any
+    mesh: trimesh.Trimesh
 
 
-def mesh_job(ex: Explorer, start: Any, direction: Any, alpha: float, resolution: str) -> MeshAt:
+def mesh_job(ex: ExplorerProtocol, start: StartResult, direction: Direction, alpha: float, resolution: str) -> MeshAt:
     mesh = display_ready(ex.mesh_at(start, direction, float(alpha), resolution=resolution))
     return MeshAt(direction, float(alpha), resolution, mesh)
 
 
 @dataclass(frozen=True)
 class Candidates:
-    direction: Any
-    items: list[Any]  # Candidate(alpha, mesh, code)
+    direction: Direction
+    items: list[Candidate]
     thumbnails: list[np.ndarray]
     auto_index: int | None = None  # the automatic choice, for sketches
     auto_alpha: float | None = None
     spec: DirectionSpec | None = None  # set when the job also (re)made the direction
 
 
-def _thumbs(items: list[Any], size: int, category: str) -> list[np.ndarray]:
+def _thumbs(items: list[Candidate], size: int, category: str) -> list[np.ndarray]:
     for c in items:  # a picked candidate is shown in the viewport
         display_ready(c.mesh)
     return [shaded_thumbnail(c.mesh, size, category) for c in items]
 
 
-def candidates_job(ex: Explorer, start: Any, direction: Any, n: int, thumb_size: int) -> Candidates:
+def candidates_job(ex: ExplorerProtocol, start: StartResult, direction: Direction, n: int, thumb_size: int) -> Candidates:
     items = list(ex.candidates(start, direction, n=n, resolution="preview"))
     return Candidates(direction, items, _thumbs(items, thumb_size, ex.category))
 
 
-def auto_alpha_job(ex: Explorer, start: Any, spec: DirectionSpec, n: int, thumb_size: int) -> Candidates:
+def auto_alpha_job(ex: ExplorerProtocol, start: StartResult, spec: DirectionSpec, n: int, thumb_size: int) -> Candidates:
     """Sketch mode: the direction of the current edit, then the candidate closest to it."""
-    d = make_direction(ex, start, spec)
+    if spec.sketch is None:
+        raise ValueError("automatic α needs the edited sketch")
+    d = ex.direction(spec, start)
     auto = ex.auto_alpha(start, d, spec.sketch, n=n)
     items = list(auto.candidates)
-    index = getattr(auto, "index", None)  # not in api.md's AutoAlpha: fall back to the nearest alpha
-    if index is None and items:
-        alphas = np.array([c.alpha for c in items], dtype=float)
-        index = int(np.argmin(np.abs(alphas - float(auto.alpha))))
-    index = int(index) if index is not None else None
-    return Candidates(d, items, _thumbs(items, thumb_size, ex.category), index, float(auto.alpha), spec)
+    return Candidates(d, items, _thumbs(items, thumb_size, ex.category), int(auto.index), float(auto.alpha), spec)

@@ -32,7 +32,7 @@ def open_app() -> int:
         )
         return 2
     try:
-        from app.main_window import run
+        import app.main_window  # noqa: F401  (Qt, pyvista: what the window needs)
     except ImportError as exc:
         print(
             f"clipxplore: the desktop window cannot start ({exc}).\n"
@@ -40,7 +40,25 @@ def open_app() -> int:
             file=sys.stderr,
         )
         return 2
-    return run()
+    return run_window()
+
+
+def run_window(argv: list[str] | None = None) -> int:
+    """Open the window on the real engine and run the Qt event loop; the exit code."""
+    from PySide6.QtWidgets import QApplication
+
+    from app.engine import engine_factory
+    from app.main_window import APP_NAME, MainWindow
+    from app.settings import AppSettings
+
+    app = QApplication.instance() or QApplication(list(sys.argv if argv is None else argv))
+    app.setOrganizationName(APP_NAME)
+    app.setApplicationName(APP_NAME)
+    settings = AppSettings()
+    window = MainWindow(engine_factory(settings), settings.store)
+    app.aboutToQuit.connect(window.close)  # however the loop ends, the plotter is closed and the exit marked clean
+    window.show()
+    return int(app.exec())
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,6 +1,6 @@
 """The mode panel: how the user says where to go — attributes, a sentence, or the sketch.
 
-Each tab turns its inputs into a :class:`app.jobs.DirectionSpec`; the window asks the
+Each tab turns its inputs into a :class:`core.explore.contract.DirectionSpec`; the window asks the
 engine for the direction. Attributes compose: every ticked attribute adds its direction
 times its strength.
 """
@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+import numpy as np
 from PySide6.QtCore import Signal
 from PySide6.QtWidgets import (
     QAbstractScrollArea,
@@ -29,7 +30,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from app.jobs import MODES, DirectionSpec
+from core.explore.contract import MODES, DirectionSpec, Mode
 
 MODE_TITLES = {"attribute": "Attributes", "text": "Text", "sketch": "Sketch"}
 HELP_COLOUR = (96, 96, 104)
@@ -157,7 +158,11 @@ class ModePanel(QWidget):
         self.text_button = QPushButton("Explore")
         self.text_button.setObjectName("textExplore")
         self.text_button.clicked.connect(self._request_text)
-        form.addRow(_help("Say what the shape should become. “Input is” is the app's description of the input: correct it if it is wrong."))
+        form.addRow(
+            _help(
+                "Say what the shape should become. “Input is” is the app's description of the input: correct it if it is wrong."
+            )
+        )
         form.addRow("Input is", self.source_edit)
         form.addRow("Make it", self.target_edit)
         form.addRow("Suggestions", self.suggestions)
@@ -168,10 +173,12 @@ class ModePanel(QWidget):
     def _build_sketch_tab(self) -> QWidget:
         page = QWidget()
         layout = QVBoxLayout(page)
-        layout.addWidget(_help(
-            "Edit the sketch on the left: draw what you want added, erase (right button) what should go. "
-            "The shape changes where your drawing does. Then use it, or let Auto α pick the step along the way."
-        ))
+        layout.addWidget(
+            _help(
+                "Edit the sketch on the left: draw what you want added, erase (right button) what should go. "
+                "The shape changes where your drawing does. Then use it, or let Auto α pick the step along the way."
+            )
+        )
         row = QHBoxLayout()
         self.sketch_button = QPushButton("Use my sketch")
         self.sketch_button.setObjectName("sketchExplore")
@@ -207,7 +214,7 @@ class ModePanel(QWidget):
             row.present.setText("has it" if present.get(name) else "")
             row.present.setEnabled(False)
             row.check.toggled.connect(self._attributes_edited)
-            row.strength.valueChanged.connect(lambda _v, r=row: r.check.isChecked() and self._attributes_edited())
+            row.strength.valueChanged.connect(lambda _v, r=row: self._strength_edited(r))
             self._attr_grid.addWidget(row.check, i, 0)
             self._attr_grid.addWidget(row.present, i, 1)
             self._attr_grid.addWidget(row.strength, i, 2)
@@ -259,6 +266,10 @@ class ModePanel(QWidget):
     def _attributes_edited(self) -> None:
         self.attributesChanged.emit(self.weights())
 
+    def _strength_edited(self, row: _AttributeRow) -> None:
+        if row.check.isChecked():  # an unticked row's strength asks for nothing
+            self._attributes_edited()
+
     # --- text ----------------------------------------------------------------------------
 
     def set_description(self, description: str) -> None:
@@ -285,7 +296,7 @@ class ModePanel(QWidget):
 
     # --- mode ----------------------------------------------------------------------------
 
-    def mode(self) -> str:
+    def mode(self) -> Mode:
         return MODES[self.tabs.currentIndex()]
 
     def set_mode(self, mode: str, notify: bool = False) -> None:
@@ -300,7 +311,7 @@ class ModePanel(QWidget):
     def live(self) -> bool:
         return self.live_box.isChecked()
 
-    def spec(self, sketch=None) -> DirectionSpec | None:
+    def spec(self, sketch: np.ndarray | None = None) -> DirectionSpec | None:
         """The current tab's request, or None when it asks for nothing yet."""
         mode = self.mode()
         if mode == "attribute":

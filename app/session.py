@@ -29,6 +29,7 @@ from PySide6.QtCore import QObject, QStandardPaths, QTimer, Signal
 
 from app.errors import UserError
 from app.files import atomic_write_bytes
+from core.explore.contract import MODES
 from core.shapes.mesh import UP_AXES
 
 SESSION_FORMAT = "clipxplore-session"
@@ -36,7 +37,6 @@ SESSION_VERSION = 1
 SESSION_SUFFIX = ".clipx"
 AUTOSAVE_NAME = "autosave" + SESSION_SUFFIX
 RUNNING_MARKER = "running"
-MODES = ("attribute", "text", "sketch")
 MAX_SESSION_BYTES = 32 * 1024 * 1024
 
 
@@ -73,9 +73,7 @@ class SessionState:
         if not isinstance(version, int) or isinstance(version, bool) or version < 1:
             raise SessionError(f"{name} has no valid version number; it may be damaged")
         if version > SESSION_VERSION:
-            raise SessionError(
-                f"{name} was saved by a newer CLIPXPlore (session version {version}); update the app to open it"
-            )
+            raise SessionError(f"{name} was saved by a newer CLIPXPlore (session version {version}); update the app to open it")
         try:
             png = data.get("sketch_png")
             if png is not None and not isinstance(png, str):
@@ -122,7 +120,9 @@ class SessionState:
                 text_target=texts["text_target"],
                 text_source=texts["text_source"],
                 alpha=_number(data.get("alpha", 0.0), "α", name),
-                picked_candidate=None if picked is None else _integer(picked, "the picked candidate", name, 0, MAX_CANDIDATES - 1),
+                picked_candidate=None
+                if picked is None
+                else _integer(picked, "the picked candidate", name, 0, MAX_CANDIDATES - 1),
                 n_candidates=n_candidates,
                 sketch=sketch,
             )

@@ -12,6 +12,7 @@ the next one crash.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pyvista as pv
@@ -50,9 +51,9 @@ class _Slot:
 
     def __init__(self) -> None:
         self.data = pv.PolyData()
-        self.surface = None
-        self.outline = None
-        self.mesh = None  # the trimesh last shown
+        self.surface: Any = None  # VTK actors, made on first use
+        self.outline: Any = None
+        self.mesh: Any = None  # the trimesh last shown
         self.bounds: np.ndarray | None = None  # (2, 3) of the mesh, before the slot's offset
         self.visible = False
 
@@ -118,13 +119,13 @@ class Viewport(QWidget):
             return
         # a closed speck (a tetrahedron), so that its silhouette has lines and their shader is compiled too
         points = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], np.float32) * 1e-3
-        speck = pv.PolyData(points, np.array([3, 0, 2, 1, 3, 0, 1, 3, 3, 0, 3, 2, 3, 1, 2, 3]))
+        speck = pv.PolyData(points, np.array([3, 0, 2, 1, 3, 0, 1, 3, 3, 0, 3, 2, 3, 1, 2, 3], dtype=np.int64))
         warmed = []
         for name, s in self._slots.items():
             if s.surface is None:
                 s.data.copy_from(speck)
                 if name == "result" and self.config.smooth_result:  # the shader variant with normals
-                    s.data.point_data["Normals"] = np.tile(np.float32([0, 0, 1]), (4, 1))
+                    s.data.point_data["Normals"] = np.tile(np.array([0, 0, 1], np.float32), (4, 1))
                     s.data.GetPointData().SetActiveNormals("Normals")
                 self._make_actors(name, s)
                 warmed.append(s)
@@ -187,7 +188,8 @@ class Viewport(QWidget):
         silhouette.SetEnableFeatureAngle(False)
         mapper = pv.DataSetMapper()
         mapper.SetInputConnection(silhouette.GetOutputPort())
-        s.outline, prop = self.plotter.add_actor(mapper, reset_camera=False, name=f"{slot}-outline", render=False)
+        s.outline, _prop = self.plotter.add_actor(mapper, reset_camera=False, name=f"{slot}-outline", render=False)
+        prop = s.outline.GetProperty()
         prop.SetColor(*(c / 255.0 for c in self.config.outline_colour))
         prop.SetLineWidth(self.config.outline_width)
 
@@ -250,10 +252,10 @@ class Viewport(QWidget):
         labels = (left, self._labels["result"])
         if labels != self._shown_labels:
             self._shown_labels = labels
-            left, right = self.caption_labels
-            left.setText(labels[0])
-            left.setVisible(bool(labels[0]))
-            right.setText(labels[1])
+            left_label, right_label = self.caption_labels
+            left_label.setText(labels[0])
+            left_label.setVisible(bool(labels[0]))
+            right_label.setText(labels[1])
 
     def labels(self) -> tuple[str, str]:
         """The (left, right) captions on the view."""
@@ -263,10 +265,10 @@ class Viewport(QWidget):
 
     def shown_bounds(self, coming: dict | None = None) -> np.ndarray | None:
         """(2, 3) bounds of what is on stage, placed; ``coming`` (slot -> mesh) counts meshes about to be shown."""
-        slots = {name: s.bounds for name, s in self._slots.items() if s.bounds is not None}
+        placed: dict[str, np.ndarray | None] = {name: s.bounds for name, s in self._slots.items() if s.bounds is not None}
         for name, mesh in (coming or {}).items():
-            slots[name] = _bounds(mesh) if mesh is not None and len(mesh.faces) else None
-        slots = {name: box for name, box in slots.items() if box is not None}
+            placed[name] = _bounds(mesh) if mesh is not None and len(mesh.faces) else None
+        slots = {name: box for name, box in placed.items() if box is not None}
         both = self._side_by_side and "input" in slots and "result" in slots
         boxes = []
         for name, box in slots.items():
@@ -301,7 +303,7 @@ class Viewport(QWidget):
             camera.SetFocalPoint(*centre)
             camera.SetPosition(*(centre + direction * 3.0))
             camera.SetViewUp(0.0, 1.0, 0.0)
-            vtk_bounds = [float(v) for pair in zip(bounds[0], bounds[1]) for v in pair]
+            vtk_bounds = [float(v) for pair in zip(bounds[0], bounds[1], strict=True) for v in pair]
             renderer.ResetCamera(vtk_bounds)
             renderer.ResetCameraClippingRange(vtk_bounds)
             renderer.camera_set = True
@@ -315,7 +317,7 @@ class Viewport(QWidget):
 
     def screenshot(self) -> np.ndarray:
         """The 3D view as an (H, W, 3) uint8 picture (rendered now)."""
-        return self.plotter.screenshot(return_img=True)
+        return np.asarray(self.plotter.screenshot(return_img=True))
 
     def close(self) -> bool:
         """Release VTK, then close the widget; safe to call more than once."""

@@ -102,6 +102,11 @@ class EngineQueue(QObject):
         with self._lock:
             return channel in self._pending
 
+    def waiting(self) -> int:
+        """How many requests wait (not yet started): at most one per channel, however many came."""
+        with self._lock:
+            return len(self._pending)
+
     def is_busy(self) -> bool:
         with self._lock:
             return self._outstanding > 0
@@ -129,7 +134,7 @@ class EngineQueue(QObject):
         ticket, fn = item
         try:
             result = fn()
-        except Exception as exc:  # noqa: BLE001  (reported to the user in plain words, never raised in Qt)
+        except Exception as exc:  # reported to the user in plain words, never raised in Qt
             failure = Failure(exc, "".join(traceback.format_exception(exc)))
             if not self._is_closed():
                 self.failed.emit(channel, ticket, failure)

@@ -10,11 +10,16 @@
   hits). Target ≤ 66 ms.
 - peak memory: ``ru_maxrss`` of the app process after the slider run, candidates and
   auto α. Target ≤ 2 GB.
+- GUI responsiveness: the GUI thread's longest turn (the largest gap between ticks of a
+  10 ms timer), from the moment a cold start's result reaches the GUI thread until it is
+  shown (median of the cold runs), and through the slider run (with the number of turns
+  over 50 ms). The app tests check that no engine call runs on the GUI thread and that
+  requests coalesce; how long its turns take is measured here, not asserted there.
 
 Runs the window on the current DISPLAY (``xvfb-run -a -s "-screen 0 1600x1200x24"`` on a
 headless machine). ``--torch-threads N`` sets OMP_NUM_THREADS for the app processes (by
 default the app gives the engine one core less than the machine has:
-``app.main_window.engine_threads``). Needs resources/bundles/chair.
+``app.engine.engine_threads``). Needs resources/bundles/chair.
 """
 
 from __future__ import annotations
@@ -46,7 +51,8 @@ def _child(mode: str, t0: float, steps: int) -> dict:
     from PySide6.QtWidgets import QApplication
 
     app = QApplication(sys.argv[:1])
-    from app.main_window import AppConfig, MainWindow, engine_factory
+    from app.engine import engine_factory
+    from app.main_window import AppConfig, MainWindow
     from app.settings import AppSettings
 
     out: dict = {"imports_s": time.time() - t0}
@@ -63,13 +69,17 @@ def _child(mode: str, t0: float, steps: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         settings = QSettings(str(Path(tmp) / "settings.ini"), QSettings.Format.IniFormat)
         real = engine_factory(AppSettings(settings))
-        w = MainWindow(timings.wrap(real), settings=settings, data_dir=Path(tmp) / "data", config=AppConfig(window_size=(1280, 800)))
+        w = MainWindow(
+            timings.wrap(real), settings=settings, data_dir=Path(tmp) / "data", config=AppConfig(window_size=(1280, 800))
+        )
         thumbs_done: list[float] = []
         progressive = hasattr(w, "thumbnailsShown")  # older windows drew every thumbnail before listing the demos
         if progressive:
             w.thumbnailsShown.connect(lambda _c: thumbs_done.append(time.time() - t0))
         arrived: list[float] = []  # the start's result reaching the GUI thread
+        arrived_at: list[float] = []  # ... on the stall meter's clock
         w.queue.finished.connect(lambda ch, _t, _r: arrived.append(time.time() - t0) if ch == "start" else None)
+        w.queue.finished.connect(lambda ch, _t, _r: arrived_at.append(time.perf_counter()) if ch == "start" else None)
         w.show()
         app.processEvents()
         out["window_shown_s"] = time.time() - t0
@@ -79,10 +89,12 @@ def _child(mode: str, t0: float, steps: int) -> dict:
             thumbs_done.append(out["demos_shown_s"])
         started: list = []
         w.startFinished.connect(started.append)
-        w.explore_shape(w.browser.shapes()[COLD_DEMO if mode == "cold" else SESSION_DEMO])
-        spin_until(lambda: bool(started))
-        spin_until(lambda: not w.viewport._render_queued)
+        with StallMeter() as meter:
+            w.explore_shape(w.browser.shapes()[COLD_DEMO if mode == "cold" else SESSION_DEMO])
+            spin_until(lambda: bool(started))
+            spin_until(lambda: not w.viewport._render_queued)
         out["started_shown_s"] = time.time() - t0
+        out["start_show_longest_turn_ms"] = round(meter.longest_since(arrived_at[0]), 1) if arrived_at else None
         out["start_arrived_s"] = arrived[0] if arrived else None
         out["engine_load_began_s"], out["engine_loaded_s"] = timings.load_began, timings.load_ended
         out["thumbnails_at_start_shown"] = w.browser.thumbnail_count() if progressive else w.browser.list.count()
@@ -90,7 +102,7 @@ def _child(mode: str, t0: float, steps: int) -> dict:
         out["thumbnails_shown_s"] = thumbs_done[0]
         out["start_engine_s"] = round(float(started[0].start.seconds), 3)
         out["start_iterations"] = int(started[0].start.iterations)
-        out["start_phases_s"] = {k: round(float(v), 3) for k, v in (getattr(started[0].start, "timings", {}) or {}).items()}
+        out["start_phases_s"] = {k: round(float(v), 3) for k, v in started[0].start.timings.items()}
         if mode == "session":
             out.update(_slider_frames(app, w, timings, steps, spin_until))
             out.update(_candidates_and_auto(w, spin_until))
@@ -100,6 +112,44 @@ def _child(mode: str, t0: float, steps: int) -> dict:
         out["torch_threads"] = torch.get_num_threads()
         w.close()
     return out
+
+
+class StallMeter:
+    """The GUI thread's longest turns: the gaps between ticks of a 10 ms precise QTimer."""
+
+    def __init__(self, interval_ms: int = 10) -> None:
+        from PySide6.QtCore import Qt, QTimer
+
+        self.gaps: list[float] = []
+        self.ends: list[float] = []  # perf_counter() at the end of each gap
+        self._last: float | None = None
+        self._timer = QTimer()
+        self._timer.setTimerType(Qt.TimerType.PreciseTimer)
+        self._timer.setInterval(interval_ms)
+        self._timer.timeout.connect(self._tick)
+
+    def _tick(self) -> None:
+        now = time.perf_counter()
+        if self._last is not None:
+            self.gaps.append((now - self._last) * 1000.0)
+            self.ends.append(now)
+        self._last = now
+
+    def __enter__(self) -> StallMeter:
+        self._last = time.perf_counter()
+        self._timer.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._timer.stop()
+
+    @property
+    def longest_ms(self) -> float:
+        return max(self.gaps, default=0.0)
+
+    def longest_since(self, t: float) -> float:
+        """The longest gap that ended after ``t`` (a ``time.perf_counter()``)."""
+        return max((g for g, end in zip(self.gaps, self.ends, strict=True) if end > t), default=0.0)
 
 
 class _TimedFactory:
@@ -163,24 +213,25 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until) -> di
     positions = [p + 1 if abs(slider.alpha() - (lo + (hi - lo) * p / slider.config.steps)) < 1e-6 else p for p in positions]
     frames, gui, engine, engine_cpu = [], [], [], []
     slider.slider.setSliderDown(True)  # as in a drag: previews only, the final mesh waits for the release
-    try:
-        for p in positions:
-            n_engine, n_shown = len(timings.mesh_at_s), len(shown)
-            t0 = time.perf_counter()
-            slider.slider.setValue(p)
-            spin_until(lambda n=n_shown: len(shown) > n and shown[-1][0] == "preview")
-            t_shown = shown[-1][2]
-            spin_until(lambda t=t_shown: bool(rendered) and rendered[-1] >= t)
-            t1 = rendered[-1]
-            frames.append((t1 - t0) * 1000.0)
-            if len(timings.mesh_at_s) > n_engine:
-                engine.append(timings.mesh_at_s[-1] * 1000.0)
-                engine_cpu.append(timings.mesh_at_cpu_s[-1] * 1000.0)
-            gui.append((t1 - t_shown) * 1000.0)
-            app.processEvents()
-    finally:
-        slider.slider.setSliderDown(False)
-    spin_until(lambda: not w.queue.is_busy())
+    with StallMeter() as meter:
+        try:
+            for p in positions:
+                n_engine, n_shown = len(timings.mesh_at_s), len(shown)
+                t0 = time.perf_counter()
+                slider.slider.setValue(p)
+                spin_until(lambda n=n_shown: len(shown) > n and shown[-1][0] == "preview")
+                t_shown = shown[-1][2]
+                spin_until(lambda t=t_shown: bool(rendered) and rendered[-1] >= t)
+                t1 = rendered[-1]
+                frames.append((t1 - t0) * 1000.0)
+                if len(timings.mesh_at_s) > n_engine:
+                    engine.append(timings.mesh_at_s[-1] * 1000.0)
+                    engine_cpu.append(timings.mesh_at_cpu_s[-1] * 1000.0)
+                gui.append((t1 - t_shown) * 1000.0)
+                app.processEvents()
+        finally:
+            slider.slider.setSliderDown(False)
+        spin_until(lambda: not w.queue.is_busy())
     faces = int(statistics.median(preview_faces))  # of the previews (the final mesh may have come since)
     return {
         "frame_ms": round(statistics.median(frames), 1),
@@ -188,6 +239,8 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until) -> di
         "frame_engine_mesh_at_ms": round(statistics.median(engine), 1) if engine else None,
         "frame_engine_mesh_at_cpu_ms": round(statistics.median(engine_cpu), 1) if engine_cpu else None,
         "frame_gui_show_and_render_ms": round(statistics.median(gui), 1),
+        "slider_longest_turn_ms": round(meter.longest_ms, 1),
+        "slider_turns_over_50ms": sum(g > 50.0 for g in meter.gaps),
         "frame_steps": len(frames),
         "preview_faces": faces,
     }
@@ -222,12 +275,22 @@ def _run_child(mode: str, steps: int, env: dict) -> dict:
     t0 = time.time()
     proc = subprocess.run(
         [sys.executable, str(Path(__file__).resolve()), "--child", mode, "--t0", repr(t0), "--steps", str(steps)],
-        cwd=REPO, env=env, capture_output=True, text=True, check=False, timeout=900,
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=900,
     )
     if proc.returncode != 0:
         raise RuntimeError(f"the app process failed ({proc.returncode}):\n{proc.stderr[-3000:]}")
     line = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")][-1]
     return json.loads(line)
+
+
+def _median(values: list) -> float | None:
+    known = [v for v in values if v is not None]
+    return round(statistics.median(known), 1) if known else None
 
 
 def _loadavg() -> list[float] | None:
@@ -266,18 +329,37 @@ def main() -> int:
     colds = [_run_child("cold", args.steps, env) for _ in range(args.cold_runs)] if args.only != "session" else []
     session = _run_child("session", args.steps, env) if args.only != "cold" else {}
     if not colds or not session:  # a partial run: the figures it has
-        partial = {"cold_start_runs_s": [round(c["started_shown_s"], 3) for c in colds], "colds": colds, "session": session,
-                   "loadavg_before": load_before, "loadavg_after": _loadavg()}
+        partial = {
+            "cold_start_runs_s": [round(c["started_shown_s"], 3) for c in colds],
+            "colds": colds,
+            "session": session,
+            "loadavg_before": load_before,
+            "loadavg_after": _loadavg(),
+        }
         print(json.dumps(partial, indent=2))
         if args.json:
             args.json.write_text(json.dumps(partial, indent=2) + "\n")
         return 0
-    med = lambda key: round(statistics.median(c[key] for c in colds), 3)
+
+    def med(key: str) -> float:
+        return round(statistics.median(c[key] for c in colds), 3)
+
     result = {
         "cold_start_s": med("started_shown_s"),
         "cold_start_runs_s": [round(c["started_shown_s"], 3) for c in colds],
-        "cold_phases_s": {k: med(k) for k in ("imports_s", "window_shown_s", "engine_load_began_s", "engine_loaded_s", "demos_shown_s",
-                                              "start_arrived_s", "started_shown_s", "thumbnails_shown_s")},
+        "cold_phases_s": {
+            k: med(k)
+            for k in (
+                "imports_s",
+                "window_shown_s",
+                "engine_load_began_s",
+                "engine_loaded_s",
+                "demos_shown_s",
+                "start_arrived_s",
+                "started_shown_s",
+                "thumbnails_shown_s",
+            )
+        },
         "thumbnails_at_start_shown": [c["thumbnails_at_start_shown"] for c in colds],
         "start_engine_s": med("start_engine_s"),
         "start_iterations": colds[0]["start_iterations"],
@@ -287,6 +369,10 @@ def main() -> int:
         "frame_engine_mesh_at_ms": session["frame_engine_mesh_at_ms"],
         "frame_gui_show_and_render_ms": session["frame_gui_show_and_render_ms"],
         "frame_steps": session["frame_steps"],
+        "start_show_longest_turn_ms": _median([c.get("start_show_longest_turn_ms") for c in colds]),
+        "start_show_longest_turn_runs_ms": [c.get("start_show_longest_turn_ms") for c in colds],
+        "slider_longest_turn_ms": session.get("slider_longest_turn_ms"),
+        "slider_turns_over_50ms": session.get("slider_turns_over_50ms"),
         "preview_faces": session["preview_faces"],
         "candidates8_s": session["candidates8_s"],
         "auto_alpha8_s": session["auto_alpha8_s"],

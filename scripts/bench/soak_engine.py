@@ -1,255 +1,27 @@
 #!/usr/bin/env python
 """Engine soak: thousands of α changes and hundreds of mode switches, with the memory curve.
 
-Loads the shipped chair and table explorers, starts on a few demo shapes of each, then
-drives ``Explorer.mesh_at`` through ``alpha_changes`` α values in blocks of
-``alpha_changes // mode_switches``: each block begins with a mode switch (attribute, text
-and sketch directions in turn, rotating over the started shapes of both categories), its
-first α is decoded at the preview resolution, the others at a coarser grid
-(``low_resolution``, 33³ by default, to keep the run short), and its last α goes back to
-an earlier one of the block (a decode-cache hit, as when the slider returns).
-
-Memory is sampled every ``record_every`` steps after ``gc.collect()`` and glibc's
-``malloc_trim(0)``. The criterion is the growth of the process's anonymous resident
-memory (``RssAnon``: heap and buffers, what a leak grows) from the sample after
-``warmup`` steps (the decode caches are full by then) to the last one. Recorded beside
-it: total RSS (``/proc/self/statm``; its file-backed part is libraries and mapped weights,
-which the kernel may drop and fault back in at any time), RSS before the trim (it also
-counts the free heap pages glibc keeps for reuse: they grew 14-54 MB over the first few
-hundred changes of a run, then stayed put), glibc's heap in use and free, and the
-number of Python objects. Output: a JSON record and the curve as a PNG.
+Loads the shipped chair and table explorers and runs ``core.bench.soak.run_soak`` on them
+(its docstring says what a run does and how the memory is measured); writes the JSON record
+and the curve as a PNG.
 
     .venv/bin/python scripts/bench/soak_engine.py                  # docs/reliability_soak.json + .png
     .venv/bin/python scripts/bench/soak_engine.py --alpha-changes 400 --mode-switches 40 --json /tmp/s.json
 
-tests/reliability/test_soak.py runs the same soak (``run_soak``) and checks its figures.
+tests/reliability/test_soak.py runs the same soak and checks its figures.
 """
 
 from __future__ import annotations
 
 import argparse
-import ctypes
-import gc
 import json
-import os
-import platform
-import time
-from collections.abc import Callable
+import sys
 from pathlib import Path
 
-import cv2
-import numpy as np
-
 REPO = Path(__file__).resolve().parents[2]
-MODES = ("attribute", "text", "sketch")
-MAX_GROWTH_MB = 50.0
+sys.path.insert(0, str(REPO))
 
-
-def rss_mb() -> float:
-    """This process's resident set size in MB (Linux ``/proc/self/statm``)."""
-    with open("/proc/self/statm") as fh:
-        resident_pages = int(fh.read().split()[1])
-    return resident_pages * os.sysconf("SC_PAGE_SIZE") / 2**20
-
-
-class _MallInfo2(ctypes.Structure):
-    _fields_ = [(n, ctypes.c_size_t) for n in ("arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks", "fordblks", "keepcost")]
-
-
-def heap_mb() -> dict[str, float]:
-    """glibc's view of the C heap (``mallinfo2``): bytes in use and bytes freed but kept; {} elsewhere.
-
-    RSS growth with flat in-use bytes is the allocator keeping freed pages (fragmentation),
-    not a leak.
-    """
-    try:
-        libc = ctypes.CDLL(None)
-        libc.mallinfo2.restype = _MallInfo2
-    except (OSError, AttributeError):
-        return {}
-    info = libc.mallinfo2()
-    return {"heap_in_use_mb": round((info.uordblks + info.hblkhd) / 2**20, 2), "heap_free_mb": round(info.fordblks / 2**20, 2)}
-
-
-def rss_parts_mb() -> dict[str, float]:
-    """The resident set split as the kernel counts it (``/proc/self/status``): anonymous
-    memory (the heap: what a leak grows) and file-backed pages (libraries, mapped weights,
-    which the kernel may drop and fault back in at any time)."""
-    parts = {}
-    with open("/proc/self/status") as fh:
-        for line in fh:
-            key, _, value = line.partition(":")
-            if key in ("RssAnon", "RssFile", "RssShmem"):
-                parts[f"{key[3:].lower()}_mb"] = round(int(value.split()[0]) / 1024, 2)
-    return parts
-
-
-def _malloc_trim() -> bool:
-    """Give the pages glibc holds as free heap back to the system (``malloc_trim(0)``)."""
-    try:
-        return bool(ctypes.CDLL(None).malloc_trim(0))
-    except (OSError, AttributeError):
-        return False
-
-
-def _point(step: int, trim: bool = True) -> dict:
-    """One sample of the curve: RSS as the allocator left it (``rss_untrimmed_mb``), then, after
-    ``malloc_trim``, what the process holds (``rss_mb``, the soak's measure), with its parts."""
-    gc.collect()
-    untrimmed = rss_mb()
-    if trim:
-        _malloc_trim()
-    return {"step": step, "rss_mb": round(rss_mb(), 2), "rss_untrimmed_mb": round(untrimmed, 2), **rss_parts_mb(), **heap_mb(),
-            "python_objects": len(gc.get_objects())}
-
-
-def _text_target(ex, start, rng: np.random.Generator) -> str:
-    """A target sentence that differs from the start's description (so T != T')."""
-    from core.vl.prompts import category_prompt, phrases
-
-    table = phrases(ex.category)
-    names = list(table)
-    rng.shuffle(names)
-    for a in names:
-        has, lacks = table[a]
-        phrase = lacks[0] if start.present.get(a) else has[0]
-        joiner = " " if phrase.startswith("without ") else " with "
-        target = category_prompt(ex.category) + joiner + phrase
-        if target.strip().lower() != start.description.strip().lower():
-            return target
-    return f"a tall {ex.category}"
-
-
-def _edited_sketch(start, rng: np.random.Generator) -> np.ndarray:
-    """The start's sketch with one random ink stroke added."""
-    sketch = start.sketch.copy()
-    size = sketch.shape[0]
-    p0 = tuple(int(v) for v in rng.integers(size // 8, size - size // 8, 2))
-    p1 = tuple(int(v) for v in rng.integers(size // 8, size - size // 8, 2))
-    cv2.line(sketch, p0, p1, 0, 3)
-    return sketch
-
-
-def _direction(ex, start, mode: str, rng: np.random.Generator):
-    if mode == "attribute":
-        k = int(rng.integers(1, 3))
-        chosen = rng.choice(len(ex.attributes), size=k, replace=False)
-        weights = {ex.attributes[i]: float(rng.choice([-1.0, -0.5, 0.5, 1.0])) for i in chosen}
-        return ex.attribute_direction(weights)
-    if mode == "text":
-        return ex.text_direction(_text_target(ex, start, rng), start=start)
-    return ex.sketch_direction(start, _edited_sketch(start, rng))
-
-
-def load_explorers(categories=("chair", "table")) -> dict:
-    from core.explore import load_explorer
-
-    return {c: load_explorer(c) for c in categories}
-
-
-def run_soak(
-    explorers: dict,
-    alpha_changes: int = 2000,
-    mode_switches: int = 200,
-    shapes_per_category: int = 2,
-    warmup: int = 200,
-    record_every: int = 100,
-    low_resolution: int = 33,
-    seed: int = 0,
-    trim: bool = True,
-    log: Callable[[str], None] | None = None,
-) -> dict:
-    """Drive the explorers through the soak; the figures as a JSON-ready dict.
-
-    Raises whatever the engine raises: a soak step never swallows an error.
-    """
-    if mode_switches < 1 or alpha_changes < mode_switches:
-        raise ValueError("need at least one mode switch and one α change per switch")
-    rng = np.random.default_rng(seed)
-    t_begin = time.perf_counter()
-    starts = []
-    for ex in explorers.values():
-        for shape in ex.demo_shapes(shapes_per_category):
-            starts.append((ex, ex.start(shape)))
-    setup_s = time.perf_counter() - t_begin
-    per_block = alpha_changes // mode_switches
-    curve = [_point(0, trim)]
-    counts = {"preview": 0, "low": 0, "cache_hits": 0, "empty_meshes": 0}
-    switches = {m: 0 for m in MODES}
-    categories_seen: dict[str, int] = {}
-    step = 0
-    t0 = time.perf_counter()
-    for block in range(mode_switches):
-        ex, start = starts[block % len(starts)]
-        mode = MODES[block % len(MODES)]
-        direction = _direction(ex, start, mode, rng)
-        switches[mode] += 1
-        categories_seen[ex.category] = categories_seen.get(ex.category, 0) + 1
-        lo, hi = ex.alpha_range(mode)
-        n = per_block if block < mode_switches - 1 else alpha_changes - step  # the last block takes the rest
-        alphas = [float(a) for a in rng.uniform(lo, hi, n)]
-        if n >= 3:
-            alphas[-1] = alphas[1]  # back to an earlier α: served from the decode cache
-        for j, alpha in enumerate(alphas):
-            resolution = "preview" if j == 0 else low_resolution
-            hit = j == n - 1 and n >= 3
-            mesh = ex.mesh_at(start, direction, alpha, resolution)
-            if not np.all(np.isfinite(mesh.vertices)):
-                raise AssertionError(f"step {step}: non-finite vertices at α={alpha}")
-            counts["preview" if resolution == "preview" else "low"] += 1
-            counts["cache_hits"] += int(hit)
-            counts["empty_meshes"] += int(len(mesh.faces) == 0)
-            step += 1
-            if step % record_every == 0 or step == alpha_changes:
-                curve.append(_point(step, trim))
-                if log is not None:
-                    p = curve[-1]
-                    log(f"step {step:5d}  rss {p['rss_mb']:8.1f} MB (anon {p.get('anon_mb', float('nan')):7.1f}, file {p.get('file_mb', float('nan')):6.1f})  heap in use {p.get('heap_in_use_mb', float('nan')):8.1f} MB  "
-                        f"free {p.get('heap_free_mb', float('nan')):7.1f} MB  objects {p['python_objects']:8d}  {time.perf_counter() - t0:6.1f} s")
-    soak_s = time.perf_counter() - t0
-    key = "anon_mb" if "anon_mb" in curve[-1] else "rss_mb"  # the criterion: the process's own memory
-    at_warmup = next(p[key] for p in curve if p["step"] >= warmup)
-    end = curve[-1][key]
-    cache = {c: {"entries": len(ex._cache), "limit": ex.cfg.cache_size} for c, ex in explorers.items()}
-    return {
-        "alpha_changes": step,
-        "mode_switches": sum(switches.values()),
-        "switches_by_mode": switches,
-        "switches_by_category": categories_seen,
-        "starts": len(starts),
-        "resolutions": {"first_of_block": "preview", "others": low_resolution},
-        "counts": counts,
-        "warmup_steps": warmup,
-        "measure": ("anonymous RSS (RssAnon)" if key == "anon_mb" else "RSS")
-        + (" after gc.collect() and malloc_trim(0)" if trim else " after gc.collect()"),
-        "warmup_mb": at_warmup,
-        "end_mb": end,
-        "max_after_warmup_mb": max(p[key] for p in curve if p["step"] >= warmup),
-        "growth_mb": round(end - at_warmup, 2),
-        "rss_start_mb": curve[0]["rss_mb"],
-        "rss_warmup_mb": next(p["rss_mb"] for p in curve if p["step"] >= warmup),
-        "rss_end_mb": curve[-1]["rss_mb"],
-        "rss_growth_mb": _growth(curve, warmup, "rss_mb"),
-        "file_growth_mb": _growth(curve, warmup, "file_mb"),
-        "untrimmed_growth_mb": _growth(curve, warmup, "rss_untrimmed_mb"),
-        "untrimmed_max_after_warmup_mb": max(p["rss_untrimmed_mb"] for p in curve if p["step"] >= warmup),
-        "heap_in_use_growth_mb": _growth(curve, warmup, "heap_in_use_mb"),
-        "python_objects_growth": _growth(curve, warmup, "python_objects"),
-        "max_growth_mb": MAX_GROWTH_MB,
-        "decode_cache": cache,
-        "setup_s": round(setup_s, 1),
-        "soak_s": round(soak_s, 1),
-        "curve": curve,
-        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "omp_threads": os.environ.get("OMP_NUM_THREADS")},
-        "seed": seed,
-    }
-
-
-def _growth(curve: list[dict], warmup: int, key: str) -> float | None:
-    if key not in curve[-1]:
-        return None
-    at_warmup = next(p[key] for p in curve if p["step"] >= warmup)
-    return round(curve[-1][key] - at_warmup, 2)
+from core.bench.soak import MAX_GROWTH_MB, load_explorers, run_soak  # noqa: E402  (the repository on the path first)
 
 
 def plot(record: dict, out: Path) -> Path:
@@ -263,13 +35,32 @@ def plot(record: dict, out: Path) -> Path:
     fig, ax = plt.subplots(figsize=(7.0, 3.6))
     ax.plot(steps, [p["rss_mb"] for p in curve], marker="o", markersize=2.5, color="#3366aa", label="RSS after malloc_trim")
     if "rss_untrimmed_mb" in curve[-1]:
-        ax.plot(steps, [p["rss_untrimmed_mb"] for p in curve], linestyle="--", color="#7799cc", linewidth=1,
-                label="RSS before the trim (with the free heap glibc keeps)")
+        ax.plot(
+            steps,
+            [p["rss_untrimmed_mb"] for p in curve],
+            linestyle="--",
+            color="#7799cc",
+            linewidth=1,
+            label="RSS before the trim (with the free heap glibc keeps)",
+        )
     if "anon_mb" in curve[-1]:
-        ax.plot(steps, [p["anon_mb"] for p in curve], marker="o", markersize=2.5, color="#cc6633", label="anonymous RSS (the criterion)")
+        ax.plot(
+            steps,
+            [p["anon_mb"] for p in curve],
+            marker="o",
+            markersize=2.5,
+            color="#cc6633",
+            label="anonymous RSS (the criterion)",
+        )
     warm = record["warmup_mb"]
     ax.axvline(record["warmup_steps"], color="#999999", linestyle=":", label="end of warm-up")
-    ax.axhspan(warm, warm + record["max_growth_mb"], color="#55aa55", alpha=0.15, label=f"allowed growth ({record['max_growth_mb']:.0f} MB)")
+    ax.axhspan(
+        warm,
+        warm + record["max_growth_mb"],
+        color="#55aa55",
+        alpha=0.15,
+        label=f"allowed growth ({record['max_growth_mb']:.0f} MB)",
+    )
     ax.set_xlabel(f"α changes (mode switch every {record['alpha_changes'] // record['mode_switches']})")
     ax.set_ylabel("MB")
     ax.set_title(
@@ -301,8 +92,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"wrote {plot(json.loads(args.json.read_text()), args.png)}")
         return 0
     explorers = load_explorers()
-    record = run_soak(explorers, args.alpha_changes, args.mode_switches, low_resolution=args.low_resolution, seed=args.seed,
-                      trim=not args.no_trim, log=print)
+    record = run_soak(
+        explorers,
+        args.alpha_changes,
+        args.mode_switches,
+        low_resolution=args.low_resolution,
+        seed=args.seed,
+        trim=not args.no_trim,
+        log=print,
+    )
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(record, indent=1) + "\n")
     print(f"wrote {args.json}")

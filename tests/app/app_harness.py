@@ -13,13 +13,12 @@ from __future__ import annotations
 
 import os
 import threading
-import time
 from collections.abc import Iterable
 
 import numpy as np
 import pytest
 from fake_engine import fake_factory
-from PySide6.QtCore import QPoint, QPointF, QSettings, Qt, QTimer
+from PySide6.QtCore import QPoint, QPointF, QSettings, Qt
 from PySide6.QtWidgets import QStyle, QStyleOptionSlider
 
 from app.browser import BrowserConfig
@@ -45,7 +44,9 @@ class RecordingExplorer:
         def call(*args, **kwargs):
             if not self._inside.acquire(blocking=False):
                 raise AssertionError(f"two callers inside the explorer at once ({name})")
-            self.calls.append((name, threading.current_thread().name))
+            # the contract's direction(spec, start) is recorded by mode, as FakeExplorer records it
+            recorded = f"{args[0].mode}_direction" if name == "direction" and args else name
+            self.calls.append((recorded, threading.current_thread().name))
             try:
                 return attr(*args, **kwargs)
             finally:
@@ -173,39 +174,77 @@ def not_blank(image: np.ndarray, min_colours: int = 10) -> bool:
     return np.unique(image.reshape(-1, image.shape[-1]), axis=0).shape[0] >= min_colours
 
 
-class StallMeter:
-    """The GUI thread's longest stall: the largest gap between ticks of a 10 ms QTimer."""
+class StartSteps:
+    """Records how the window puts a finished start on screen (app.start_display.StartDisplay):
+    each step of its staged display, the new meshes and renders each step makes, and whether
+    a step ran from inside another call of the display (it must not: after the first, each
+    runs from the event loop, in a turn of its own). No clock: the order of events only."""
 
-    def __init__(self, interval_ms: int = 10) -> None:
-        self.interval_ms = interval_ms
-        self.gaps: list[float] = []
-        self.ends: list[float] = []  # perf_counter() at the end of each gap
-        self._last = None
-        self._timer = QTimer()
-        self._timer.setTimerType(Qt.TimerType.PreciseTimer)
-        self._timer.setInterval(interval_ms)
-        self._timer.timeout.connect(self._tick)
+    STEPS = ("_panels", "_input", "_result", "_finish")
 
-    def _tick(self) -> None:
-        now = time.perf_counter()
-        if self._last is not None:
-            self.gaps.append((now - self._last) * 1000.0)
-            self.ends.append(now)
-        self._last = now
+    def __init__(self, window: MainWindow) -> None:
+        self.log: list[tuple[str, str]] = []  # ("step", name) | ("mesh", slot) | ("render", "") | ("shown", "")
+        self.nested = 0  # display calls made while another was running
+        self._depth = 0
+        display, viewport = window.start_display, window.viewport
+        for name in self.STEPS:
+            setattr(display, name, self._wrap(getattr(display, name), ("step", name)))
+        run = display._run
+        display._run = lambda *args, **kwargs: self._call(run, args, kwargs)  # the steps' chain looks it up each time
+        # connected after the window's own slot: runs as soon as that slot (the first step) returns
+        window.controller.started.connect(lambda _started: self.log.append(("shown", "")))
+        show_mesh, render_now = viewport.show_mesh, viewport.render_now
 
-    def __enter__(self) -> StallMeter:
-        self._last = time.perf_counter()
-        self._timer.start()
-        return self
+        def mesh(slot, mesh, *args, **kwargs):
+            if mesh is not None and len(mesh.faces):
+                self.log.append(("mesh", slot))
+            return show_mesh(slot, mesh, *args, **kwargs)
 
-    def __exit__(self, *exc) -> None:
-        self._timer.stop()
+        def render():
+            self.log.append(("render", ""))
+            return render_now()
 
-    @property
-    def longest_ms(self) -> float:
-        return max(self.gaps) if self.gaps else float("inf")
+        viewport.show_mesh, viewport.render_now = mesh, render
 
-    def longest_since(self, t: float) -> float:
-        """The longest gap that ended after ``t`` (a ``time.perf_counter()``)."""
-        gaps = [g for g, end in zip(self.gaps, self.ends) if end > t]
-        return max(gaps) if gaps else float("inf")
+    def _call(self, fn, args, kwargs):
+        if self._depth:
+            self.nested += 1
+        self._depth += 1
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            self._depth -= 1
+
+    def _wrap(self, fn, entry):
+        def step(*args, **kwargs):
+            self.log.append(entry)
+            return fn(*args, **kwargs)
+
+        return step
+
+    def steps(self) -> list[str]:
+        return [name for kind, name in self.log if kind == "step"]
+
+    def per_step(self) -> list[tuple[str, int, int]]:
+        """(step, new meshes shown, renders) for each step run, in order."""
+        out: list[tuple[str, int, int]] = []
+        for kind, name in self.log:
+            if kind == "step":
+                out.append((name, 0, 0))
+            elif out and kind in ("mesh", "render"):
+                step, meshes, renders = out[-1]
+                out[-1] = (step, meshes + (kind == "mesh"), renders + (kind == "render"))
+        return out
+
+    def check_staged(self, starts: int = 1) -> None:
+        """Every one of ``starts`` starts was shown in the four steps, at most one new mesh and one
+        render each, the first inside the result's slot and every later one from the event loop."""
+        assert self.nested == 0, f"a step ran inside another call of the display: {self.log}"
+        assert self.steps() == list(self.STEPS) * starts, self.log
+        for step, meshes, renders in self.per_step():
+            assert meshes <= 1 and renders <= 1, f"{step} drew {meshes} new meshes and rendered {renders} times: {self.log}"
+        # the slot that receives the result runs the first step only; the others come later
+        firsts = [i for i, entry in enumerate(self.log) if entry == ("step", "_panels")]
+        for i in firsts:
+            following = [kind for kind, _n in self.log[i + 1 :] if kind in ("shown", "step")]
+            assert following[:1] == ["shown"], f"a later step ran within the result's own slot: {self.log}"

@@ -9,8 +9,14 @@ sketches rendered by :func:`core.sketch.render_sketch` from the procedural shape
 (unknown attribute, empty sketch, T == T', another category, cancel) are raised as
 ``ClipXploreError`` subclasses with plain messages.
 
+It returns the engine contract's own records (``core.explore.contract``: StartResult,
+Direction, Candidate, AutoAlpha) and satisfies its ``ExplorerProtocol``, ``direction(spec,
+start)`` included.
+
 It also checks the app's threading rule: every call records its thread, and a second
-caller while one is inside raises (the engine takes one caller at a time).
+caller while one is inside raises (the engine takes one caller at a time). ``mesh_gate``
+(a ``threading.Event``) holds every ``mesh_at`` until it is set, so a test can keep the
+worker busy for exactly as long as it wants, without timing anything.
 """
 
 from __future__ import annotations
@@ -21,12 +27,24 @@ import threading
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import Any, ParamSpec, TypeVar
 
 import numpy as np
 import trimesh
 
 from core.errors import ClipXploreError
 from core.explore.confidence import Calibration, confidence
+from core.explore.contract import (
+    AutoAlpha,
+    Candidate,
+    Direction,
+    DirectionSpec,
+    ExplorerProtocol,
+    Mode,
+    Progress,
+    Resolution,
+    StartResult,
+)
 from core.shapes import (
     CATEGORIES,
     Shape,
@@ -42,6 +60,9 @@ ALPHA_RANGES = {"attribute": (-1.0, 2.0), "text": (0.0, 2.0), "sketch": (0.0, 1.
 DEFAULT_ALPHAS = {"attribute": 1.0, "text": 1.0, "sketch": 0.75}
 PROGRESS_EVERY = 50
 SIZE_GAIN = 0.3  # per-axis scale change per unit of alpha
+GATE_TIMEOUT_S = 30.0  # a test that forgets to open the gate fails instead of hanging
+P = ParamSpec("P")
+R = TypeVar("R")
 
 
 class FakeExploreError(ClipXploreError):
@@ -52,47 +73,15 @@ class FakeExploreCancelled(FakeExploreError):
     """start() was cancelled through its threading.Event."""
 
 
-@dataclass(frozen=True)
-class FakeDirection:
-    vector: np.ndarray
-    mode: str
-    norm: float
-    label: str
-
-
 @dataclass
-class FakeStartResult:
-    sketch: np.ndarray
-    clip_code: np.ndarray
-    clip_code_opt: np.ndarray
-    shape_code: np.ndarray
-    loss_curve: list[float]
-    iterations: int
-    seconds: float
-    input_mesh: trimesh.Trimesh
-    reconstruction: trimesh.Trimesh
-    description: str
-    present: dict[str, bool]
+class FakeStartResult(StartResult):
+    """The contract's StartResult, with the key the fake's codes are seeded from."""
+
     key: str = field(default="", repr=False)
-    confidence: object = None  # a core.explore.confidence.Confidence
 
 
 # what the fake's held-out shapes "give": procedural inputs fit like them, meshes worse
 FAKE_CALIBRATION = Calibration(iou_typical=0.8, distance_median=0.08, distance_edge=0.14, codes=1024)
-
-
-@dataclass(frozen=True)
-class FakeCandidate:
-    alpha: float
-    mesh: trimesh.Trimesh
-    code: np.ndarray
-
-
-@dataclass(frozen=True)
-class FakeAutoAlpha:
-    alpha: float
-    candidates: list[FakeCandidate]
-    similarities: list[float]
 
 
 def _seeded_unit(*key: object, dim: int = CODE_DIM) -> np.ndarray:
@@ -109,15 +98,17 @@ def _ink_features(sketch: np.ndarray, cells: int = 8) -> np.ndarray:
     return ink.reshape(cells, ink.shape[0] // cells, cells, ink.shape[1] // cells).mean(axis=(1, 3)).ravel()
 
 
-def _guarded(name: str) -> Callable:
+def _guarded(name: str) -> Callable[[Callable[P, R]], Callable[P, R]]:
     """Record the calling thread, and fail if another caller is inside the explorer."""
 
-    def wrap(fn: Callable) -> Callable:
+    def wrap(fn: Callable[P, R]) -> Callable[P, R]:
         @functools.wraps(fn)
-        def inner(self: FakeExplorer, *args, **kwargs):
+        def inner(*args: P.args, **kwargs: P.kwargs) -> R:
+            self = args[0]
+            assert isinstance(self, FakeExplorer)
             self._enter(name)
             try:
-                return fn(self, *args, **kwargs)
+                return fn(*args, **kwargs)
             finally:
                 self._leave()
 
@@ -137,9 +128,18 @@ class FakeExplorer:
         Steps of the fake co-optimisation (progress is reported every 50).
     start_delay, mesh_delay
         Seconds that start() and mesh_at() sleep, to make the app's workers visible.
+    mesh_gate
+        When given, every mesh_at() waits until this event is set (a worker kept busy on purpose).
     """
 
-    def __init__(self, category: str, iterations: int = 200, start_delay: float = 0.0, mesh_delay: float = 0.0) -> None:
+    def __init__(
+        self,
+        category: str,
+        iterations: int = 200,
+        start_delay: float = 0.0,
+        mesh_delay: float = 0.0,
+        mesh_gate: threading.Event | None = None,
+    ) -> None:
         if category not in CATEGORIES:
             raise FakeExploreError(f"no model bundle for {category!r}")
         self.category = category
@@ -147,9 +147,11 @@ class FakeExplorer:
         self.iterations = int(iterations)
         self.start_delay = float(start_delay)
         self.mesh_delay = float(mesh_delay)
+        self.mesh_gate = mesh_gate
         self.calls: list[tuple[str, str]] = []  # (method, thread name)
+        self.call_threads: list[threading.Thread] = []  # the calling thread of each call
         self._inside = threading.Lock()
-        self._cache: dict[tuple[bytes, str], trimesh.Trimesh] = {}
+        self._cache: dict[tuple[bytes, Resolution], trimesh.Trimesh] = {}
         self._projection = np.stack([_seeded_unit("sketch-proj", i, dim=64) for i in range(CODE_DIM)])
         self._last_description = f"a {category}"
 
@@ -158,7 +160,9 @@ class FakeExplorer:
     def _enter(self, name: str) -> None:
         if not self._inside.acquire(blocking=False):
             raise AssertionError(f"two callers inside the explorer at once ({name})")
-        self.calls.append((name, threading.current_thread().name))
+        thread = threading.current_thread()
+        self.calls.append((name, thread.name))
+        self.call_threads.append(thread)
 
     def _leave(self) -> None:
         self._inside.release()
@@ -194,10 +198,10 @@ class FakeExplorer:
         scores = np.array([-abs(np.log(ratio / typical[c])) * 4 for c in CATEGORIES])
         p = np.exp(scores - scores.max())
         p /= p.sum()
-        return {c: float(v) for c, v in zip(CATEGORIES, p)}
+        return {c: float(v) for c, v in zip(CATEGORIES, p, strict=True)}
 
     @_guarded("start")
-    def start(self, obj, progress=None, cancel: threading.Event | None = None) -> FakeStartResult:
+    def start(self, obj: Any, progress: Progress | None = None, cancel: threading.Event | None = None) -> FakeStartResult:
         t0 = time.perf_counter()
         if isinstance(obj, Shape):
             if obj.category != self.category:
@@ -230,6 +234,7 @@ class FakeExplorer:
         code = _seeded_unit("clip", key)
         self._last_description = description
         return FakeStartResult(
+            source=obj,
             sketch=sketch,
             clip_code=code,
             clip_code_opt=(code + 0.01 * _seeded_unit("opt", key)).astype(np.float32),
@@ -242,22 +247,42 @@ class FakeExplorer:
             description=description,
             present=present,
             key=key,
-            confidence=confidence(self.category, *((0.82, 0.83, 0.08) if isinstance(obj, Shape) else (0.45, 0.47, 0.3)),
-                                  FAKE_CALIBRATION),
+            confidence=confidence(
+                self.category, *((0.82, 0.83, 0.08) if isinstance(obj, Shape) else (0.45, 0.47, 0.3)), FAKE_CALIBRATION
+            ),
         )
 
+    def direction(self, spec: DirectionSpec, start: StartResult | None = None) -> Direction:
+        """The contract's one entry for directions: dispatched to the mode's own call (recorded)."""
+        if spec.mode == "attribute":
+            return self.attribute_direction(dict(spec.weights))
+        if spec.mode == "text":
+            return self.text_direction(spec.target, spec.source or None, start)
+        if spec.mode == "sketch":
+            if start is None or spec.sketch is None:
+                raise FakeExploreError("a sketch direction needs a started shape and its edited sketch")
+            return self.sketch_direction(start, spec.sketch)
+        raise FakeExploreError(f"unknown mode {spec.mode!r}: choose attribute, text or sketch")
+
+    @_guarded("confidence_calibration")
+    def confidence_calibration(self) -> Calibration:
+        return FAKE_CALIBRATION
+
     @_guarded("attribute_direction")
-    def attribute_direction(self, weights: Mapping[str, float]) -> FakeDirection:
+    def attribute_direction(self, weights: Mapping[str, float]) -> Direction:
         unknown = sorted(set(weights) - set(self.attributes))
         if unknown:
-            raise FakeExploreError(f"unknown attribute {unknown[0]!r} for {self.category}: choose from {', '.join(self.attributes)}")
+            raise FakeExploreError(
+                f"unknown attribute {unknown[0]!r} for {self.category}: choose from {', '.join(self.attributes)}"
+            )
         v = sum((float(w) * _seeded_unit("attr", self.category, a) for a, w in weights.items()), np.zeros(CODE_DIM, np.float32))
         label = " + ".join(f"{w:g}·{a}" for a, w in weights.items())
         return self._direction(v, "attribute", label)
 
     @_guarded("text_direction")
-    def text_direction(self, target: str, source: str | None = None) -> FakeDirection:
-        source = self._last_description if source is None else source
+    def text_direction(self, target: str, source: str | None = None, start: StartResult | None = None) -> Direction:
+        if source is None:
+            source = start.description if start is not None else self._last_description
         t, s = " ".join(target.lower().split()), " ".join(source.lower().split())
         if not t:
             raise FakeExploreError("the target text is empty: say what the shape should become")
@@ -265,7 +290,7 @@ class FakeExplorer:
         return self._direction(v, "text", f"{source} → {target}")
 
     @_guarded("sketch_direction")
-    def sketch_direction(self, start: FakeStartResult, edited: np.ndarray) -> FakeDirection:
+    def sketch_direction(self, start: StartResult, edited: np.ndarray) -> Direction:
         edited = np.asarray(edited)
         if edited.ndim != 2 or edited.dtype != np.uint8:
             raise FakeExploreError(f"an edited sketch is a (H, W) uint8 image, got {edited.dtype} {edited.shape}")
@@ -275,23 +300,30 @@ class FakeExplorer:
         return self._direction(v, "sketch", "sketch edit")
 
     @_guarded("mesh_at")
-    def mesh_at(self, start: FakeStartResult, d: FakeDirection, alpha: float, resolution: str = "preview") -> trimesh.Trimesh:
-        return self._mesh(start, d, alpha, resolution)
+    def mesh_at(
+        self, start: StartResult, direction: Direction, alpha: float, resolution: Resolution = "preview"
+    ) -> trimesh.Trimesh:
+        if self.mesh_gate is not None and not self.mesh_gate.wait(GATE_TIMEOUT_S):
+            raise AssertionError("the test never opened the fake engine's mesh gate")
+        return self._mesh(start, direction, alpha, resolution)
 
     @_guarded("candidates")
-    def candidates(self, start: FakeStartResult, d: FakeDirection, n: int = 8, resolution: str = "preview") -> list[FakeCandidate]:
-        return self._candidates(start, d, n, resolution)
+    def candidates(
+        self, start: StartResult, direction: Direction, n: int = 8, resolution: Resolution = "preview"
+    ) -> list[Candidate]:
+        return self._candidates(start, direction, n, resolution)
 
     @_guarded("auto_alpha")
-    def auto_alpha(self, start: FakeStartResult, d: FakeDirection, edited: np.ndarray, n: int = 16) -> FakeAutoAlpha:
+    def auto_alpha(self, start: StartResult, direction: Direction, edited_sketch: np.ndarray, n: int = 16) -> AutoAlpha:
+        d, edited = direction, edited_sketch
         cands = self._candidates(start, d, n, "preview")
         target = _ink_features(edited)
         sims = [-float(np.abs(_ink_features(render_sketch(c.mesh, category=self.category)) - target).sum()) for c in cands]
         best = int(np.argmax(sims))
-        return FakeAutoAlpha(cands[best].alpha, cands, sims)
+        return AutoAlpha(cands[best].alpha, best, cands, sims)
 
     @_guarded("render_sketch")
-    def render_sketch(self, mesh: trimesh.Trimesh) -> np.ndarray:
+    def render_sketch(self, mesh: Any) -> np.ndarray:
         return render_sketch(mesh, category=self.category)
 
     # --- helpers (inside a call) ----------------------------------------------------------------
@@ -304,15 +336,15 @@ class FakeExplorer:
     def _embed(self, sketch: np.ndarray) -> np.ndarray:
         return (self._projection @ _ink_features(sketch)).astype(np.float32)
 
-    def _direction(self, v: np.ndarray, mode: str, label: str) -> FakeDirection:
+    def _direction(self, v: np.ndarray, mode: Mode, label: str) -> Direction:
         norm = float(np.linalg.norm(v))
         if not np.isfinite(norm):
             raise FakeExploreError("the direction is not a number (NaN)")
         if norm < 1e-6:
             raise FakeExploreError("the direction is zero: the target is the same as the input")
-        return FakeDirection(v.astype(np.float32), mode, norm, label)
+        return Direction(v.astype(np.float32), mode, label)
 
-    def _mesh(self, start: FakeStartResult, d: FakeDirection, alpha: float, resolution: str) -> trimesh.Trimesh:
+    def _mesh(self, start: StartResult, d: Direction, alpha: float, resolution: Resolution) -> trimesh.Trimesh:
         if resolution not in ("preview", "final"):
             raise FakeExploreError(f"unknown resolution {resolution!r}")
         code = (start.clip_code_opt + float(alpha) * d.vector).astype(np.float32)
@@ -330,17 +362,16 @@ class FakeExplorer:
         self._cache[key] = mesh
         return mesh
 
-    def _candidates(self, start: FakeStartResult, d: FakeDirection, n: int, resolution: str) -> list[FakeCandidate]:
+    def _candidates(self, start: StartResult, d: Direction, n: int, resolution: Resolution) -> list[Candidate]:
         lo, hi = ALPHA_RANGES[d.mode]
         out = []
         for a in np.linspace(lo, hi, int(n)):
             code = (start.clip_code_opt + float(a) * d.vector).astype(np.float32)
-            out.append(FakeCandidate(float(a), self._mesh(start, d, float(a), resolution), code))
+            out.append(Candidate(float(a), self._mesh(start, d, float(a), resolution), code))
         return out
 
 
-
-def fake_factory(**kwargs) -> Callable[[str], FakeExplorer]:
+def fake_factory(**kwargs: Any) -> Callable[[str], FakeExplorer]:
     """``category -> FakeExplorer`` that keeps the explorers it made in ``.made`` (for assertions)."""
     made: dict[str, FakeExplorer] = {}
 
@@ -351,3 +382,8 @@ def fake_factory(**kwargs) -> Callable[[str], FakeExplorer]:
 
     factory.made = made  # type: ignore[attr-defined]
     return factory
+
+
+def as_contract(ex: FakeExplorer) -> ExplorerProtocol:
+    """The fake as the engine contract: type-checked (mypy tests/app/fake_engine.py) to satisfy it."""
+    return ex

@@ -56,7 +56,7 @@ def test_a_start_shows_its_confidence_and_a_new_input_clears_it(qtbot, make_wind
     assert conf.message in w.confidence_label.toolTip()
     w._begin_input("chair", generate("chair", 5), {"kind": "shape", "shape": generate("chair", 5).to_json()})
     assert w.confidence_label.text() == ""  # the old figure does not stay beside a new input
-    qtbot.waitUntil(lambda: w._started is not None, timeout=SIGNAL_TIMEOUT_MS)
+    qtbot.waitUntil(lambda: w.state.started is not None, timeout=SIGNAL_TIMEOUT_MS)
 
 
 @pytest.fixture

@@ -1,8 +1,8 @@
-"""How many torch threads the window gives the engine's worker (app.main_window.engine_threads)."""
+"""How many torch threads the window gives the engine's worker (app.engine.engine_threads)."""
 
 from __future__ import annotations
 
-from app.main_window import engine_threads
+from app.engine import engine_threads
 
 
 def test_one_core_is_left_to_the_gui_by_default():

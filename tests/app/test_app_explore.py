@@ -48,7 +48,7 @@ def test_ticking_an_attribute_and_dragging_alpha_changes_the_shape(qtbot, make_w
         w.modes.checkbox(attribute).click()
     settle(qtbot, w)
     at_default = w.viewport.mesh("result")
-    assert at_default is not w._started.start.reconstruction
+    assert at_default is not w.state.started.start.reconstruction
 
     with qtbot.waitSignal(w.meshShown, timeout=SIGNAL_TIMEOUT_MS, check_params_cb=lambda res, a: res == "final"):
         drag_slider(qtbot, w.slider, [0.3, 0.6, 0.95])
@@ -57,7 +57,7 @@ def test_ticking_an_attribute_and_dragging_alpha_changes_the_shape(qtbot, make_w
     assert abs(w.slider.alpha() - w.slider.range()[1]) < 0.2
     assert not np.allclose(moved.bounds, at_default.bounds)  # the size changes with alpha
     ex = explorer(w)
-    assert ("mesh_at" in {n for n, _ in ex.calls})
+    assert "mesh_at" in {n for n, _ in ex.calls}
     shot = w.viewport.screenshot()
     assert not_blank(shot)
     assert not np.array_equal(shot, before)
@@ -72,7 +72,7 @@ def test_a_text_target_gives_a_result(qtbot, make_window):
         qtbot.keyClick(w.modes.target_edit, Qt.Key.Key_Return)
     assert blocker.args[0].mode == "text"
     settle(qtbot, w)
-    assert w.viewport.mesh("result") is not w._started.start.reconstruction
+    assert w.viewport.mesh("result") is not w.state.started.start.reconstruction
     assert explorer(w).count("text_direction") == 1
 
 
@@ -124,7 +124,7 @@ def test_picking_a_candidate_shows_it_and_moves_the_slider(qtbot, make_window):
     assert abs(w.slider.alpha() - w.strip.alphas()[3]) < 2e-3
     assert w.session_state().picked_candidate == 3
     settle(qtbot, w)
-    assert len(w.viewport.mesh("result").faces) > len(w._started.start.input_mesh.faces)  # the final resolution
+    assert len(w.viewport.mesh("result").faces) > len(w.state.started.start.input_mesh.faces)  # the final resolution
 
 
 def test_canvas_undo_and_redo(qtbot, make_window):

@@ -68,7 +68,7 @@ def test_a_broken_mesh_file_shows_a_plain_error_dialog(qtbot, make_window, tmp_p
     assert message.text and "Traceback" not in message.text
     assert "broken.obj" in w.statusBar().currentMessage()
     box.close()
-    assert w._started is None  # nothing half-loaded
+    assert w.state.started is None  # nothing half-loaded
 
 
 def test_an_unknown_format_says_which_formats_work(qtbot, make_window, tmp_path):

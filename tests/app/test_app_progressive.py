@@ -30,14 +30,17 @@ pytestmark = needs_display
 CONFIG = dataclasses.replace(TEST_CONFIG, demo_count=6)
 
 
-def _slow_thumbnails(monkeypatch, seconds: float):
-    """Make every thumbnail take ``seconds``, and record where and when each was drawn."""
-    drawn: list[tuple[str, float]] = []
+def _slow_thumbnails(monkeypatch, seconds: float, events: list[str] | None = None):
+    """Make every thumbnail take ``seconds``, and record the thread each was drawn on (and,
+    into ``events``, that one was drawn: the order of what happened, not a clock)."""
+    drawn: list[str] = []
     real = jobs.sketch_thumbnail
 
     def slow(shape, size):
         time.sleep(seconds)
-        drawn.append((threading.current_thread().name, time.perf_counter()))
+        drawn.append(threading.current_thread().name)
+        if events is not None:
+            events.append("thumbnail")
         return real(shape, size)
 
     monkeypatch.setattr(jobs, "sketch_thumbnail", slow)
@@ -65,7 +68,7 @@ def test_demo_shapes_are_listed_at_once_and_their_thumbnails_follow(qtbot, make_
     assert w.browser.thumbnail_count() == n
     assert not any(_is_placeholder(w.browser.list.item(i), side) for i in range(n))
     assert len(drawn) == n
-    assert threading.main_thread().name not in {t for t, _ in drawn}  # drawn on the worker
+    assert threading.main_thread().name not in drawn  # drawn on the worker
 
 
 def test_a_demo_can_be_explored_before_its_thumbnail_is_drawn(qtbot, make_window, monkeypatch):
@@ -80,24 +83,26 @@ def test_a_demo_can_be_explored_before_its_thumbnail_is_drawn(qtbot, make_window
 
 
 def test_thumbnails_wait_until_a_started_shape_is_shown(qtbot, make_window, monkeypatch):
-    drawn = _slow_thumbnails(monkeypatch, 0.03)
+    events: list[str] = []  # in the order they happened, from the worker and the GUI thread
+    drawn = _slow_thumbnails(monkeypatch, 0.03, events)
     config = dataclasses.replace(TEST_CONFIG, demo_count=12)
     w = make_window(factory=fake_factory(start_delay=0.5), config=config)
     wait_demos(qtbot, w)
-    listed, first = time.perf_counter(), config.browser.thumbs_per_job
+    first = config.browser.thumbs_per_job
     assert w.browser.thumbnail_count() == first == len(drawn)  # the first group comes with the list
-    arrived: list[float] = []  # the start's result on the GUI thread: its staged display begins
-    w.queue.finished.connect(lambda ch, _t, _r: arrived.append(time.perf_counter()) if ch == "start" else None)
+    events.append("start asked")
+    w.queue.finished.connect(lambda ch, _t, _r: events.append("start arrived") if ch == "start" else None)
+    w.startFinished.connect(lambda _s: events.append("start shown"))
     w.explore_shape(w.browser.shapes()[0])  # before the next group is asked for
     qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS).wait()
-    shown = time.perf_counter()
     assert w.browser.thumbnail_count() == first
     qtbot.waitSignal(w.thumbnailsShown, timeout=SIGNAL_TIMEOUT_MS).wait()
     # none was drawn while the start ran nor while its result was being put on screen
-    later = [t for _name, t in drawn if t > listed]
-    assert later and all(t > shown for t in later), [round(t - arrived[0], 3) for t in later]
+    after_ask = events[events.index("start asked") :]
+    assert after_ask[:3] == ["start asked", "start arrived", "start shown"], events
+    assert set(after_ask[3:]) == {"thumbnail"}
     assert len(drawn) == w.browser.list.count() == 12
-    assert threading.main_thread().name not in {name for name, _t in drawn}
+    assert threading.main_thread().name not in drawn
 
 
 def test_switching_category_drops_the_old_categorys_thumbnails(qtbot, make_window, monkeypatch):
@@ -175,4 +180,3 @@ def test_opening_text_mode_loads_the_text_encoder_on_the_worker(qtbot, make_wind
     w.modes.set_mode("text", notify=True)
     settle(qtbot, w)
     assert len(loads) == 1 and loads[0] != threading.main_thread().name
-

@@ -2,7 +2,7 @@
 
 The other app tests drive the window against FakeExplorer; these run the same gestures
 with ``core.explore.load_explorer("chair")`` behind a recorder (app_harness.
-RecordingExplorer), so the window meets the real records, errors and timings: a demo's
+RecordingExplorer), so the window meets the real records and errors: a demo's
 co-optimization, an attribute and the slider, a text target, a stroke on the canvas,
 Auto α, a candidate, an export read back, a broken file, autosave and restore.
 
@@ -13,15 +13,13 @@ counts are small (the test window's strip defaults to N = 4).
 
 from __future__ import annotations
 
-import statistics
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
 from app_harness import (  # noqa: F401  (make_window is a fixture)
-    StallMeter,
+    StartSteps,
     drag_slider,
     draw_stroke,
     explorer,
@@ -32,7 +30,7 @@ from app_harness import (  # noqa: F401  (make_window is a fixture)
     settle,
     wait_demos,
 )
-from PySide6.QtCore import QObject, Qt, Slot
+from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QMessageBox
 
 from app.session import AUTOSAVE_NAME, RunMarker, load_session
@@ -46,7 +44,6 @@ pytestmark = [
 ]
 
 TIMEOUT_MS = 20_000  # a real start or a final mesh on a loaded 2-core machine
-MAX_STALL_MS = 50.0
 DEMO_WITHOUT_ARMRESTS = 2  # the bundle's third demo chair: back hole and rockers, no armrests
 
 
@@ -76,21 +73,6 @@ def real_window(make_window, engines):
     return make
 
 
-class _Arrival(QObject):
-    """Notes when a channel's result is delivered on the GUI thread (a receiver living there,
-    so the connection is queued like the window's own, and runs right after it)."""
-
-    def __init__(self, channel: str) -> None:
-        super().__init__()
-        self.channel = channel
-        self.times: list[float] = []
-
-    @Slot(str, int, object)
-    def finished(self, channel: str, _ticket: int, _result) -> None:
-        if channel == self.channel:
-            self.times.append(time.perf_counter())
-
-
 def start_real_demo(qtbot, w, index: int = 0):
     wait_demos(qtbot, w)
     with qtbot.waitSignal(w.startFinished, timeout=TIMEOUT_MS) as blocker:
@@ -112,25 +94,14 @@ def tick(qtbot, w, attribute: str) -> None:
     settle_real(qtbot, w)
 
 
-def _measured_start(qtbot, w, index: int):
-    """Start demo ``index``: the start, and the GUI thread's longest turn from the moment its
-    result reached the GUI thread."""
-    arrival = _Arrival("start")
-    w.queue.finished.connect(arrival.finished)
-    with StallMeter() as meter:
-        started = start_real_demo(qtbot, w, index)
-        settle_real(qtbot, w)
-        qtbot.wait(50)
-    assert len(arrival.times) == 1
-    return started, meter.longest_since(arrival.times[0])
-
-
-def test_a_demo_chair_is_co_optimized_and_shown_without_stalling_the_gui(qtbot, real_window):
+def test_a_demo_chair_is_co_optimized_and_shown_in_steps(qtbot, real_window):
     w = real_window()
     wait_demos(qtbot, w)
     qtbot.waitUntil(lambda: w.viewport.warmed_up, timeout=TIMEOUT_MS)
     shape = w.browser.shapes()[0]
-    started, stall = _measured_start(qtbot, w, 0)
+    steps = StartSteps(w)
+    started = start_real_demo(qtbot, w, 0)
+    settle_real(qtbot, w)
     start = started.start
     assert started.obj == shape and started.category == "chair"
     # a real co-optimization ran: its loss fell, and the reconstruction is D_S(F(c~))
@@ -140,40 +111,15 @@ def test_a_demo_chair_is_co_optimized_and_shown_without_stalling_the_gui(qtbot, 
     assert w.viewport.mesh("input") is start.input_mesh
     assert w.viewport.mesh("result") is start.reconstruction
     assert len(start.reconstruction.faces) > 100
-    assert w.modes.attribute_names() == w._started.info.attributes == explorer(w).attributes
+    assert w.modes.attribute_names() == w.state.started.info.attributes == explorer(w).attributes
     assert w.modes.source_edit.text() == start.description
     assert not w.progress.isVisible() and w.modes.isEnabled()
     assert not_blank(w.viewport.screenshot())
     assert explorer(w).count("start") == 1
-
-    # From the moment the result arrives, showing it is split over event-loop turns, each
-    # drawing at most one new mesh. (While the start runs, the worker's Python holds the
-    # GIL now and then: that is not this check.) In software GL on a loaded machine, the
-    # first frame of the real 30-40k-face input (upload, silhouette) can itself take 30-70
-    # ms, so the bound is the larger of the 50 ms target and one such frame measured here,
-    # plus a Qt repaint (captions) that can fall in the same 10 ms tick.
-    viewport = w.viewport
-    frames = []
-    for k in range(3):
-        mesh = start.input_mesh.copy() if k % 2 == 0 else start.input_mesh
-        t0 = time.perf_counter()
-        viewport.show_mesh("input", mesh)
-        viewport.render_now()
-        frames.append((time.perf_counter() - t0) * 1000.0)
-    frame_ms = statistics.median(frames)
-    bound = max(MAX_STALL_MS, frame_ms + 20.0)
-    stalls = [stall]
-    # On 2 cores the OS now and then preempts the GUI thread for a turn (measured: 1 show in 4
-    # took 51-61 ms on the earlier and the current chair models alike, the others 32-44 ms). So
-    # a show that overruns is measured again on the next demos, up to three shows in all: a
-    # real regression (every show over the bound) still fails.
-    for index in (1, 2):
-        if stalls[-1] < bound:
-            break
-        stalls.append(_measured_start(qtbot, w, index)[1])
-    shown = ", ".join(f"{x:.0f}" for x in stalls)
-    print(f"showing the start: longest turn {shown} ms; one new-mesh frame {frame_ms:.0f} ms; bound {bound:.0f} ms")
-    assert min(stalls) < bound, f"showing the start stalled the GUI thread {shown} ms in {len(stalls)} shows (one new-mesh frame: {frame_ms:.0f} ms)"
+    # From the moment the result arrives, showing it is split over event-loop turns, each drawing
+    # at most one new mesh (the real 30-40k-face input is one of them). How long those turns take
+    # is scripts/bench/bench_app.py's to measure; here the split itself is checked.
+    steps.check_staged()
 
 
 def test_an_attribute_and_the_slider_change_the_shape(qtbot, real_window):
@@ -195,7 +141,7 @@ def test_an_attribute_and_the_slider_change_the_shape(qtbot, real_window):
     assert len(moved.faces) > 0 and not (
         len(moved.faces) == len(at_default.faces) and np.allclose(moved.vertices, at_default.vertices)
     )
-    assert abs(w._current_alpha - w.slider.alpha()) < 1e-9
+    assert abs(w.state.alpha - w.slider.alpha()) < 1e-9
     shot = w.viewport.screenshot()
     assert not_blank(shot) and not np.array_equal(shot, before)
     assert "α" in w.viewport.labels()[1]
@@ -211,7 +157,7 @@ def test_a_text_target_gives_a_result(qtbot, real_window):
     direction = blocker.args[0]
     assert direction.mode == "text" and "tall back" in direction.label
     settle_real(qtbot, w)
-    assert w.viewport.mesh("result") is not w._started.start.reconstruction
+    assert w.viewport.mesh("result") is not w.state.started.start.reconstruction
     assert explorer(w).count("text_direction") == 1
 
 
@@ -227,7 +173,7 @@ def test_a_stroke_on_the_canvas_gives_a_sketch_result(qtbot, real_window):
     assert (w.canvas.sketch() < 128).sum() > (original < 128).sum()
     settle_real(qtbot, w)
     assert explorer(w).count("sketch_direction") == 1
-    assert w.viewport.mesh("result") is not w._started.start.reconstruction
+    assert w.viewport.mesh("result") is not w.state.started.start.reconstruction
 
 
 def test_auto_alpha_moves_the_slider_to_the_starred_candidate(qtbot, real_window):
@@ -265,7 +211,7 @@ def test_picking_a_candidate_shows_it_at_full_resolution(qtbot, real_window):
     assert abs(w.slider.alpha() - w.strip.alphas()[1]) < 3e-3
     assert w.session_state().picked_candidate == 1
     settle_real(qtbot, w)
-    preview = w._candidates[1].mesh
+    preview = w.state.candidates[1].mesh
     assert len(w.viewport.mesh("result").faces) > len(preview.faces)  # the final resolution replaced the preview
 
 
@@ -295,7 +241,7 @@ def test_a_broken_mesh_file_shows_the_error_dialog(qtbot, real_window, tmp_path)
     assert "broken.obj" in box.windowTitle()
     assert message.text and "Traceback" not in box.text()
     box.close()
-    assert w._started is None
+    assert w.state.started is None
     assert explorer(w).count("start") == 0
 
 
@@ -321,5 +267,5 @@ def test_autosave_and_restore_after_a_crash(qtbot, real_window, tmp_path):
     settle_real(qtbot, w2)
     assert w2.modes.weights() == {"armrests": 1.0}
     assert abs(w2.slider.alpha() - alpha) < 3e-3
-    assert w2._started.obj == w.browser.shapes()[DEMO_WITHOUT_ARMRESTS]
-    assert w2.viewport.mesh("result") is not w2._started.start.reconstruction
+    assert w2.state.started.obj == w.browser.shapes()[DEMO_WITHOUT_ARMRESTS]
+    assert w2.viewport.mesh("result") is not w2.state.started.start.reconstruction

@@ -47,7 +47,8 @@ def test_session_file_round_trip(tmp_path):
     shape = generate("chair", 5)
     sketch = np.full((256, 256), 255, np.uint8)
     sketch[100:110, 20:200] = 0
-    state = SessionState("chair", {"kind": "shape", "shape": shape.to_json()}, "text", {"armrests": 0.5}, "a chair with armrests", "a chair", 0.75, 2, 6, sketch)
+    source = {"kind": "shape", "shape": shape.to_json()}
+    state = SessionState("chair", source, "text", {"armrests": 0.5}, "a chair with armrests", "a chair", 0.75, 2, 6, sketch)
     path = save_session(tmp_path / "s.clipx", state)
     data = json.loads(path.read_text())
     assert data["format"] == "clipxplore-session" and data["version"] == SESSION_VERSION
@@ -63,7 +64,11 @@ def test_session_file_round_trip(tmp_path):
         ("{not json", "not JSON"),
         ('{"format": "something-else"}', "not a CLIPXPlore session"),
         ('{"format": "clipxplore-session", "version": 99, "source": {}}', "newer CLIPXPlore"),
-        ('{"format": "clipxplore-session", "version": 1, "category": "chair", "source": {"kind": "shape", "shape": {}}, "sketch_png": "@@@"}', "damaged sketch"),
+        (
+            '{"format": "clipxplore-session", "version": 1, "category": "chair", '
+            '"source": {"kind": "shape", "shape": {}}, "sketch_png": "@@@"}',
+            "damaged sketch",
+        ),
     ],
 )
 def test_bad_session_files_are_refused_in_plain_words(tmp_path, content, words):
@@ -101,7 +106,7 @@ def test_save_and_open_a_session_restores_the_exploration(qtbot, make_window, tm
     assert w2.modes.weights() == weights
     assert abs(w2.slider.alpha() - alpha) < 2e-3
     assert np.array_equal(w2.canvas.sketch(), edited)
-    assert w2._started.obj == w.browser.shapes()[2]
+    assert w2.state.started.obj == w.browser.shapes()[2]
 
 
 def test_autosave_and_restore_after_a_crash(qtbot, make_window, tmp_path):

@@ -1,29 +1,31 @@
-"""The GUI never waits on the engine: slow calls run on the worker, drags coalesce, starts cancel."""
+"""The GUI never waits on the engine: every engine call runs on the worker, requests
+coalesce (one waiting per channel), results of an exploration the user has left are
+dropped and the view settles on the last request, a start is shown in steps, starts cancel.
+
+Nothing here reads a clock: a fake engine held on a gate keeps the worker busy exactly as
+long as a test needs, and the checks are counts and orders. (How long the GUI thread's turns
+take is measured by scripts/bench/bench_app.py.)"""
 
 from __future__ import annotations
 
 import threading
-import time
 
 from app_harness import (  # noqa: F401
     SIGNAL_TIMEOUT_MS,
-    StallMeter,
-    drag_slider,
+    StartSteps,
     explorer,
     make_window,
     needs_display,
     settle,
+    slider_handle,
     start_demo,
     wait_demos,
 )
 from fake_engine import fake_factory
-from PySide6.QtCore import Qt
+from PySide6.QtCore import QPoint, Qt
 
 from app.workers import EngineQueue
 from core.errors import ClipXploreError
-
-MAX_STALL_MS = 50.0
-SLOW_MESH_S = 0.1
 
 
 def test_the_queue_runs_only_the_latest_waiting_request_per_channel(qtbot):
@@ -51,56 +53,146 @@ def test_a_failing_job_reports_its_exception_not_a_crash(qtbot):
     queue.shutdown()
 
 
-@needs_display
-def test_dragging_alpha_with_a_slow_engine_never_stalls_the_gui(qtbot, make_window):
-    w = make_window(factory=fake_factory(mesh_delay=SLOW_MESH_S))
+def test_the_queue_holds_one_waiting_request_per_channel_however_many_come(qtbot):
+    queue = EngineQueue()
+    gate, running = threading.Event(), threading.Event()
+    dropped: list[int] = []
+    queue.dropped.connect(lambda _c, t: dropped.append(t))
+    queue.submit("busy", lambda: (running.set(), gate.wait(5))[-1])
+    assert running.wait(5)
+    for k in range(100):
+        queue.submit(("mesh", "direction", "candidates")[k % 3], lambda k=k: k)
+        assert queue.waiting() <= 3
+    assert queue.waiting() == 3 and len(dropped) == 97
+    gate.set()
+    assert queue.wait(5000)
+    assert queue.waiting() == 0
+    queue.shutdown()
+
+
+def _gated_window(qtbot, make_window):
+    """A window on a fake engine whose mesh_at waits for the returned gate (open until cleared),
+    a demo started and its first attribute ticked."""
+    gate = threading.Event()
+    gate.set()
+    w = make_window(factory=fake_factory(mesh_gate=gate))
     start_demo(qtbot, w)
-    w.modes.checkbox(w.modes.attribute_names()[0]).click()
+    with qtbot.waitSignal(w.directionShown, timeout=SIGNAL_TIMEOUT_MS):
+        w.modes.checkbox(w.modes.attribute_names()[0]).click()
     settle(qtbot, w)
-    ex = explorer(w)
-    calls_before = ex.count("mesh_at")
-    positions = [0.1 + 0.8 * k / 39 for k in range(40)]
-    t0 = time.perf_counter()
-    with StallMeter() as meter:
-        drag_slider(qtbot, w.slider, positions, pause_ms=12)
-        dragged_s = time.perf_counter() - t0
-        qtbot.waitSignal(w.meshShown, timeout=SIGNAL_TIMEOUT_MS, check_params_cb=lambda res, a: res == "final")
-        settle(qtbot, w)
-    computed = ex.count("mesh_at") - calls_before
-    # every slow call ran on the worker while the GUI kept ticking
-    assert threading.main_thread().name not in ex.threads()
-    assert meter.longest_ms < MAX_STALL_MS, f"the GUI thread stalled {meter.longest_ms:.0f} ms"
-    # coalescing: far fewer meshes than slider positions, about one per slow call
-    assert 1 <= computed <= dragged_s / SLOW_MESH_S + 3 < len(positions)
-    # and the view settles on the released alpha at final resolution
-    assert abs(w._current_alpha - w.slider.alpha()) < 1e-9
-    assert len(w.viewport.mesh("result").faces) > len(w._started.start.input_mesh.faces)
+    return w, gate, explorer(w)
 
 
 @needs_display
-def test_showing_a_finished_start_never_stalls_the_gui(qtbot, make_window):
-    # the moment a start completes: panels rebuilt, the first meshes drawn, the camera framed.
-    # A wall-clock measure on a shared 2-core machine: one scheduling hiccup elsewhere is not a
-    # stall the display causes (CI once read 66 ms in the full suite; three reruns alone all passed),
-    # so a fresh window gets up to three tries; a display that blocks fails every one of them
-    tries = []
-    for _ in range(3):
-        w = make_window()
-        wait_demos(qtbot, w)
-        qtbot.waitUntil(lambda w=w: w.viewport.warmed_up, timeout=SIGNAL_TIMEOUT_MS)
-        stalls = []
-        for index in (0, 1):  # the first start (nothing on stage yet), then one replacing it
-            with StallMeter() as meter:
-                with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS):
-                    qtbot.mouseClick(w.browser.list.viewport(), Qt.MouseButton.LeftButton, pos=w.browser.item_rect_center(index))
-                settle(qtbot, w)
-                qtbot.wait(50)
-            assert w.viewport.mesh("result") is w._started.start.reconstruction
-            stalls.append(meter.longest_ms)
-        tries.append(stalls)
-        if max(stalls) < MAX_STALL_MS:
-            break
-    assert max(tries[-1]) < MAX_STALL_MS, f"the GUI thread stalled in every try (first start, replacing start): {tries} ms"
+def test_a_drag_against_a_busy_engine_is_coalesced_and_shows_the_last_request(qtbot, make_window):
+    # the engine stays busy with the drag's first preview for the whole drag (its mesh_at waits
+    # on a gate): every later move replaces the one waiting, so exactly two meshes are computed,
+    # that first preview and the release's final shape, whatever the machine's speed
+    w, gate, ex = _gated_window(qtbot, make_window)
+    before = ex.count("mesh_at")
+    shown: list[tuple[str, float]] = []
+    w.meshShown.connect(lambda res, a: shown.append((res, a)))
+    dropped: list[int] = []
+    w.queue.dropped.connect(lambda _c, t: dropped.append(t))
+    gate.clear()
+    slider = w.slider.slider
+    positions = [0.1 + 0.8 * k / 39 for k in range(40)]
+    qtbot.mousePress(slider, Qt.MouseButton.LeftButton, pos=slider_handle(slider))
+    assert slider.isSliderDown()
+    y = slider_handle(slider).y()
+    qtbot.mouseMove(slider, QPoint(int(positions[0] * slider.width()), y))
+    qtbot.waitUntil(lambda: ex.count("mesh_at") == before + 1, timeout=SIGNAL_TIMEOUT_MS)  # the worker is held
+    first_alpha = w.slider.alpha()
+    waiting, outstanding = [], []
+    for f in positions[1:]:
+        qtbot.mouseMove(slider, QPoint(int(f * slider.width()), y))
+        qtbot.wait(2)
+        waiting.append(w.queue.waiting())
+        outstanding.append(w.controller.outstanding())
+    qtbot.mouseRelease(slider, Qt.MouseButton.LeftButton, pos=QPoint(int(positions[-1] * slider.width()), y))
+    released = w.slider.alpha()
+    assert w.queue.pending("mesh") and w.queue.waiting() == 1
+    # bounded: one waiting request (the latest) beside the running one, however many moves came
+    assert max(waiting) == 1 and max(outstanding) == 2, (waiting, outstanding)
+    assert len(dropped) >= 10, "the drag did not move the slider"  # previews replaced while the worker was held
+    assert shown == []  # nothing shown while the worker is held
+    gate.set()
+    with qtbot.waitSignal(w.meshShown, timeout=SIGNAL_TIMEOUT_MS, check_params_cb=lambda res, _a: res == "final"):
+        pass
+    settle(qtbot, w)
+    # coalesced: two engine calls for all those moves, the held preview and the final shape
+    assert ex.count("mesh_at") - before == 2
+    # shown in the order asked for, ending on the last request: the released alpha, final resolution
+    assert shown == [("preview", first_alpha), ("final", released)]
+    assert w.state.alpha == released == w.slider.alpha() and w.state.resolution == "final"
+    assert w.viewport.mesh("result") is w.state.mesh
+    assert len(w.state.mesh.faces) > len(w.state.started.start.input_mesh.faces)  # the final resolution
+    # and every engine call ran on the worker, none on the GUI thread
+    assert threading.main_thread() not in ex.call_threads
+
+
+@needs_display
+def test_a_result_from_before_a_pick_is_dropped(qtbot, make_window):
+    # a mesh asked for at the slider's alpha is still computing when a candidate is picked: the
+    # pick is a new version, so that late mesh is never shown; the candidate's final shape is
+    w, gate, ex = _gated_window(qtbot, make_window)
+    with qtbot.waitSignal(w.candidatesShown, timeout=SIGNAL_TIMEOUT_MS):
+        w.request_candidates(4)
+    settle(qtbot, w)
+    before = ex.count("mesh_at")
+    gate.clear()
+    w.slider.set_alpha(w.slider.range()[0], notify=True)  # a final mesh at the low end, held on the worker
+    qtbot.waitUntil(lambda: ex.count("mesh_at") == before + 1, timeout=SIGNAL_TIMEOUT_MS)
+    version = w.state.version
+    shown: list[tuple[str, float]] = []
+    w.meshShown.connect(lambda res, a: shown.append((res, a)))
+    w.pick_candidate(2)
+    assert w.state.version == version + 1 and w.state.picked == 2
+    picked_alpha = w.strip.alphas()[2]
+    gate.set()
+    with qtbot.waitSignal(w.meshShown, timeout=SIGNAL_TIMEOUT_MS, check_params_cb=lambda res, _a: res == "final"):
+        pass
+    settle(qtbot, w)
+    # the candidate, then its final shape; never the mesh that was held
+    assert [res for res, _a in shown] == ["preview", "final"]
+    assert all(abs(a - picked_alpha) < 2e-3 for _res, a in shown)
+    assert ex.count("mesh_at") - before == 2
+
+
+@needs_display
+def test_a_finished_start_is_shown_in_steps_of_one_mesh_each(qtbot, make_window):
+    # showing a start: panels, the input, the reconstruction, then the controls, each step in an
+    # event-loop turn of its own and drawing at most one new mesh (the order is checked, not a clock)
+    w = make_window()
+    wait_demos(qtbot, w)
+    qtbot.waitUntil(lambda: w.viewport.warmed_up, timeout=SIGNAL_TIMEOUT_MS)
+    steps = StartSteps(w)
+    for index in (0, 1):  # the first start (nothing on stage yet), then one replacing it
+        with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS):
+            qtbot.mouseClick(w.browser.list.viewport(), Qt.MouseButton.LeftButton, pos=w.browser.item_rect_center(index))
+        settle(qtbot, w)
+        assert w.viewport.mesh("input") is w.state.started.start.input_mesh
+        assert w.viewport.mesh("result") is w.state.started.start.reconstruction
+    steps.check_staged(starts=2)
+    meshes = [(step, n) for step, n, _renders in steps.per_step()]
+    assert meshes == [("_panels", 0), ("_input", 1), ("_result", 1), ("_finish", 0)] * 2
+
+
+@needs_display
+def test_a_new_input_stops_the_display_of_the_old_start(qtbot, make_window):
+    w = make_window()
+    wait_demos(qtbot, w)
+    steps = StartSteps(w)
+    first, second = w.browser.shapes()[0], w.browser.shapes()[1]
+    # as soon as the first start's display has begun, the user picks another shape
+    w.controller.started.connect(lambda started: w.explore_shape(second) if started.obj == first else None)
+    with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS) as blocker:
+        w.explore_shape(first)
+    settle(qtbot, w)
+    assert blocker.args[0].obj == second
+    # the first start got its first step only, the second all four; the view shows the second
+    assert steps.steps() == ["_panels", *StartSteps.STEPS]
+    assert w.state.started.obj == second and w.viewport.mesh("result") is w.state.started.start.reconstruction
 
 
 @needs_display
@@ -113,7 +205,7 @@ def test_a_start_can_be_cancelled(qtbot, make_window):
     with qtbot.waitSignal(w.startFailed, timeout=SIGNAL_TIMEOUT_MS) as blocker:
         qtbot.mouseClick(w.cancel_button, Qt.MouseButton.LeftButton)
     assert blocker.args[0] is None  # cancelled, not failed
-    assert not w.progress.isVisible() and w._started is None
+    assert not w.progress.isVisible() and w.state.started is None
     assert "Cancelled" in w.statusBar().currentMessage()
     assert w.reporter.dialog is None
 
@@ -160,10 +252,8 @@ def test_the_long_lived_session_is_out_of_the_collectors_reach(qtbot, make_windo
     start_demo(qtbot, w, 0)
     frozen = gc.get_freeze_count()
     assert frozen > 1000, f"only {frozen} objects frozen after a start"
-    t = time.perf_counter()
     gc.collect()
-    collect_ms = (time.perf_counter() - t) * 1000.0
     unfrozen = len(gc.get_objects())  # what a full collection still scans
-    assert unfrozen < frozen / 4, f"{unfrozen} objects left to scan beside {frozen} frozen ({collect_ms:.0f} ms)"
+    assert unfrozen < frozen / 4, f"{unfrozen} objects left to scan beside {frozen} frozen"
     w.close()
     assert gc.get_freeze_count() == 0

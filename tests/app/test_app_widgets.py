@@ -70,7 +70,10 @@ def test_the_eraser_and_the_right_button_remove_ink(qtbot, canvas):
     canvas.set_sketch(sketch)
     ys, xs = np.nonzero(sketch < 128)
     y, x = int(np.median(ys)), int(np.median(xs))
-    ink = lambda: int((canvas.sketch() < 128).sum())
+
+    def ink() -> int:
+        return int((canvas.sketch() < 128).sum())
+
     before = ink()
     draw_stroke(qtbot, canvas, [(x - 30, y), (x + 30, y)], button=Qt.MouseButton.RightButton)
     assert ink() < before
@@ -130,16 +133,32 @@ def test_settings_remember_values_and_refuse_a_bad_backend(tmp_path):
 
 
 def test_error_messages_are_plain_words():
-    msg = describe(MeshLoadError("chair.obj has no faces: export the object as a surface mesh"), "Could not open chair.obj", "Traceback ...")
+    msg = describe(
+        MeshLoadError("chair.obj has no faces: export the object as a surface mesh"), "Could not open chair.obj", "Traceback ..."
+    )
     assert msg.text == "Chair.obj has no faces: export the object as a surface mesh."
     odd = describe(KeyError("x"), "Could not do it", "Traceback (most recent call last): ...")
     assert "Traceback" not in odd.text and "KeyError" not in odd.text and odd.details.startswith("Traceback")
 
 
 def test_the_window_module_imports_without_the_engine():
-    code = "import sys, app.main_window; sys.exit(1 if 'core.explore' in sys.modules else 0)"
-    out = subprocess.run([sys.executable, "-c", code], cwd=REPO_ROOT, capture_output=True, text=True, check=False, env={"QT_QPA_PLATFORM": "offscreen", "PATH": ""})
-    assert out.returncode == 0, out.stderr[-800:]
+    # the window opens (and explains a missing engine) before torch and the Explorer load: the
+    # app imports the engine's contract (core.explore.contract: records, modes), never the engine
+    code = (
+        "import sys, app.main_window\n"
+        "loaded = sorted({'torch', 'core.explore.explorer', 'core.explore.bundle'} & set(sys.modules))\n"
+        "print(loaded)\n"
+        "sys.exit(1 if loaded else 0)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
+        check=False,
+        env={"QT_QPA_PLATFORM": "offscreen", "PATH": ""},
+    )
+    assert out.returncode == 0, f"importing the window loaded {out.stdout.strip()} {out.stderr[-800:]}"
 
 
 @needs_display
@@ -164,11 +183,11 @@ def test_view_toggles_and_frame_key(qtbot, make_window):
 def test_switching_modes_uses_each_modes_alpha_range(qtbot, make_window):
     w = make_window()
     start_demo(qtbot, w)
-    ranges = w._started.info.alpha_ranges
+    ranges = w.state.started.info.alpha_ranges
     for index, mode in enumerate(("attribute", "text", "sketch")):
         w.modes.tabs.setCurrentIndex(index)
         assert w.slider.range() == ranges[mode]
-        assert w.slider.alpha() == pytest.approx(w._started.info.default_alphas[mode], abs=2e-3)
+        assert w.slider.alpha() == pytest.approx(w.state.started.info.default_alphas[mode], abs=2e-3)
 
 
 @needs_display
@@ -182,7 +201,7 @@ def test_a_target_equal_to_the_description_is_explained(qtbot, make_window):
     assert "zero" in blocker.args[0].text
     assert w.reporter.dialog is not None and "Traceback" not in w.reporter.dialog.text()
     w.reporter.close_dialog()
-    assert w.viewport.mesh("result") is w._started.start.reconstruction
+    assert w.viewport.mesh("result") is w.state.started.start.reconstruction
 
 
 @needs_display

@@ -103,7 +103,7 @@ def bounded(fn: Callable[[], Any], seconds: float, max_bytes: int, what: str) ->
         with time_cap(seconds, what):
             try:
                 result = fn()
-            except Exception as exc:  # noqa: BLE001 (the caller judges the type)
+            except Exception as exc:  # the caller judges the type
                 error = exc
         peak = tracemalloc.get_traced_memory()[1]
     finally:
@@ -112,8 +112,15 @@ def bounded(fn: Callable[[], Any], seconds: float, max_bytes: int, what: str) ->
     return result, error, peak
 
 
-def check_refused(fn: Callable[[], Any], seconds: float, max_bytes: int, what: str, errors: type | tuple[type, ...],
-                  target: str, check: Callable[[Exception], Any] | None = None) -> tuple[Any, Exception | None]:
+def check_refused(
+    fn: Callable[[], Any],
+    seconds: float,
+    max_bytes: int,
+    what: str,
+    errors: type | tuple[type, ...],
+    target: str,
+    check: Callable[[Exception], Any] | None = None,
+) -> tuple[Any, Exception | None]:
     """One bounded call (see :func:`bounded`) of the code under test on bad input.
 
     When it raised, the exception must be one of ``errors`` (the project's own), pass

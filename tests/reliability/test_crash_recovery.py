@@ -118,7 +118,9 @@ class _App:
         self.log = root / log_name
         root.mkdir(parents=True, exist_ok=True)
         with open(self.log, "wb") as out:
-            self.proc = subprocess.Popen([sys.executable, "-m", "app.launcher"], cwd=REPO, env=self.env, stdout=out, stderr=subprocess.STDOUT)
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", "app.launcher"], cwd=REPO, env=self.env, stdout=out, stderr=subprocess.STDOUT
+            )
 
     def alive(self) -> bool:
         return self.proc.poll() is None
@@ -158,7 +160,9 @@ def _wait(what: str, predicate, app: _App, timeout_s: float = STEP_TIMEOUT_S, re
 @pytest.mark.soak
 @needs_display
 @pytest.mark.skipif(not CHAIR_MANIFEST.is_file(), reason="the chair bundle (resources/bundles/chair) is not built")
-@pytest.mark.skipif(not X11Input.available(), reason="sending X input needs libX11 and libXtst (scripts/setup.sh installs libxtst6)")
+@pytest.mark.skipif(
+    not X11Input.available(), reason="sending X input needs libX11 and libXtst (scripts/setup.sh installs libxtst6)"
+)
 def test_a_killed_app_offers_the_edit_back_intact(qtbot, make_window, tmp_path):
     t0 = time.perf_counter()
     geo = _twin_geometry(qtbot, make_window, tmp_path)
@@ -189,7 +193,9 @@ def test_a_killed_app_offers_the_edit_back_intact(qtbot, make_window, tmp_path):
 
         # the list fills once the engine has loaded; the click takes once the autosave names the shape
         click_thumb()
-        saved = _wait("the autosave of the chosen shape", lambda: _read_session(autosave), app, LAUNCH_TIMEOUT_S, retry=click_thumb)
+        saved = _wait(
+            "the autosave of the chosen shape", lambda: _read_session(autosave), app, LAUNCH_TIMEOUT_S, retry=click_thumb
+        )
         assert saved["source"] == {"kind": "shape", "shape": first_demo.to_json()}
         assert saved["sketch_png"] is None
 
@@ -308,7 +314,9 @@ def test_an_export_killed_half_way_leaves_the_old_file(tmp_path):
     old = _sha(target)
     new_mesh = trimesh.creation.icosphere(subdivisions=4)
     full_size = len(_mesh_bytes(new_mesh, "obj"))
-    proc = subprocess.Popen([sys.executable, "-c", SLOW_WRITER, str(target)], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", SLOW_WRITER, str(target)], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT
+    )
     try:
         end = time.monotonic() + 60
         part_size = 0
@@ -368,7 +376,7 @@ def test_an_export_failing_in_the_window_is_reported_and_keeps_the_old_file(qtbo
         w.export_shape(target)
     old = _sha(target)
     written = trimesh.load(target, force="mesh")
-    assert np.allclose(written.bounds, w._current_mesh.bounds, atol=1e-4)
+    assert np.allclose(written.bounds, w.state.mesh.bounds, atol=1e-4)
 
     def half_then_fail(mesh, path):
         data = _mesh_bytes(mesh, "stl")

@@ -94,8 +94,15 @@ def _refused(name: str, folder: Path, vl, *words: str) -> str:
         for w in words:
             assert w.lower() in str(error).lower(), f"{w!r} not in the message: {error}"
 
-    _, error = check_refused(lambda: _load(name, folder, vl), TIME_CAP_S, MEMORY_CAP, f"loading the {name} bundle", ERROR[name],
-                             f"bundle: tampered by hand ({name})", names_the_fault)
+    _, error = check_refused(
+        lambda: _load(name, folder, vl),
+        TIME_CAP_S,
+        MEMORY_CAP,
+        f"loading the {name} bundle",
+        ERROR[name],
+        f"bundle: tampered by hand ({name})",
+        names_the_fault,
+    )
     assert error is not None, f"{name}: loaded"
     return str(error)
 
@@ -165,8 +172,19 @@ def test_a_missing_manifest(fresh, vl, name):
     _refused(name, folder, vl, MANIFEST if name != "explorer" else "no chair model bundle")
 
 
-PICKLES = ["model.pkl", "weights.pt", "weights.pth", "model.pickle", "pytorch_model.bin", "last.ckpt",
-           "codes.npy", "arrays.npz", "model.joblib", "model.pkl.gz", "MODEL.PT"]
+PICKLES = [
+    "model.pkl",
+    "weights.pt",
+    "weights.pth",
+    "model.pickle",
+    "pytorch_model.bin",
+    "last.ckpt",
+    "codes.npy",
+    "arrays.npz",
+    "model.joblib",
+    "model.pkl.gz",
+    "MODEL.PT",
+]
 
 
 @pytest.mark.parametrize("name", BUNDLES)
@@ -190,14 +208,17 @@ def test_a_pickle_listed_in_the_manifest_is_refused(fresh, vl, name):
 
 
 @pytest.mark.parametrize("name", BUNDLES)
-@pytest.mark.parametrize("text, words", [
-    ("{not json", ("not valid JSON",)),
-    ("", ("not valid JSON",)),
-    ("[" * 100_000 + "]" * 100_000, ("not valid JSON",)),
-    ('{"bundle_format": ' + "9" * 5000 + "}", ("not valid JSON",)),
-    ("\udcff", ("not valid JSON",)),
-    ("[]", ("format",)),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("{not json", ("not valid JSON",)),
+        ("", ("not valid JSON",)),
+        ("[" * 100_000 + "]" * 100_000, ("not valid JSON",)),
+        ('{"bundle_format": ' + "9" * 5000 + "}", ("not valid JSON",)),
+        ("\udcff", ("not valid JSON",)),
+        ("[]", ("format",)),
+    ],
+)
 def test_manifest_not_json_or_not_a_manifest(fresh, vl, name, text, words):
     folder = fresh(name)
     (folder / MANIFEST).write_bytes(text.encode("utf-8", "surrogateescape"))
@@ -205,13 +226,16 @@ def test_manifest_not_json_or_not_a_manifest(fresh, vl, name, text, words):
 
 
 @pytest.mark.parametrize("name", BUNDLES)
-@pytest.mark.parametrize("field, value, words", [
-    ("bundle_format", 2, ("format 1",)),
-    ("bundle_format", "1", ("format 1",)),
-    ("version", "9.0.0", ("version", "9.0.0")),
-    ("version", None, ("version",)),
-    ("kind", "something-else", ("something-else",)),
-])
+@pytest.mark.parametrize(
+    "field, value, words",
+    [
+        ("bundle_format", 2, ("format 1",)),
+        ("bundle_format", "1", ("format 1",)),
+        ("version", "9.0.0", ("version", "9.0.0")),
+        ("version", None, ("version",)),
+        ("kind", "something-else", ("something-else",)),
+    ],
+)
 def test_manifest_of_another_version_or_kind(fresh, vl, name, field, value, words):
     folder = fresh(name)
     manifest = _manifest(folder)
@@ -287,8 +311,15 @@ def _manifest_fuzz(copies, vl, monkeypatch, name, manifest):
 
     try:
         _write_manifest(folder, manifest)
-        result, error = check_refused(lambda: _load(name, folder, vl), TIME_CAP_S, MEMORY_CAP, f"loading the {name} bundle",
-                                      ERROR[name], target, plain_message)
+        result, error = check_refused(
+            lambda: _load(name, folder, vl),
+            TIME_CAP_S,
+            MEMORY_CAP,
+            f"loading the {name} bundle",
+            ERROR[name],
+            target,
+            plain_message,
+        )
     finally:
         (folder / MANIFEST).write_bytes(original)
     if error is None:
@@ -318,9 +349,12 @@ def test_shape_space_manifest_edited_by_machine(copies, vl, monkeypatch, manifes
 
 
 @fuzz(N)
-@given(damage=st.sampled_from(["header replaced", "header bytes flipped", "data bytes flipped", "truncated"]),
-       header=JSON.map(lambda v: json.dumps(v).encode()), where=st.lists(st.floats(0, 1), min_size=1, max_size=4),
-       mask=st.integers(1, 255))
+@given(
+    damage=st.sampled_from(["header replaced", "header bytes flipped", "data bytes flipped", "truncated"]),
+    header=JSON.map(lambda v: json.dumps(v).encode()),
+    where=st.lists(st.floats(0, 1), min_size=1, max_size=4),
+    mask=st.integers(1, 255),
+)
 def test_weight_file_rewritten_with_a_matching_sha(copies, tmp_path, damage, header, where, mask):
     """Someone changed a weight file and put its new SHA-256 in the manifest. The file's own
     header (a length and a JSON table of tensors) may be anything: loading still ends in a
@@ -386,7 +420,8 @@ def _pickle_problems(tree: ast.AST, where: str) -> list[str]:
             if last == "load" and root in ("np", "numpy") and not flag_is("allow_pickle", False):
                 problems.append(f"{where}:{node.lineno} calls {name} without allow_pickle=False")
             elif (last in ("load", "loads", "Unpickler") and root in PICKLE_MODULES | {"torch"}) or last in (
-                "read_pickle", "load_state_dict_from_url"
+                "read_pickle",
+                "load_state_dict_from_url",
             ):
                 problems.append(f"{where}:{node.lineno} calls {name}")
             elif last == "from_pretrained" and "Model" in name and not flag_is("use_safetensors", True):

@@ -34,8 +34,8 @@ N = 80
 def _valid_state() -> SessionState:
     sketch = np.full((64, 64), 255, np.uint8)
     sketch[20:24, 5:60] = 0
-    return SessionState("chair", {"kind": "shape", "shape": generate("chair", 7).to_json()}, "text",
-                        {"armrests": 0.5}, "a chair with armrests", "a chair", 0.75, 2, 6, sketch)
+    source = {"kind": "shape", "shape": generate("chair", 7).to_json()}
+    return SessionState("chair", source, "text", {"armrests": 0.5}, "a chair with armrests", "a chair", 0.75, 2, 6, sketch)
 
 
 VALID = _valid_state().to_json()
@@ -50,8 +50,9 @@ def _load(tmp_path, data: bytes, target: str) -> SessionState | None:
         text = str(error)
         assert "fuzz.clipx" in text and len(text) < 400 and "Traceback" not in text, text
 
-    state, error = check_refused(lambda: load_session(path), TIME_CAP_S, MEMORY_CAP, "load_session", SessionError, target,
-                                 plain_message)
+    state, error = check_refused(
+        lambda: load_session(path), TIME_CAP_S, MEMORY_CAP, "load_session", SessionError, target, plain_message
+    )
     if error is not None:
         return None
     _check_state(state, tmp_path)
@@ -103,8 +104,12 @@ def test_random_json_documents(tmp_path, doc):
 
 
 @fuzz(N * 3)
-@given(base=st.sampled_from([VALID, VALID_MESH]), where=st.sampled_from(VALID_PATHS),
-       action=st.sampled_from(["replace", "delete", "add"]), value=FIELD_VALUES)
+@given(
+    base=st.sampled_from([VALID, VALID_MESH]),
+    where=st.sampled_from(VALID_PATHS),
+    action=st.sampled_from(["replace", "delete", "add"]),
+    value=FIELD_VALUES,
+)
 def test_one_field_replaced_removed_or_added(tmp_path, base, where, action, value):
     doc = copy.deepcopy(base)
     node = doc
@@ -123,7 +128,10 @@ def test_one_field_replaced_removed_or_added(tmp_path, base, where, action, valu
     state = _load(tmp_path, _dumps(doc), "session: one field changed")
     if state is not None and action == "replace" and where[:2] == ("source", "shape"):
         # a changed shape record is accepted only when its seed still rebuilds it
-        assert generate(state.category, state.source["shape"]["seed"], state.source["shape"]["attributes"]).to_json() == state.source["shape"]
+        assert (
+            generate(state.category, state.source["shape"]["seed"], state.source["shape"]["attributes"]).to_json()
+            == state.source["shape"]
+        )
 
 
 @fuzz(N)
@@ -159,7 +167,9 @@ def _bomb(side: int) -> bytes:
     decode it. Only the first rows are written here: the header is what must be refused."""
     rows = (b"\0" + b"\xff" * side) * 16
     ihdr = struct.pack(">IIBBBBB", side, side, 8, 0, 0, 0, 0)
-    return b"\x89PNG\r\n\x1a\n" + _png_chunk(b"IHDR", ihdr) + _png_chunk(b"IDAT", zlib.compress(rows, 9)) + _png_chunk(b"IEND", b"")
+    return (
+        b"\x89PNG\r\n\x1a\n" + _png_chunk(b"IHDR", ihdr) + _png_chunk(b"IDAT", zlib.compress(rows, 9)) + _png_chunk(b"IEND", b"")
+    )
 
 
 def _b64(raw: bytes) -> str:
@@ -222,10 +232,24 @@ EXTREMES = {
     "mesh path with a NUL": _dumps({**VALID_MESH, "source": {"kind": "mesh", "path": "a\x00b.obj"}}),
     "seed changed": _dumps({**VALID, "source": {"kind": "shape", "shape": {**VALID["source"]["shape"], "seed": 8}}}),
     "negative seed": _dumps({**VALID, "source": {"kind": "shape", "shape": {**VALID["source"]["shape"], "seed": -1}}}),
-    "a parameter changed": _dumps({**VALID, "source": {"kind": "shape", "shape": {
-        **VALID["source"]["shape"], "params": {**VALID["source"]["shape"]["params"], "seat_w": float("nan")}}}}),
-    "conflicting attributes": _dumps({**VALID, "source": {"kind": "shape", "shape": {
-        **VALID["source"]["shape"], "attributes": {a: True for a in VALID["source"]["shape"]["attributes"]}}}}),
+    "a parameter changed": _dumps(
+        {
+            **VALID,
+            "source": {
+                "kind": "shape",
+                "shape": {**VALID["source"]["shape"], "params": {**VALID["source"]["shape"]["params"], "seat_w": float("nan")}},
+            },
+        }
+    ),
+    "conflicting attributes": _dumps(
+        {
+            **VALID,
+            "source": {
+                "kind": "shape",
+                "shape": {**VALID["source"]["shape"], "attributes": {a: True for a in VALID["source"]["shape"]["attributes"]}},
+            },
+        }
+    ),
     "category of another shape": _dumps({**VALID, "category": "table"}),
 }
 
@@ -240,8 +264,9 @@ def test_extreme_documents(tmp_path, case):
         assert case != "lone surrogate escape", f"{case}: {error!r}"
         assert "fuzz.clipx" in str(error)
 
-    state, error = check_refused(lambda: load_session(path), TIME_CAP_S, memory, case, SessionError,
-                                 "session: extreme documents", names_the_file)
+    state, error = check_refused(
+        lambda: load_session(path), TIME_CAP_S, memory, case, SessionError, "session: extreme documents", names_the_file
+    )
     if case == "lone surrogate escape":  # valid JSON; the text is kept and saves back
         assert error is None
         _check_state(state, tmp_path)

@@ -1,35 +1,37 @@
 """Long sessions: the engine through thousands of α changes, the window through a burst of
 slider moves and strokes, on the shipped bundles.
 
-Engine soak (scripts/bench/soak_engine.py's ``run_soak``, the same code the standalone script
+Engine soak (``core.bench.soak.run_soak``, the same code scripts/bench/soak_engine.py
 runs): chair and table explorers, two demo shapes each, 2,000 α changes through
 ``mesh_at`` and 200 mode switches (attribute, text and sketch directions in turn, over the
 four starts). Each block's first α is decoded at the preview resolution (65³), the others
 on a 33³ grid to keep the run short. No call fails, every decode cache stays within its
 bound, and the process's memory after warm-up (200 changes) and at the end differ by
 under 50 MB: anonymous resident memory after ``gc.collect()`` and ``malloc_trim(0)``
-(scripts/bench/soak_engine.py says why; total RSS and the untrimmed figures are printed beside
+(core/bench/soak.py says why; total RSS and the untrimmed figures are printed beside
 it). The memory curve is written as JSON under the test's tmp folder and printed.
 
 Window soak (pytest-qt, the real window on the real chair engine): 300 rapid slider moves
 (arrow keys, Page keys and direct values, a few ms apart) and 50 strokes on the canvas in
-the sketch mode with live updates, while a 10 ms timer measures the GUI thread's longest
-stall: under 100 ms, or under one frame of the 3D view plus 20 ms where the machine is
-so loaded that one frame alone takes longer (measured in the test). Then the view settles on the last α: the label shows it, the 3D view
-holds the engine's final-resolution mesh of the last sketch's direction at that α, the
-undo stack holds the 50 strokes, and no error was reported.
+the sketch mode with live updates. Checked exactly, whatever the machine's speed: no engine
+call ran on the GUI thread; the requests were coalesced (every mesh or direction request
+either ran or was replaced by a newer one while it waited, and far fewer ran than were
+asked for); the queue stayed bounded (at most one request waiting per channel, however many
+came); and the view settles on the last request: the label shows the last α, the 3D view
+holds the engine's final-resolution mesh of the last sketch's direction at that α, the undo
+stack holds the 50 strokes, and no error was reported. (How long the GUI thread's turns take
+is scripts/bench/bench_app.py's to measure.)
 
 Both are marked ``soak``; the default run (``.ci/run`` -> scripts/test.sh -> pytest) runs them.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import os
-import statistics
 import sys
+import threading
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +40,6 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "app"))  # the app tests' shared harness
 
 from app_harness import (  # noqa: F401  (make_window is a fixture)
-    StallMeter,
     draw_stroke,
     make_window,
     needs_display,
@@ -48,7 +49,7 @@ from app_harness import (  # noqa: F401  (make_window is a fixture)
 )
 from PySide6.QtCore import Qt
 
-from app.jobs import display_ready
+from core.bench.soak import run_soak
 
 REPO = Path(__file__).resolve().parents[2]
 BUNDLES = REPO / "resources" / "bundles"
@@ -56,16 +57,6 @@ ALPHA_CHANGES = 2000
 MODE_SWITCHES = 200
 WARMUP = 200
 MAX_GROWTH_MB = 50.0
-MAX_BLOCK_MS = 100.0
-FRAME_MARGIN_MS = 20.0
-# One turn of the window soak may run past the bound: on 2 cores with another process busy, the
-# OS can preempt the worker while it holds the GIL (in marching cubes, say) and the GUI thread
-# waits until it runs again. Seen in two of four full CI runs (108 ms and 136 ms beside 40 ms
-# frames), at most 81 ms in 9 runs of the soak alone or after the app tests. A real stall, work
-# done on the GUI thread, shows in every slider move: so a second turn past the bound, or any
-# turn past FREEZE_MS, fails (a 120 ms sleep in the result slot fails it).
-OUTLIERS = 1
-FREEZE_MS = 250.0
 SLIDER_MOVES = 300
 STROKES = 50
 TIMEOUT_MS = 30_000
@@ -78,13 +69,6 @@ pytestmark = [
         reason="the chair and table bundles (resources/bundles) are not built",
     ),
 ]
-
-
-def _soak_module():
-    spec = importlib.util.spec_from_file_location("soak_engine", REPO / "scripts" / "soak_engine.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 @pytest.fixture(scope="module")
@@ -106,9 +90,8 @@ def _mb(value) -> str:
 
 
 def test_engine_soak_memory_stays_flat(engines, tmp_path):
-    soak = _soak_module()
     t0 = time.perf_counter()
-    record = soak.run_soak(engines, ALPHA_CHANGES, MODE_SWITCHES, warmup=WARMUP, record_every=100, low_resolution=33, seed=0)
+    record = run_soak(engines, ALPHA_CHANGES, MODE_SWITCHES, warmup=WARMUP, record_every=100, low_resolution=33, seed=0)
     elapsed = time.perf_counter() - t0
     out = tmp_path / "reliability_soak.json"
     out.write_text(json.dumps(record, indent=1))
@@ -120,7 +103,8 @@ def test_engine_soak_memory_stays_flat(engines, tmp_path):
         f"(set-up {record['setup_s']:.0f} s, soak {record['soak_s']:.0f} s)\n"
         f"{record['measure']}: {record['warmup_mb']:.1f} MB after warm-up, {record['end_mb']:.1f} MB at the end, "
         f"growth {record['growth_mb']:+.1f} MB; total RSS {record['rss_warmup_mb']:.1f} -> {record['rss_end_mb']:.1f} MB "
-        f"({_mb(record['rss_growth_mb'])}, file-backed {_mb(record['file_growth_mb'])}); C heap in use {_mb(record['heap_in_use_growth_mb'])}; "
+        f"({_mb(record['rss_growth_mb'])}, file-backed {_mb(record['file_growth_mb'])}); "
+        f"C heap in use {_mb(record['heap_in_use_growth_mb'])}; "
         f"before malloc_trim {_mb(record['untrimmed_growth_mb'])}; Python objects {record['python_objects_growth']:+d}\n"
         f"curve (step:anonymous/total MB) {curve}\nwritten to {out}"
     )
@@ -151,7 +135,35 @@ def _slider_moves(rng: np.random.Generator, n: int):
 def _stroke_points(k: int, rng: np.random.Generator) -> list[tuple[float, float]]:
     """A short three-segment stroke in cell ``k`` of a 10 x 5 grid over the sketch."""
     x0, y0 = 16 + 22 * (k % 10), 30 + 42 * (k // 10)
-    return [(x0 + float(dx), y0 + float(dy)) for dx, dy in zip((0, 8, 16, 10), rng.integers(0, 24, 4))]
+    return [(x0 + float(dx), y0 + float(dy)) for dx, dy in zip((0, 8, 16, 10), rng.integers(0, 24, 4), strict=True)]
+
+
+class _Traffic:
+    """What the window asked of its engine queue, channel by channel: submitted, run, failed,
+    replaced while waiting (coalesced); and, after every gesture, how many requests waited at once."""
+
+    def __init__(self, w) -> None:
+        self.submitted: Counter[str] = Counter()
+        self.ran: Counter[str] = Counter()
+        self.failed: Counter[str] = Counter()
+        self.replaced: Counter[str] = Counter()
+        self.waiting: list[int] = []
+        self.outstanding: list[int] = []
+        self._w = w
+        queue, submit = w.queue, w.queue.submit
+
+        def counted(channel, fn):
+            self.submitted[channel] += 1
+            return submit(channel, fn)
+
+        queue.submit = counted  # the controller submits through the queue object
+        queue.finished.connect(lambda channel, _t, _r: self.ran.update([channel]))
+        queue.failed.connect(lambda channel, _t, _f: self.failed.update([channel]))
+        queue.dropped.connect(lambda channel, _t: self.replaced.update([channel]))
+
+    def sample(self) -> None:
+        self.waiting.append(self._w.queue.waiting())
+        self.outstanding.append(self._w.controller.outstanding())
 
 
 @needs_display
@@ -161,19 +173,22 @@ def test_window_soak_rapid_slider_and_strokes(qtbot, make_window, engines):
     w = make_window(factory=recording_factory(load_explorer, engines))
     wait_demos(qtbot, w)
     with qtbot.waitSignal(w.startFinished, timeout=TIMEOUT_MS):
-        qtbot.mouseClick(w.browser.list.viewport(), Qt.MouseButton.LeftButton, pos=w.browser.item_rect_center(DEMO_WITHOUT_ARMRESTS))
+        demo = w.browser.item_rect_center(DEMO_WITHOUT_ARMRESTS)
+        qtbot.mouseClick(w.browser.list.viewport(), Qt.MouseButton.LeftButton, pos=demo)
     with qtbot.waitSignal(w.directionShown, timeout=TIMEOUT_MS):
         w.modes.checkbox("armrests").click()
     settle(qtbot, w, TIMEOUT_MS)
     reports = []
     w.reporter.reported.connect(reports.append)
+    traffic = _Traffic(w)
+    recorder = w.factory.made["chair"]
+    calls_before = Counter(name for name, _t in recorder.calls)
     slider = w.slider.slider
     rng = np.random.default_rng(7)
     moves = list(_slider_moves(rng, SLIDER_MOVES))
     per_stroke = 2  # slider moves after each stroke in the sketch phase
     first_phase = SLIDER_MOVES - per_stroke * STROKES
     strokes_done = 0
-    t0 = time.perf_counter()
 
     def move(kind, value) -> None:
         if kind == "key":
@@ -182,46 +197,47 @@ def test_window_soak_rapid_slider_and_strokes(qtbot, make_window, engines):
         else:
             slider.setValue(value)
         qtbot.wait(int(rng.integers(2, 9)))  # rapid: a few ms apart, the worker far behind
+        traffic.sample()
 
-    with StallMeter() as meter:
-        for kind, value in moves[:first_phase]:  # attribute mode
+    for kind, value in moves[:first_phase]:  # attribute mode
+        move(kind, value)
+    w.modes.tabs.setCurrentIndex(2)  # sketch mode, live
+    qtbot.wait(5)
+    for k in range(STROKES):
+        draw_stroke(qtbot, w.canvas, _stroke_points(k, rng))
+        strokes_done += 1
+        # mostly faster than the live-sketch delay; every tenth stroke rests past it, so
+        # sketch directions are computed mid-burst too
+        qtbot.wait(w.canvas.config.live_delay_ms + 40 if k % 10 == 9 else int(rng.integers(5, 30)))
+        traffic.sample()
+        for kind, value in moves[first_phase + per_stroke * k : first_phase + per_stroke * (k + 1)]:
             move(kind, value)
-        w.modes.tabs.setCurrentIndex(2)  # sketch mode, live
-        qtbot.wait(5)
-        for k in range(STROKES):
-            draw_stroke(qtbot, w.canvas, _stroke_points(k, rng))
-            strokes_done += 1
-            # mostly faster than the live-sketch delay; every tenth stroke rests past it, so
-            # sketch directions are computed mid-burst too
-            qtbot.wait(w.canvas.config.live_delay_ms + 40 if k % 10 == 9 else int(rng.integers(5, 30)))
-            for kind, value in moves[first_phase + per_stroke * k : first_phase + per_stroke * (k + 1)]:
-                move(kind, value)
-        gestures_s = time.perf_counter() - t0
-        # let the live sketch timer fire, the direction and the final mesh come back
-        qtbot.wait(w.canvas.config.live_delay_ms + w.slider.config.final_delay_ms + 50)
-        qtbot.waitUntil(
-            lambda: w._spec is not None and w._spec.sketch is not None and np.array_equal(w._spec.sketch, w.canvas.sketch()),
-            timeout=TIMEOUT_MS,
-        )
-        settle(qtbot, w, TIMEOUT_MS)
-        qtbot.waitUntil(lambda: "preview" not in w.viewport.labels()[1], timeout=TIMEOUT_MS)
-        settle(qtbot, w, TIMEOUT_MS)
-    total_s = time.perf_counter() - t0
+    # let the live sketch timer fire, the direction and the final mesh come back
+    qtbot.wait(w.canvas.config.live_delay_ms + w.slider.config.final_delay_ms + 50)
+
+    def on_last_sketch() -> bool:
+        spec = w.state.spec
+        return spec is not None and spec.sketch is not None and np.array_equal(spec.sketch, w.canvas.sketch())
+
+    qtbot.waitUntil(on_last_sketch, timeout=TIMEOUT_MS)
+    settle(qtbot, w, TIMEOUT_MS)
+    qtbot.waitUntil(lambda: "preview" not in w.viewport.labels()[1], timeout=TIMEOUT_MS)
+    settle(qtbot, w, TIMEOUT_MS)
     assert strokes_done == STROKES
 
     # final state: the label and the view agree with the last slider value
     alpha = w.slider.alpha()
     assert w.slider.value_label.text() == f"α = {alpha:.2f}"
-    assert abs(w._current_alpha - alpha) < 1e-12
-    assert w.modes.mode() == "sketch" and w._direction is not None and w._direction.mode == "sketch"
+    assert abs(w.state.alpha - alpha) < 1e-12 and w.state.resolution == "final"
+    assert w.modes.mode() == "sketch" and w.state.direction is not None and w.state.direction.mode == "sketch"
     # the direction is the last sketch's, and the view holds the engine's final mesh at that α
     ex = engines["chair"]  # the unrecorded engine, called here only once the worker is idle
-    start = w._started.start
+    start = w.state.started.start
     expected_direction = ex.sketch_direction(start, w.canvas.sketch())
-    assert np.array_equal(w._direction.vector, expected_direction.vector)
+    assert np.array_equal(w.state.direction.vector, expected_direction.vector)
     expected = ex.mesh_at(start, expected_direction, alpha, "final")
     shown = w.viewport.mesh("result")
-    assert shown is w._current_mesh
+    assert shown is w.state.mesh
     assert len(shown.faces) > 0
     assert np.array_equal(shown.faces, expected.faces) and np.allclose(shown.vertices, expected.vertices)
     # every stroke is one undoable step, and nothing went wrong on the way
@@ -229,36 +245,20 @@ def test_window_soak_rapid_slider_and_strokes(qtbot, make_window, engines):
     assert w.reporter.dialog is None and reports == []
     assert w.session_state().alpha == round(alpha, 6)
 
-    # One frame of the 3D view with a new final mesh (upload, normals, silhouette, draw),
-    # measured now the worker is idle. Every long turn of the burst is one such frame: on
-    # an idle machine one takes a few tens of ms in software GL and the 100 ms bound
-    # holds; on a machine other jobs load it can itself take longer, and then the bound is
-    # that frame plus a margin (as test_app_real_engine.py does for its 50 ms), so the
-    # check still fails on anything more than one frame per turn.
-    frames, frame_cpu = [], []  # wall time; CPU time of the whole process (GUI thread and GL's threads)
-    for k in range(5):
-        mesh = display_ready(shown.copy()) if k % 2 == 0 else shown  # normals made beforehand, as the worker does
-        t1, c1 = time.perf_counter(), time.process_time()
-        w.viewport.show_mesh("result", mesh, outline=True)
-        w.viewport.render_now()
-        frames.append((time.perf_counter() - t1) * 1000.0)
-        frame_cpu.append((time.process_time() - c1) * 1000.0)
-    frame_ms = statistics.median(frames)
-    bound = max(MAX_BLOCK_MS, frame_ms + FRAME_MARGIN_MS)
-    worst = sorted(meter.gaps, reverse=True)[:5]
+    # no engine call ran on the GUI thread
+    assert threading.main_thread().name not in recorder.threads()
+    # coalesced: every request either ran or was replaced while it waited, and far fewer ran than came
+    assert sum(traffic.failed.values()) == 0, traffic.failed
+    for channel in ("mesh", "direction"):
+        assert traffic.submitted[channel] == traffic.ran[channel] + traffic.replaced[channel], (channel, traffic.__dict__)
+    assert traffic.replaced["mesh"] > 0 and traffic.ran["mesh"] < traffic.submitted["mesh"]
+    calls = Counter(name for name, _t in recorder.calls) - calls_before
+    assert calls["mesh_at"] == traffic.ran["mesh"] + traffic.ran["direction"]  # one each: no call behind the queue's back
+    assert 1 <= calls["sketch_direction"] == traffic.ran["direction"] < STROKES
+    # bounded: one request waiting per channel at most (mesh and direction), one running
+    assert max(traffic.waiting) <= 2 and max(traffic.outstanding) <= 3, (traffic.waiting, traffic.outstanding)
     print(
-        f"\nwindow soak: {SLIDER_MOVES} slider moves and {strokes_done} strokes in {gestures_s:.1f} s, settled after {total_s:.1f} s; "
-        f"longest GUI stall {meter.longest_ms:.0f} ms over {len(meter.gaps)} ticks (worst {[round(g) for g in worst]}, "
-        f"{sum(g > 50 for g in meter.gaps)} over 50 ms); one final-mesh frame {frame_ms:.0f} ms "
-        f"({statistics.median(frame_cpu):.0f} ms of CPU), bound {bound:.0f} ms; "
-        f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; "
-        f"engine calls: mesh_at {engines_calls(w, 'mesh_at')}, sketch_direction {engines_calls(w, 'sketch_direction')}"
+        f"\nwindow soak: {SLIDER_MOVES} slider moves and {strokes_done} strokes; requests submitted "
+        f"{dict(traffic.submitted)}, run {dict(traffic.ran)}, replaced while waiting {dict(traffic.replaced)}; "
+        f"at most {max(traffic.waiting)} waiting and {max(traffic.outstanding)} outstanding; engine calls {dict(calls)}"
     )
-    # and through it all the GUI thread kept running
-    over = [round(g) for g in worst if g >= bound]
-    assert len(over) <= OUTLIERS, f"the GUI thread was blocked {over} ms in {len(over)} turns (one frame: {frame_ms:.0f} ms)"
-    assert meter.longest_ms < FREEZE_MS, f"the GUI thread froze {meter.longest_ms:.0f} ms (one frame: {frame_ms:.0f} ms)"
-
-
-def engines_calls(w, method: str) -> int:
-    return w.factory.made["chair"].count(method)

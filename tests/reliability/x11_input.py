@@ -22,13 +22,29 @@ ANY_PROPERTY_TYPE = 0
 
 class _XWindowAttributes(ctypes.Structure):
     _fields_ = [
-        ("x", ctypes.c_int), ("y", ctypes.c_int), ("width", ctypes.c_int), ("height", ctypes.c_int),
-        ("border_width", ctypes.c_int), ("depth", ctypes.c_int), ("visual", ctypes.c_void_p), ("root", _Window),
-        ("class_", ctypes.c_int), ("bit_gravity", ctypes.c_int), ("win_gravity", ctypes.c_int),
-        ("backing_store", ctypes.c_int), ("backing_planes", ctypes.c_ulong), ("backing_pixel", ctypes.c_ulong),
-        ("save_under", ctypes.c_int), ("colormap", ctypes.c_ulong), ("map_installed", ctypes.c_int),
-        ("map_state", ctypes.c_int), ("all_event_masks", ctypes.c_long), ("your_event_mask", ctypes.c_long),
-        ("do_not_propagate_mask", ctypes.c_long), ("override_redirect", ctypes.c_int), ("screen", ctypes.c_void_p),
+        ("x", ctypes.c_int),
+        ("y", ctypes.c_int),
+        ("width", ctypes.c_int),
+        ("height", ctypes.c_int),
+        ("border_width", ctypes.c_int),
+        ("depth", ctypes.c_int),
+        ("visual", ctypes.c_void_p),
+        ("root", _Window),
+        ("class_", ctypes.c_int),
+        ("bit_gravity", ctypes.c_int),
+        ("win_gravity", ctypes.c_int),
+        ("backing_store", ctypes.c_int),
+        ("backing_planes", ctypes.c_ulong),
+        ("backing_pixel", ctypes.c_ulong),
+        ("save_under", ctypes.c_int),
+        ("colormap", ctypes.c_ulong),
+        ("map_installed", ctypes.c_int),
+        ("map_state", ctypes.c_int),
+        ("all_event_masks", ctypes.c_long),
+        ("your_event_mask", ctypes.c_long),
+        ("do_not_propagate_mask", ctypes.c_long),
+        ("override_redirect", ctypes.c_int),
+        ("screen", ctypes.c_void_p),
     ]
 
 
@@ -64,20 +80,43 @@ class X11Input:
         x.XOpenDisplay.argtypes = [ctypes.c_char_p]
         x.XDefaultRootWindow.restype = _Window
         x.XDefaultRootWindow.argtypes = [ctypes.c_void_p]
-        x.XQueryTree.argtypes = [ctypes.c_void_p, _Window, ctypes.POINTER(_Window), ctypes.POINTER(_Window),
-                                 ctypes.POINTER(ctypes.POINTER(_Window)), ctypes.POINTER(ctypes.c_uint)]
+        x.XQueryTree.argtypes = [
+            ctypes.c_void_p,
+            _Window,
+            ctypes.POINTER(_Window),
+            ctypes.POINTER(_Window),
+            ctypes.POINTER(ctypes.POINTER(_Window)),
+            ctypes.POINTER(ctypes.c_uint),
+        ]
         x.XFetchName.argtypes = [ctypes.c_void_p, _Window, ctypes.POINTER(ctypes.c_char_p)]
         x.XFree.argtypes = [ctypes.c_void_p]
         x.XInternAtom.restype = _Atom
         x.XInternAtom.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int]
         x.XGetWindowProperty.argtypes = [
-            ctypes.c_void_p, _Window, _Atom, ctypes.c_long, ctypes.c_long, ctypes.c_int, _Atom,
-            ctypes.POINTER(_Atom), ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_ulong),
-            ctypes.POINTER(ctypes.c_ulong), ctypes.POINTER(ctypes.c_void_p),
+            ctypes.c_void_p,
+            _Window,
+            _Atom,
+            ctypes.c_long,
+            ctypes.c_long,
+            ctypes.c_int,
+            _Atom,
+            ctypes.POINTER(_Atom),
+            ctypes.POINTER(ctypes.c_int),
+            ctypes.POINTER(ctypes.c_ulong),
+            ctypes.POINTER(ctypes.c_ulong),
+            ctypes.POINTER(ctypes.c_void_p),
         ]
         x.XGetWindowAttributes.argtypes = [ctypes.c_void_p, _Window, ctypes.POINTER(_XWindowAttributes)]
-        x.XTranslateCoordinates.argtypes = [ctypes.c_void_p, _Window, _Window, ctypes.c_int, ctypes.c_int,
-                                            ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int), ctypes.POINTER(_Window)]
+        x.XTranslateCoordinates.argtypes = [
+            ctypes.c_void_p,
+            _Window,
+            _Window,
+            ctypes.c_int,
+            ctypes.c_int,
+            ctypes.POINTER(ctypes.c_int),
+            ctypes.POINTER(ctypes.c_int),
+            ctypes.POINTER(_Window),
+        ]
         x.XStringToKeysym.restype = ctypes.c_ulong
         x.XStringToKeysym.argtypes = [ctypes.c_char_p]
         x.XKeysymToKeycode.restype = ctypes.c_ubyte
@@ -116,7 +155,9 @@ class X11Input:
         root, parent = _Window(), _Window()
         children = ctypes.POINTER(_Window)()
         n = ctypes.c_uint()
-        if not self.x11.XQueryTree(self.dpy, wid, ctypes.byref(root), ctypes.byref(parent), ctypes.byref(children), ctypes.byref(n)):
+        if not self.x11.XQueryTree(
+            self.dpy, wid, ctypes.byref(root), ctypes.byref(parent), ctypes.byref(children), ctypes.byref(n)
+        ):
             return []
         out = [children[i] for i in range(n.value)]
         if children:
@@ -135,8 +176,20 @@ class X11Input:
         actual_type, fmt = _Atom(), ctypes.c_int()
         n, after = ctypes.c_ulong(), ctypes.c_ulong()
         data = ctypes.c_void_p()
-        ok = self.x11.XGetWindowProperty(self.dpy, wid, self._pid_atom, 0, 1, 0, ANY_PROPERTY_TYPE, ctypes.byref(actual_type),
-                                         ctypes.byref(fmt), ctypes.byref(n), ctypes.byref(after), ctypes.byref(data))
+        ok = self.x11.XGetWindowProperty(
+            self.dpy,
+            wid,
+            self._pid_atom,
+            0,
+            1,
+            0,
+            ANY_PROPERTY_TYPE,
+            ctypes.byref(actual_type),
+            ctypes.byref(fmt),
+            ctypes.byref(n),
+            ctypes.byref(after),
+            ctypes.byref(data),
+        )
         try:
             if ok != 0 or not data.value or n.value < 1:
                 return None
@@ -163,7 +216,9 @@ class X11Input:
                 if owner is None or (pid is not None and owner != pid):
                     continue
                 ax, ay, child = ctypes.c_int(), ctypes.c_int(), _Window()
-                self.x11.XTranslateCoordinates(self.dpy, wid, self.root, 0, 0, ctypes.byref(ax), ctypes.byref(ay), ctypes.byref(child))
+                self.x11.XTranslateCoordinates(
+                    self.dpy, wid, self.root, 0, 0, ctypes.byref(ax), ctypes.byref(ay), ctypes.byref(child)
+                )
                 out.append(XWindow(int(wid), self._name(wid), owner, ax.value, ay.value, attrs.width, attrs.height))
                 break
         return out

@@ -1,0 +1,380 @@
+"""The window's controller: it submits the jobs (:mod:`app.jobs`) to the worker queues and
+routes their results and failures back to the GUI thread.
+
+Every engine call is a job on :class:`app.workers.EngineQueue` (one serial worker, the
+latest request per channel); file writes go to a second queue. An exploration job captures
+the :class:`app.state.ExplorationState` version of the moment it is submitted, and its
+result (or failure) is passed on only if that version is still current: a start for an
+input the user has left, a direction or a shape along a direction since replaced, a mesh
+finishing after a candidate was picked are all dropped here, in one place. The browser's
+jobs (demo lists, thumbnails, a mesh file loading) and the file writes do not depend on
+the exploration and are always passed on; the browser's are matched to the category it
+shows.
+
+Results leave as signals, carrying the :mod:`app.jobs` records; the window shows them. The
+controller touches no widget.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from PySide6.QtCore import QObject, QTimer, Signal
+
+from app import jobs
+from app.browser import BrowserConfig
+from app.jobs import ExplorerCache, ExplorerFactory
+from app.state import ExplorationState
+from app.workers import EngineQueue, Failure, ProgressRelay
+from core.explore.contract import Direction, DirectionSpec
+
+
+@dataclass
+class _Pending:
+    """What to do with a job's result when it comes back."""
+
+    channel: str
+    on_done: Callable[[Any], None]
+    doing: str  # names the action in an error message
+    version: int | None  # the exploration's version when submitted (None: not an exploration job)
+    dialog: bool = True
+    on_error: Callable[[Failure], bool] | None = None  # True when handled (no report)
+
+
+class Controller(QObject):
+    """Jobs out, current results back (as signals); the exploration's state and its version."""
+
+    failed = Signal(object, str, str, bool)  # error, what was being done, details, dialog
+    settled = Signal(str)  # a job of this channel is over: shown, failed, out of date or replaced
+    # browsing
+    demosReady = Signal(object)  # jobs.Demos of the category asked for last
+    demosFailed = Signal(str)  # the category whose model could not be loaded
+    thumbnailsReady = Signal(object)  # jobs.Thumbnails of the listed demos
+    thumbnailsDone = Signal(str)  # every listed demo has its picture
+    meshLoaded = Signal(object, object)  # jobs.LoadedMesh, the session to restore (or None)
+    # exploring: only results of the current version
+    progressed = Signal(int, int, float)  # the start's step, steps, loss
+    started = Signal(object)  # jobs.Started
+    startFailed = Signal(object)  # Failure, or None when cancelled
+    explored = Signal(object)  # jobs.Explored
+    directionLost = Signal()  # the direction asked for could not be found
+    meshReady = Signal(object)  # jobs.MeshAt
+    candidatesReady = Signal(object)  # jobs.Candidates (auto α: with its direction)
+    written = Signal(object)  # the Path of a file written
+
+    def __init__(self, explorer_factory: ExplorerFactory, browser: BrowserConfig, parent: QObject | None = None) -> None:
+        super().__init__(parent)
+        self.browser_config = browser
+        self.cache = ExplorerCache(explorer_factory)
+        self.queue = EngineQueue(self)  # engine calls, one at a time
+        self.io = EngineQueue(self)  # file writes, so a slow disk never waits on the engine
+        self.state = ExplorationState()
+        self._pending: dict[int, _Pending] = {}
+        self._relays: dict[int, ProgressRelay] = {}
+        self._cancel: threading.Event | None = None
+        self._category: str | None = None  # the demo list asked for last
+        self._listing: jobs.Demos | None = None  # the demos listed: their thumbnails are drawn
+        self._thumbs_waiting: tuple[jobs.Demos, int] | None = None  # the group to draw once the start is shown
+        self._closed = False
+        for q in (self.queue, self.io):
+            q.finished.connect(self._job_finished)
+            q.failed.connect(self._job_failed)
+            q.dropped.connect(self._job_dropped)
+
+    # --- jobs --------------------------------------------------------------------------
+
+    def submit(
+        self,
+        channel: str,
+        fn: Callable[[], Any],
+        on_done: Callable[[Any], None],
+        doing: str,
+        *,
+        versioned: bool = True,
+        dialog: bool = True,
+        on_error: Callable[[Failure], bool] | None = None,
+        queue: EngineQueue | None = None,
+    ) -> int:
+        """Post ``fn`` on ``channel``; ``on_done(result)`` runs on the GUI thread if, for a
+        ``versioned`` job, the exploration is still at the version of now. The ticket (<= 0: refused)."""
+        version = self.state.version if versioned else None
+        ticket = (queue or self.queue).submit(channel, fn)
+        if ticket > 0:
+            self._pending[ticket] = _Pending(channel, on_done, doing, version, dialog, on_error)
+        return ticket
+
+    def in_flight(self, channel: str) -> bool:
+        """Whether a job of ``channel`` is waiting or running."""
+        return any(p.channel == channel for p in self._pending.values())
+
+    def outstanding(self) -> int:
+        """How many submitted jobs have not come back yet (waiting or running)."""
+        return len(self._pending)
+
+    def wait_idle(self, msecs: int = 10_000) -> bool:
+        """Block until both queues are empty (tests and shutdown; never in a slot)."""
+        return self.queue.wait(msecs) and self.io.wait(msecs)
+
+    def shutdown(self) -> None:
+        """Stop the running start, drop what waits, wait for the running job; nothing is passed on after."""
+        self._closed = True
+        if self._cancel is not None:
+            self._cancel.set()
+        self.queue.shutdown()
+        self.io.shutdown()
+
+    def _forget(self, ticket: int) -> _Pending | None:
+        relay = self._relays.pop(ticket, None)
+        if relay is not None:
+            relay.deleteLater()  # its job is over: nothing calls it any more
+        return self._pending.pop(ticket, None)
+
+    def _current(self, pending: _Pending | None) -> bool:
+        return pending is not None and not self._closed and self.state.is_current(pending.version)
+
+    def _job_dropped(self, channel: str, ticket: int) -> None:
+        self._forget(ticket)
+        self.settled.emit(channel)
+
+    def _job_finished(self, channel: str, ticket: int, result: Any) -> None:
+        pending = self._forget(ticket)
+        if pending is not None and self._current(pending):
+            pending.on_done(result)
+        self.settled.emit(channel)
+
+    def _job_failed(self, channel: str, ticket: int, failure: Failure) -> None:
+        pending = self._forget(ticket)
+        handled = pending is None or not self._current(pending) or (pending.on_error is not None and pending.on_error(failure))
+        if pending is not None and not handled:
+            self.failed.emit(failure.error, pending.doing, failure.details, pending.dialog)
+        self.settled.emit(channel)
+
+    # --- browsing ------------------------------------------------------------------------
+
+    def load_demos(self, category: str, n: int) -> int:
+        """The category's demo shapes and their first thumbnails; the rest follow in groups."""
+        self._category, self._listing, self._thumbs_waiting = category, None, None
+        cache, cfg = self.cache, self.browser_config
+
+        def failed(_failure: Failure) -> bool:
+            self.demosFailed.emit(category)
+            return False  # still reported
+
+        return self.submit(
+            "demos",
+            lambda: jobs.demos_job(cache, category, n, cfg.thumb_size, cfg.thumbs_per_job),
+            self._on_demos,
+            f"Could not load the {category} model",
+            versioned=False,
+            on_error=failed,
+        )
+
+    def _on_demos(self, demos: jobs.Demos) -> None:
+        if demos.category != self._category:
+            return  # another category was asked for since
+        self._listing = demos
+        self.demosReady.emit(demos)
+        drawn = len(demos.thumbnails)
+        if drawn < len(demos.shapes):  # a click in the first moment goes before the rest
+            QTimer.singleShot(self.browser_config.thumbs_delay_ms, self, lambda: self._draw_thumbnails(demos, drawn))
+        else:
+            self.thumbnailsDone.emit(demos.category)
+
+    def _draw_thumbnails(self, demos: jobs.Demos, start: int) -> None:
+        """Draw the next few demo thumbnails on the worker (one short job a group, between
+        engine calls); each group shows as it arrives and asks for the next, so the list is
+        usable (and clickable) before they are all drawn. While a start runs, until its result
+        is on screen, the next group waits: the start is what the user waits for, and drawing
+        beside the staged display would slow its steps."""
+        if demos is not self._listing or self._closed:
+            return
+        if self.state.starting:
+            self._thumbs_waiting = (demos, start)
+            return
+        if start >= len(demos.shapes):
+            self.thumbnailsDone.emit(demos.category)
+            return
+        size = self.browser_config.thumb_size
+        group = demos.shapes[start : start + max(1, self.browser_config.thumbs_per_job)]
+        self.submit(
+            "thumbnails",
+            lambda: jobs.thumbnails_job(demos.category, group, start, size),
+            lambda result: self._on_thumbnails(demos, result),
+            f"Could not draw the {demos.category} thumbnails",
+            versioned=False,
+            dialog=False,
+        )
+
+    def _on_thumbnails(self, demos: jobs.Demos, result: jobs.Thumbnails) -> None:
+        if demos is not self._listing:
+            return
+        self.thumbnailsReady.emit(result)
+        self._draw_thumbnails(demos, result.start + len(result.images))
+
+    def load_mesh(self, path: Path, up: str, guess_with: str, category: str | None, restore: Any = None) -> int:
+        """Load a mesh file on the worker and guess its category (unless given)."""
+        cache = self.cache
+        return self.submit(
+            "load",
+            lambda: jobs.load_mesh_job(cache, path, up, guess_with, category),
+            lambda loaded: self.meshLoaded.emit(loaded, restore),
+            f"Could not open {path.name}",
+            versioned=False,
+        )
+
+    # --- starting ------------------------------------------------------------------------
+
+    def begin(self, category: str, obj: Any, source: dict[str, Any], restore: Any = None) -> int:
+        """A new input: the running start stops, the new one is submitted. Its ticket."""
+        if self._cancel is not None:
+            self._cancel.set()  # the previous start stops at its next progress check
+        version = self.state.begin(category, obj, source, restore)
+        cancel = self._cancel = threading.Event()
+        relay = ProgressRelay(self)
+        relay.progressed.connect(lambda i, n, loss: self._progress(version, i, n, loss))
+        cache = self.cache
+        ticket = self.submit(
+            "start",
+            lambda: jobs.start_job(cache, category, obj, relay, cancel),
+            self._on_started,
+            "Could not explore this shape",
+            on_error=self._start_failed,
+        )
+        self._relays[ticket] = relay
+        return ticket
+
+    def _progress(self, version: int, i: int, total: int, loss: float) -> None:
+        if self.state.is_current(version) and self.state.started is None:
+            self.progressed.emit(i, total, loss)
+
+    def cancel_start(self) -> bool:
+        """Stop the running start (the Cancel button); False when none runs."""
+        if self._cancel is None or self.state.started is not None or not self.state.starting:
+            return False
+        self._cancel.set()
+        return True
+
+    def _on_started(self, started: jobs.Started) -> None:
+        self.state.started = started
+        self.started.emit(started)
+
+    def _start_failed(self, failure: Failure) -> bool:
+        self.state.start_failed()
+        self.start_over()
+        cancelled = isinstance(failure.error, jobs.Cancelled)
+        self.startFailed.emit(None if cancelled else failure)
+        return cancelled  # a cancel is no error to report
+
+    def start_over(self) -> None:
+        """The start has failed, or its result is on screen: waiting thumbnails go on."""
+        self.state.starting = False
+        waiting, self._thumbs_waiting = self._thumbs_waiting, None
+        if waiting is not None:
+            self._draw_thumbnails(*waiting)
+
+    # --- directions, meshes, candidates ----------------------------------------------------
+
+    def warm_text(self) -> None:
+        """Load the text encoder while the user types (text mode opened)."""
+        if self.state.started is not None:
+            explorer = self.state.started.explorer
+            self.submit(
+                "warm-text",
+                lambda: jobs.warm_text_job(explorer),
+                lambda _r: None,
+                "Could not load the text encoder",
+                dialog=False,
+            )
+
+    def find_direction(self, spec: DirectionSpec, alpha: float, explicit: bool) -> int | None:
+        """The direction of ``spec`` (already asked of the state) and the preview mesh at ``alpha``."""
+        started = self.state.started
+        if started is None:
+            return None
+        return self.submit(
+            "direction",
+            lambda: jobs.direction_job(started.explorer, started.start, spec, alpha, "preview"),
+            self._on_explored,
+            "Could not find that direction",
+            dialog=explicit,
+            on_error=self._direction_failed,
+        )
+
+    def _on_explored(self, result: jobs.Explored) -> None:
+        self.state.found(result.direction)
+        self.explored.emit(result)
+
+    def _direction_failed(self, _failure: Failure) -> bool:
+        # no direction: the view goes back to the reconstruction, never showing a direction the panel no longer asks for
+        self.state.lose_direction()
+        self.directionLost.emit()
+        return False  # still reported
+
+    def _along(
+        self,
+        job: Callable[[jobs.Started, Direction], Callable[[], Any]],
+        channel: str,
+        on_done: Callable[[Any], None],
+        doing: str,
+        **kw: Any,
+    ) -> int | None:
+        """Submit ``job(started, direction)`` along the current direction (None: no direction yet)."""
+        started, direction = self.state.started, self.state.direction
+        if started is None or direction is None:
+            return None
+        return self.submit(channel, job(started, direction), on_done, doing, **kw)
+
+    def request_mesh(self, alpha: float, resolution: str) -> int | None:
+        """The shape at ``alpha`` along the current direction (None: no direction yet)."""
+
+        def job(s: jobs.Started, d: Direction) -> Callable[[], jobs.MeshAt]:
+            return lambda: jobs.mesh_job(s.explorer, s.start, d, alpha, resolution)
+
+        return self._along(job, "mesh", self.meshReady.emit, "Could not make the shape at this α", dialog=False)
+
+    def request_candidates(self, n: int, thumb_size: int) -> int | None:
+        """``n`` shapes along the current direction, with thumbnails (None: no direction yet)."""
+
+        def job(s: jobs.Started, d: Direction) -> Callable[[], jobs.Candidates]:
+            return lambda: jobs.candidates_job(s.explorer, s.start, d, n, thumb_size)
+
+        return self._along(
+            job, "candidates", self._on_candidates, "Could not make the candidates", on_error=self._candidates_failed
+        )
+
+    def request_auto_alpha(self, spec: DirectionSpec, n: int, thumb_size: int) -> int | None:
+        """Sketch mode: the direction of ``spec`` and, of ``n`` candidates, the one closest to it."""
+        started = self.state.started
+        if started is None or not self.state.ask(spec, force=True):
+            return None
+        return self.submit(
+            "candidates",
+            lambda: jobs.auto_alpha_job(started.explorer, started.start, spec, n, thumb_size),
+            self._on_candidates,
+            "Could not pick α automatically",
+            on_error=self._auto_alpha_failed,
+        )
+
+    def _on_candidates(self, result: jobs.Candidates) -> None:
+        if result.spec is not None:  # auto α made its own direction
+            self.state.found(result.direction)
+        self.state.set_candidates(result.items)
+        self.candidatesReady.emit(result)
+
+    def _candidates_failed(self, _failure: Failure) -> bool:
+        self.state.restore_pick = None
+        return False
+
+    def _auto_alpha_failed(self, failure: Failure) -> bool:
+        self.state.restore_pick = None
+        return self._direction_failed(failure)  # its direction failed too
+
+    # --- files ---------------------------------------------------------------------------
+
+    def write(self, channel: str, fn: Callable[[], Path], doing: str) -> int:
+        """Write a file on the file queue; ``written(path)`` when it is on disk."""
+        return self.submit(channel, fn, self.written.emit, doing, versioned=False, queue=self.io)

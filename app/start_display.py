@@ -1,0 +1,121 @@
+"""How the window shows a start: its progress (bar, Cancel, status line) while it runs,
+then its result in steps, each in its own event-loop turn.
+
+Rebuilding the panels, drawing each new mesh (its upload and silhouette) and framing the
+camera cost tens of ms each; done in one slot they stalled the GUI for 55-105 ms. So each
+step runs a few ms after the previous one (a ``singleShot(0)`` chain can run back to back
+with the repaints it causes) and draws at most one new mesh; the steps stop as soon as the
+exploration moves on (a new :class:`app.state.ExplorationState` version).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+from PySide6.QtCore import QTimer
+
+from app import jobs
+from app.memory import freeze_long_lived
+from app.state import RECONSTRUCTION_CAPTION
+from app.workers import Failure
+from core.shapes import Shape
+
+if TYPE_CHECKING:
+    from app.main_window import MainWindow
+
+# between the steps that show a finished start: long enough that the event loop runs
+# everything else that is waiting (input, repaints, timers) before the next step starts
+START_STEP_GAP_MS = 5
+INPUT_CAPTION = "Input"
+StartStep = Callable[[jobs.Started], None]
+
+
+class StartDisplay:
+    """The start's progress and its staged display, for :class:`app.main_window.MainWindow`."""
+
+    def __init__(self, window: MainWindow) -> None:
+        self.w = window
+
+    # --- while it runs ---------------------------------------------------------------------
+
+    def running(self) -> None:
+        w = self.w
+        w.progress.setRange(0, 0)
+        w.progress.setVisible(True)
+        w.cancel_button.setVisible(True)
+        w.statusBar().showMessage("Fitting the sketch's CLIP code to the shape…")
+
+    def progressed(self, i: int, total: int, loss: float) -> None:
+        self.w.progress.setRange(0, max(total, 1))
+        self.w.progress.setValue(min(i, total))
+        self.w.statusBar().showMessage(f"Fitting the sketch's CLIP code to the shape… step {i} of {total}, loss {loss:.4f}")
+
+    def _end_progress(self) -> None:
+        self.w.progress.setVisible(False)
+        self.w.cancel_button.setVisible(False)
+
+    def failed(self, failure: Failure | None) -> None:
+        """The start failed (the controller reports why), or was cancelled (None)."""
+        self._end_progress()
+        if failure is None:
+            self.w.statusBar().showMessage("Cancelled.", self.w.config.status_ms)
+        self.w.startFailed.emit(failure)
+
+    # --- once it is done -------------------------------------------------------------------
+
+    def show(self, started: jobs.Started) -> None:
+        """Show a finished start over several event-loop turns, so none blocks the GUI for long."""
+        self._end_progress()
+        self.w.viewport.hold_render(True)
+        steps: list[StartStep] = [self._panels, self._input, self._result, self._finish]
+        self._run(started, self.w.state.version, steps)
+
+    def _run(self, started: jobs.Started, version: int, steps: list[StartStep]) -> None:
+        w = self.w
+        if w.viewport.closed:
+            return
+        if not w.state.is_current(version):
+            if w.state.started is None:  # another input is starting: the view is free again
+                w.viewport.hold_render(False)
+            return  # (a newer start that already finished holds the view itself)
+        steps[0](started)
+        if len(steps) > 1:
+            QTimer.singleShot(START_STEP_GAP_MS, w, lambda: self._run(started, version, steps[1:]))
+
+    def _panels(self, started: jobs.Started) -> None:
+        start, w = started.start, self.w
+        w.canvas.set_sketch(start.sketch)
+        w.modes.set_attributes(started.category, started.info.attributes, dict(start.present))
+        w.modes.set_description(start.description)
+        w.explore.apply_mode_range(w.modes.mode(), reset_alpha=True)
+
+    def _input(self, started: jobs.Started) -> None:
+        start, viewport = started.start, self.w.viewport
+        # a procedural shape's mesh is marching cubes of its SDF (closed, wound outward); a file's may not be
+        viewport.show_mesh("input", start.input_mesh, label=INPUT_CAPTION, closed=isinstance(started.obj, Shape))
+        # framed for both shapes now, so the view does not jump when the result joins it
+        viewport.reset_camera(coming={"result": start.reconstruction})
+        viewport.render_now()
+
+    def _result(self, started: jobs.Started) -> None:
+        self.w.state.show(started.start.reconstruction, 0.0, "final")
+        self.w.viewport.show_mesh("result", started.start.reconstruction, label=RECONSTRUCTION_CAPTION)
+        self.w.viewport.render_now()
+
+    def _finish(self, started: jobs.Started) -> None:
+        w = self.w
+        freeze_long_lived()
+        w.viewport.hold_render(False)
+        w.controller.start_over()
+        w.set_explore_enabled(True)
+        w.confidence_label.set_confidence(started.start.confidence, started.start.input_mesh)
+        w.statusBar().showMessage(
+            f"Ready: {started.category} fitted in {started.start.seconds:.1f} s. "
+            "Pick an attribute, type a target or edit the sketch.",
+            w.config.status_ms,
+        )
+        restore, w.state.restore = w.state.restore, None
+        if restore is not None:
+            w.files.apply_restore(restore)
+        w.startFinished.emit(started)
