@@ -164,7 +164,7 @@ def calibrate_alphas(
     Validation shapes only (never test): ``n`` additions and ``n`` removals. The score is the
     bench's (:mod:`core.bench`): a result counts when it shows the edit, weighted by how much
     of the rest of the shape it keeps, because success alone picks large α where the part
-    appears while the rest of the shape degrades (tried on 2026-12-14: ground-truth IoU fell
+    appears while the rest of the shape degrades (tried: ground-truth IoU fell
     to 0.08-0.31). Of the α whose score is within ``tolerance`` of the best, the smallest wins.
 
     Attribute mode is scored on each of the bundle's direction bases (``Explorer.attribute_bases``)
@@ -173,7 +173,7 @@ def calibrate_alphas(
     ``basis`` and every basis's table (``by_basis``). The mode's α is picked among the grid values
     the slider reaches; then each attribute and sign gets its own basis and α
     (:func:`pick_attribute_alphas`, ``alphas.attribute.by_attribute``), since one step suits some
-    parts and not others (2026-12-15, these 80 + 80 validation tables, each case's choice made on
+    parts and not others (on these 80 + 80 validation tables, each case's choice made on
     the other cases of its attribute and sign: additions 0.79 → 0.90, success × preservation
     0.747 → 0.807; table shelves are added along the SVM normal by two class gaps, stretchers
     along the pairs by 1.5, and removing stretchers takes less than one).
