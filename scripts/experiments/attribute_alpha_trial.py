@@ -14,7 +14,6 @@ Usage: .venv/bin/python scripts/experiments/attribute_alpha_trial.py CATEGORY N 
 """
 
 import json
-import sys
 
 import numpy as np
 import torch
@@ -140,10 +139,6 @@ def report(path: str) -> None:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) < (3 if sys.argv[1:2] == ["--report"] else 4) or sys.argv[1] in ("-h", "--help"):
-        print(__doc__)
-        raise SystemExit(0 if sys.argv[1:2] in (["-h"], ["--help"]) else 2)
-    if sys.argv[1] == "--report":
-        report(sys.argv[2])
-    else:
-        collect(sys.argv[1], int(sys.argv[2]), sys.argv[3])
+    from trial_cli import run_trial
+
+    run_trial(__doc__, collect, report, (str, int, str))

@@ -12,7 +12,6 @@ Usage: .venv/bin/python scripts/experiments/attribute_calibration_trial.py CATEG
 """
 
 import json
-import sys
 
 import numpy as np
 import torch
@@ -77,10 +76,6 @@ def report(path: str) -> None:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) < 3 or sys.argv[1] in ("-h", "--help"):
-        print(__doc__)
-        raise SystemExit(0 if sys.argv[1:2] in (["-h"], ["--help"]) else 2)
-    if sys.argv[1] == "--report":
-        report(sys.argv[2])
-    else:
-        collect(sys.argv[1], sys.argv[2])
+    from trial_cli import run_trial
+
+    run_trial(__doc__, collect, report, (str, str))
