@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from PySide6.QtCore import QObject, Qt, Signal
 from PySide6.QtWidgets import QMessageBox, QPushButton, QStatusBar, QWidget
 
-from core.errors import ClipXploreError
+from core.errors import ClipXploreError, system_error_message
 
 
 class UserError(ClipXploreError):
@@ -35,13 +35,8 @@ def describe(error: BaseException, doing: str, details: str = "") -> UserMessage
         text = str(error) or type(error).__name__
     elif isinstance(error, MemoryError):
         text = "The computer ran out of memory. Close other programs or open a smaller mesh."
-    elif isinstance(error, (FileNotFoundError, PermissionError, IsADirectoryError)):
-        name = getattr(error, "filename", None)
-        what = "was not found" if isinstance(error, FileNotFoundError) else "cannot be accessed"
-        subject = f"The file {name}" if name else "A file"
-        text = f"{subject} {what}. Check the path and try again."
-    elif isinstance(error, OSError):
-        text = f"The system refused the operation ({error.strerror or error}). Check the disk and folder."
+    elif isinstance(error, OSError):  # a full disk, a permission, a read-only folder: what to do (nothing was overwritten)
+        text = system_error_message(error)
     elif isinstance(error, ImportError):
         text = (
             "A part of CLIPXPlore is not installed or did not load "

@@ -29,8 +29,10 @@ from PySide6.QtCore import QObject, QStandardPaths, QTimer, Signal
 
 from app.errors import UserError
 from app.files import atomic_write_bytes
+from core.errors import ClipXploreError
 from core.explore.contract import MODES
 from core.shapes.mesh import UP_AXES
+from core.sketch.image_io import on_white
 
 SESSION_FORMAT = "clipxplore-session"
 SESSION_VERSION = 1
@@ -204,8 +206,9 @@ def decode_png(text: str, name: str = "the session") -> np.ndarray:
     if not (0 < width <= MAX_SKETCH_PX and 0 < height <= MAX_SKETCH_PX):
         raise SessionError(f"{name} has a sketch image of {width}×{height} px; at most {MAX_SKETCH_PX} px a side is read")
     try:
-        image = cv2.imdecode(np.frombuffer(raw, dtype=np.uint8), cv2.IMREAD_GRAYSCALE)
-    except cv2.error:
+        image = cv2.imdecode(np.frombuffer(raw, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
+        image = on_white(image) if image is not None else None  # a transparent background is white paper
+    except (cv2.error, ClipXploreError):
         image = None
     if image is None or image.ndim != 2 or image.dtype != np.uint8:
         raise SessionError(f"{name} has a damaged sketch image")

@@ -23,7 +23,7 @@ from safetensors.torch import load_file, save_file
 from torch.overrides import TorchFunctionMode
 
 from core.digest import sha256_file
-from core.errors import ClipXploreError
+from core.errors import ClipXploreError, raise_if_out_of_memory
 
 M = TypeVar("M", bound=torch.nn.Module)
 
@@ -206,6 +206,7 @@ def build_module(factory: Callable[[], M], state: Mapping[str, torch.Tensor], wh
             f"the configuration in the manifest of {where} describes a model far larger than any shipped; it is damaged"
         ) from None
     except (ArithmeticError, AttributeError, KeyError, TypeError, ValueError, RuntimeError) as exc:
+        raise_if_out_of_memory(exc)  # memory ran out: not a damaged file
         raise BundleError(
             f"the configuration in the manifest of {where} is damaged ({type(exc).__name__}: {str(exc)[:120]})"
         ) from None

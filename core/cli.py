@@ -1,7 +1,9 @@
 """The headless ``clipxplore`` sub-commands (``clipxplore`` alone opens the app).
 
-Sub-commands: ``dataset``, ``build``, ``explore`` and ``bench``. Errors the user can fix print one clear
-line and exit with status 2.
+Sub-commands: ``dataset``, ``build``, ``explore``, ``bench`` and ``verify``. Errors the user can fix
+print one clear line and exit with status 2: the project's own errors, and the system's (a file that
+cannot be read, a folder that cannot be written, a full disk, memory running out), each with what
+to do.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from core.errors import ClipXploreError
+from core.errors import MEMORY_HINT, ClipXploreError, is_out_of_memory, system_error_message
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -117,8 +119,21 @@ def _parser() -> argparse.ArgumentParser:
     group.add_argument("--attribute", nargs="+", metavar="A", help="attributes to toggle (+A adds, -A removes)")
     group.add_argument("--text", nargs="+", metavar="T", help="target description, or input and target descriptions")
     group.add_argument("--sketch", nargs="+", metavar="PNG", help="edited sketch, or input and edited sketches")
-    ex.add_argument("--alpha", type=float, default=None, help="α along the direction (default: the mode's default)")
-    ex.add_argument("--candidates", type=int, default=None, help="write this many candidates along the trajectory")
+    ex.add_argument(
+        "--alpha",
+        type=float,
+        default=None,
+        help="α along the direction, within the mode's trained range (attribute -1.5 to 1.5, text and sketch 0 to 2; "
+        "default: the mode's calibrated α)",
+    )
+    ex.add_argument("--force", action="store_true", help="accept an α outside the trained range (up to 10× its bound)")
+    ex.add_argument(
+        "--candidates",
+        type=int,
+        default=None,
+        metavar="N",
+        help="write N candidates along the trajectory, 1 to 64 (with --auto-alpha: compare N, default 16)",
+    )
     ex.add_argument("--auto-alpha", action="store_true", help="pick α by the paper's sketch similarity (sketch mode)")
     ex.add_argument("--vl", default="embedded", help='vision-language model: "embedded" or "openai-clip:PATH"')
     ex.add_argument("--out", required=True, type=Path, help="output folder")
@@ -140,7 +155,30 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--seed", type=int, default=0)
     bench.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     bench.set_defaults(func=_cmd_bench)
+    verify = sub.add_parser(
+        "verify",
+        help="check every shipped model file against its SHA-256, from content",
+        description="Hash every weight file of the shipped bundles (and the text encoder's) and compare it with its "
+        "manifest or pinned digest; exit 0 when all match, 2 otherwise.",
+    )
+    verify.set_defaults(func=_cmd_verify)
     return parser
+
+
+def _cmd_verify(args: argparse.Namespace) -> int:
+    from core.verify import verify_shipped
+
+    checks = verify_shipped()
+    for c in checks:
+        print(f"{'ok' if c.ok else 'FAILED'}  {c.path}{'' if c.ok else ': ' + c.message}")
+    bad = [c for c in checks if not c.ok]
+    print(f"{len(checks) - len(bad)} of {len(checks)} files match their SHA-256")
+    return 2 if bad else 0
+
+
+def _check_range(flag: str, value: int, lo: int, hi: int) -> None:
+    if not lo <= value <= hi:
+        raise ClipXploreError(f"{flag} {value}: give {lo:,} to {hi:,}")
 
 
 def _cmd_build_bundle(args: argparse.Namespace) -> int:
@@ -181,6 +219,7 @@ def _cmd_explore(args: argparse.Namespace) -> int:
         auto_alpha=args.auto_alpha,
         vl=args.vl,
         up=args.up,
+        force=args.force,
     )
     if args.json:
         print(json.dumps(summary, indent=2))
@@ -200,8 +239,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         if unknown:
             raise ClipXploreError(f"unknown categories {', '.join(unknown)}: choose from {', '.join(CATEGORIES)}")
         over["categories"] = tuple(args.categories)
-    if over.get("cases", 1) < 1:
-        raise ClipXploreError("--cases must be at least 1")
+    if args.cases is not None:
+        _check_range("--cases", args.cases, 1, 10_000)
+    if args.speed_repeats is not None:
+        _check_range("--speed-repeats", args.speed_repeats, 0, 1_000)
     cfg = BenchConfig.quick_run(seed=args.seed, **over) if args.quick else BenchConfig(seed=args.seed, **over)
     bench, extras = run_bench(cfg)
     out = write_report(bench, extras, args.out, figures=not args.no_figures)
@@ -248,6 +289,13 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
     from core.shapes.dataset import build_dataset, iter_shapes
     from core.shapes.mesh import export_mesh, shape_mesh
 
+    for flag, value, lo, hi in (
+        ("--n", args.n, 3, 1_000_000),
+        ("--resolution", args.resolution, 8, 256),  # 256³ float32 is 64 MB a shape
+        ("--mesh-resolution", args.mesh_resolution, 16, 512),
+        ("--captions", args.captions, 0, 100),
+    ):
+        _check_range(flag, value, lo, hi)
     ds = build_dataset(args.category, args.n, seed=args.seed, use_cache=False)
     out: Path = args.out
     (out / "grids").mkdir(parents=True, exist_ok=True)
@@ -278,8 +326,17 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except ClipXploreError as exc:
-        print(f"clipxplore {args.command}: {exc}", file=sys.stderr)
-        return 2
+        message = str(exc)
+    except MemoryError:
+        message = MEMORY_HINT
+    except OSError as exc:
+        message = system_error_message(exc)
+    except (ImportError, RuntimeError) as exc:  # torch and native libraries report a memory limit so
+        if not is_out_of_memory(exc):
+            raise
+        message = MEMORY_HINT
+    print(f"clipxplore {args.command}: {' '.join(message.split())}", file=sys.stderr)
+    return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -57,3 +57,41 @@ def test_console_script_help_lists_every_sub_command():
     assert out.returncode == 0
     for command in ("dataset", "build", "explore"):
         assert command in out.stdout
+
+
+def test_verify_hashes_every_shipped_file_from_content(capsys):
+    assert main(["verify"]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    n = len(out) - 1
+    assert n >= 4 * 3 + 4 * 2 + 1 + 1 and out[-1] == f"{n} of {n} files match their SHA-256"  # bundles, shape spaces, VL, text
+
+
+def test_verify_names_a_damaged_file(tmp_path):
+    import shutil
+
+    from core.resources import RESOURCES
+    from core.verify import verify_shipped
+
+    copy = tmp_path / "resources"
+    for group in ("bundles", "shape_space", "vl"):
+        shutil.copytree(RESOURCES / group, copy / group, ignore=shutil.ignore_patterns("__pycache__"))
+    victim = copy / "bundles" / "chair" / "mapper.safetensors"
+    data = bytearray(victim.read_bytes())
+    data[-1] ^= 0x01
+    victim.write_bytes(bytes(data))
+    bad = [c for c in verify_shipped(copy, text_weights=False) if not c.ok]
+    assert [c.path for c in bad] == [victim] and "differs from the manifest" in bad[0].message
+
+
+def test_dataset_and_bench_counts_are_checked_with_their_range(tmp_path, capsys):
+    out = tmp_path / "ds"
+    for args, words in (
+        (["dataset", "--category", "chair", "--n", "0", "--out", str(out)], "--n 0: give 3 to 1,000,000"),
+        (["dataset", "--category", "chair", "--n", "5", "--resolution", "100000", "--out", str(out)], "give 8 to 256"),
+        (["bench", "--cases", "0", "--out", str(out)], "--cases 0: give 1 to 10,000"),
+        (["bench", "--speed-repeats", "-1", "--out", str(out)], "give 0 to 1,000"),
+    ):
+        assert main(args) == 2
+        err = capsys.readouterr().err
+        assert words in err and "Traceback" not in err
+    assert not out.exists()

@@ -3,24 +3,112 @@
 Writes the input and result meshes (OBJ and GLB), the sketches used (PNG), candidate
 meshes and ``summary.json`` (α values, timings, co-optimization loss, the direction's
 norm, per-candidate sketch similarity, confidence).
+
+Every number, text and path the user gave is checked first (:func:`check_request`), before
+the engine is loaded; the folder appears whole or not at all (:mod:`core.explore.output`).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import cv2
 import numpy as np
 import trimesh
 
-from core.errors import ExploreError
+from core.errors import ClipXploreError, ExploreError
+from core.explore.config import DEFAULT_CONFIG
 from core.explore.contract import DirectionSpec, Mode, StartResult
-from core.explore.explorer import Explorer, load_explorer
-from core.shapes import Shape, generate
-from core.shapes.mesh import export_mesh, load_mesh
+from core.explore.output import OutputFolder, check_out, write_file
+from core.shapes import CATEGORIES, Shape, generate
+from core.shapes.mesh import UP_CHOICES, load_mesh
+from core.sketch.image_io import read_sketch_file
+from core.vl.base import clean_text
+
+if TYPE_CHECKING:
+    from core.explore.explorer import Explorer
+
+# Each candidate is decoded at the export resolution (129³, 0.2-0.5 s and about 5 MB of meshes
+# each here) and, in sketch mode, rendered and encoded; 64 is also what the app's candidate
+# strip and its sessions hold. More would take minutes and gigabytes for a strip no one reads.
+MAX_CANDIDATES = 64
+MAX_SEED = 2**63 - 1
+
+
+@dataclass(frozen=True)
+class Request:
+    """An exploration request whose every part was checked (nothing loaded or written yet)."""
+
+    mode: Mode
+    args: list[str]
+    alpha: float | None
+    candidates: int | None
+    auto_alpha: bool
+
+
+def check_request(
+    category: str,
+    shape: str,
+    out: Path,
+    *,
+    attribute: list[str] | None = None,
+    text: list[str] | None = None,
+    sketch: list[str] | None = None,
+    alpha: float | None = None,
+    candidates: int | None = None,
+    auto_alpha: bool = False,
+    up: str = "auto",
+    force: bool = False,
+) -> Request:
+    """Check what the user gave, with the allowed range in each message; cheap (nothing is loaded)."""
+    if category not in CATEGORIES:
+        raise ExploreError(f"unknown category {category!r}: choose one of {', '.join(CATEGORIES)}")
+    if up not in UP_CHOICES:
+        raise ExploreError(f"unknown up axis {up!r}: choose one of {', '.join(UP_CHOICES)}")
+    options: tuple[tuple[Mode, list[str] | None], ...] = (("attribute", attribute), ("text", text), ("sketch", sketch))
+    given = [(m, v) for m, v in options if v is not None]
+    if len(given) != 1 or not given[0][1]:
+        raise ExploreError("give exactly one of --attribute, --text or --sketch, with its value")
+    mode, args = given[0]
+    if auto_alpha and mode != "sketch":
+        raise ExploreError("--auto-alpha needs --sketch (it compares candidates' sketches with the edited one)")
+    if mode == "text":
+        if len(args) not in (1, 2):
+            raise ExploreError("--text takes the target description, or the input and target descriptions")
+        if not all(clean_text(a) for a in args):
+            raise ExploreError('a description is empty: type a few words, e.g. "a chair with armrests"')
+    elif mode == "sketch" and len(args) not in (1, 2):
+        raise ExploreError("--sketch takes the edited sketch, or the input and edited sketches")
+    elif mode == "attribute" and not all(a.lstrip("+-") for a in args):
+        raise ExploreError("an attribute name is empty: e.g. --attribute armrests (or +armrests, -armrests)")
+    if candidates is not None and not 1 <= candidates <= MAX_CANDIDATES:
+        raise ExploreError(
+            f"--candidates {candidates}: give 1 to {MAX_CANDIDATES} (each is decoded at export resolution and written "
+            f"as a mesh; {MAX_CANDIDATES} is what the app's candidate strip holds)"
+        )
+    if alpha is not None:
+        lo, hi = dict(DEFAULT_CONFIG.alpha_ranges)[mode]
+        if not math.isfinite(alpha):
+            raise ExploreError(f"--alpha {alpha}: give a number from {lo:g} to {hi:g} ({mode} mode)")
+        if not lo <= alpha <= hi and not (force and abs(alpha) <= 10 * max(abs(lo), abs(hi))):
+            raise ExploreError(
+                f"--alpha {alpha:g} is outside the trained range of {mode} mode ({lo:g} to {hi:g}); "
+                f"add --force to go up to ±{10 * max(abs(lo), abs(hi)):g} anyway"
+            )
+    if shape.startswith("seed:"):
+        try:
+            seed = int(shape[5:])
+        except ValueError:
+            raise ExploreError(f"--shape {shape!r}: a seed is a whole number, e.g. seed:123") from None
+        if not 0 <= seed <= MAX_SEED:
+            raise ExploreError(f"--shape {shape!r}: a seed is from 0 to {MAX_SEED}")
+    check_out(Path(out))
+    return Request(mode, list(args), alpha, candidates, auto_alpha)
 
 
 def parse_shape(spec: str, category: str, up: str = "auto") -> Shape | trimesh.Trimesh:
@@ -30,17 +118,18 @@ def parse_shape(spec: str, category: str, up: str = "auto") -> Shape | trimesh.T
             seed = int(spec[5:])
         except ValueError:
             raise ExploreError(f"--shape {spec!r}: a seed is a whole number, e.g. seed:123") from None
+        if not 0 <= seed <= MAX_SEED:
+            raise ExploreError(f"--shape {spec!r}: a seed is from 0 to {MAX_SEED}")
         return generate(category, seed)
     return load_mesh(spec, up=up)
 
 
 def read_sketch(path: str | Path) -> np.ndarray:
-    path = Path(path)
-    if not path.is_file():
-        raise ExploreError(f"no sketch file at {path}")
-    img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
-    if img is None:
-        raise ExploreError(f"{path.name} is not an image OpenCV can read (PNG or JPEG)")
+    """A sketch file as the engine reads it: (256, 256) uint8, alpha laid on white paper, padded square."""
+    try:
+        img = read_sketch_file(path)
+    except ClipXploreError as exc:
+        raise ExploreError(str(exc)) from None
     h, w = img.shape
     if h != w:
         side = max(h, w)
@@ -63,12 +152,37 @@ def attribute_weights(ex: Explorer, start: StartResult, names: list[str]) -> dic
     return out
 
 
-def _write_mesh(mesh: trimesh.Trimesh, folder: Path, stem: str) -> list[str]:
-    names = []
-    for ext in ("obj", "glb"):
-        export_mesh(mesh, folder / f"{stem}.{ext}")
-        names.append(f"{stem}.{ext}")
-    return names
+def _mesh_bytes(mesh: trimesh.Trimesh, ext: str) -> bytes:
+    data = mesh.export(file_type=ext)
+    return data.encode() if isinstance(data, str) else bytes(data)
+
+
+def _png_bytes(image: np.ndarray, name: str) -> bytes:
+    ok, buf = cv2.imencode(".png", np.ascontiguousarray(image, dtype=np.uint8))
+    if not ok:
+        raise ExploreError(f"{name} could not be encoded as PNG")
+    return bytes(buf.tobytes())
+
+
+class _Writer:
+    """Writes the run's files into the partial folder and lists them (every write checked)."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+        self.files: list[str] = []
+
+    def put(self, name: str, data: bytes) -> None:
+        path = self.folder / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_file(path, data)
+        self.files.append(name)
+
+    def mesh(self, mesh: trimesh.Trimesh, stem: str, exts: tuple[str, ...] = ("obj", "glb")) -> None:
+        for ext in exts:
+            self.put(f"{stem}.{ext}", _mesh_bytes(mesh, ext))
+
+    def png(self, image: np.ndarray, name: str) -> None:
+        self.put(name, _png_bytes(image, name))
 
 
 def run_explore(
@@ -85,29 +199,59 @@ def run_explore(
     vl: str = "embedded",
     up: str = "auto",
     resolution: str = "final",
+    force: bool = False,
 ) -> dict[str, Any]:
-    options: tuple[tuple[Mode, list[str] | None], ...] = (("attribute", attribute), ("text", text), ("sketch", sketch))
-    given = [(m, v) for m, v in options if v]
-    if len(given) != 1:
-        raise ExploreError("give exactly one of --attribute, --text or --sketch")
-    mode, args = given[0]
-    if auto_alpha and mode != "sketch":
-        raise ExploreError("--auto-alpha needs --sketch (it compares candidates' sketches with the edited one)")
-    if mode == "text" and not all(a.strip() for a in args):
-        raise ExploreError('a description is empty: type a few words, e.g. "a chair with armrests"')
+    """Check the request, load the shape and sketches, then explore into a partial folder moved into place at the end."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    req = check_request(
+        category,
+        shape,
+        out,
+        attribute=attribute,
+        text=text,
+        sketch=sketch,
+        alpha=alpha,
+        candidates=candidates,
+        auto_alpha=auto_alpha,
+        up=up,
+        force=force,
+    )
+    mode, args, alpha = req.mode, req.args, req.alpha
+    sketches = [read_sketch(a) for a in args] if mode == "sketch" else []
     t0 = time.perf_counter()
-    ex = load_explorer(category, vl)
     obj = parse_shape(shape, category, up)
-    timings = {"load_s": time.perf_counter() - t0}
+    target = OutputFolder(out)
+    with target as folder:  # the lock and the partial folder; removed unless committed
+        from core.explore.explorer import load_explorer
+
+        ex = load_explorer(category, vl)
+        timings = {"load_s": time.perf_counter() - t0}
+        summary = _explore(ex, obj, req, sketches, _Writer(folder), timings, resolution, category, shape, up)
+        written = [*summary["files"], "summary.json"]
+        summary["files"] = written
+        write_file(folder / "summary.json", json.dumps(summary, indent=2).encode())
+        target.commit()
+    return summary
+
+
+def _explore(
+    ex: Explorer,
+    obj: Shape | trimesh.Trimesh,
+    req: Request,
+    sketches: list[np.ndarray],
+    w: _Writer,
+    timings: dict[str, float],
+    resolution: Any,
+    category: str,
+    shape: str,
+    up: str,
+) -> dict[str, Any]:
+    mode, args, alpha, candidates = req.mode, req.args, req.alpha, req.candidates
     start = ex.start(obj)
     timings["start_s"] = start.seconds
-    files = _write_mesh(start.input_mesh, out, "input") + _write_mesh(
-        ex.decode(start.clip_code_opt, resolution), out, "reconstruction"
-    )
-    cv2.imwrite(str(out / "sketch.png"), start.sketch)
-    files.append("sketch.png")
+    w.mesh(start.input_mesh, "input")
+    w.mesh(ex.decode(start.clip_code_opt, resolution), "reconstruction")
+    w.png(start.sketch, "sketch.png")
     edited = None
     calibration = None
     base = start  # the start the direction is taken from
@@ -115,23 +259,18 @@ def run_explore(
         weights = attribute_weights(ex, start, args)
         spec = DirectionSpec("attribute", weights=weights)
         calibration = {
-            a: dict(zip(("basis", "gain"), ex.attribute_calibration(a, w > 0), strict=True)) for a, w in weights.items()
+            a: dict(zip(("basis", "gain"), ex.attribute_calibration(a, wt > 0), strict=True)) for a, wt in weights.items()
         }
     elif mode == "text":
-        if len(args) not in (1, 2):
-            raise ExploreError("--text takes the target description, or the input and target descriptions")
         spec = DirectionSpec("text", target=args[-1], source=args[0] if len(args) == 2 else "")
     else:
-        if len(args) not in (1, 2):
-            raise ExploreError("--sketch takes the edited sketch, or the input and edited sketches")
-        edited = read_sketch(args[-1])
-        if len(args) == 2:
-            base = _with_sketch(ex, start, read_sketch(args[0]))
+        edited = sketches[-1]
+        if len(sketches) == 2:
+            base = _with_sketch(ex, start, sketches[0])
         spec = DirectionSpec("sketch", sketch=edited)
     direction = ex.direction(spec, base)
     if edited is not None:
-        cv2.imwrite(str(out / "edited.png"), edited)
-        files.append("edited.png")
+        w.png(edited, "edited.png")
     summary: dict[str, Any] = {
         "category": category,
         "shape": shape,
@@ -157,7 +296,7 @@ def run_explore(
     if isinstance(obj, trimesh.Trimesh):  # a mesh file, not seed:N
         summary["orientation"] = {"up": obj.metadata.get("up", up), "up_asked": up, "quarter_turns": start.turns}
     t1 = time.perf_counter()
-    if auto_alpha and edited is not None:  # --auto-alpha comes with --sketch (checked above)
+    if req.auto_alpha and edited is not None:  # --auto-alpha comes with --sketch (checked first)
         auto = ex.auto_alpha(start, direction, edited, n=candidates or 16)
         summary["auto_alpha"] = {
             "alpha": auto.alpha,
@@ -171,13 +310,12 @@ def run_explore(
         alpha = auto.alpha
     elif candidates:
         cands = ex.candidates(start, direction, candidates, resolution)
-        (out / "candidates").mkdir(exist_ok=True)
         rows = []
         target = ex.vl.encode_images(edited)[0] if edited is not None else None
         for i, c in enumerate(cands):
             stem = f"candidates/candidate_{i:02d}_alpha{c.alpha:.3f}"
-            export_mesh(c.mesh, out / f"{stem}.obj")
-            row = {"alpha": c.alpha, "mesh": f"{stem}.obj"}
+            w.mesh(c.mesh, stem, ("obj",))
+            row: dict[str, Any] = {"alpha": c.alpha, "mesh": f"{stem}.obj"}
             if target is not None and len(c.mesh.faces):
                 row["similarity"] = float(ex.vl.encode_images(ex.render_sketch(c.mesh))[0] @ target)
             rows.append(row)
@@ -190,11 +328,9 @@ def run_explore(
     timings["result_s"] = time.perf_counter() - t2
     if len(result.faces) == 0:
         raise ExploreError(f"α = {alpha:g} leads outside the shape space (empty shape): try a smaller α")
-    files += _write_mesh(result, out, "result")
-    cv2.imwrite(str(out / "result_sketch.png"), ex.render_sketch(result))
-    files.append("result_sketch.png")
-    summary.update({"alpha": alpha, "timings": {k: round(v, 4) for k, v in timings.items()}, "files": files})
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    w.mesh(result, "result")
+    w.png(ex.render_sketch(result), "result_sketch.png")
+    summary.update({"alpha": alpha, "timings": {k: round(v, 4) for k, v in timings.items()}, "files": w.files})
     return summary
 
 

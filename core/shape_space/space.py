@@ -9,6 +9,7 @@ import torch
 import trimesh
 
 from core.bundle import BundleError, build_module, load_bundle, save_bundle
+from core.errors import raise_if_out_of_memory
 from core.resources import RESOURCES
 from core.shape_space.meshing import MeshingConfig, decode_grid, extract_mesh
 from core.shape_space.model import ShapeSpace, ShapeSpaceConfig
@@ -113,6 +114,7 @@ def load_shape_space(category_or_folder: str | Path, root: Path | None = None) -
         state = {f"{part}.{k}": v.float() for part in ("encoder", "decoder") for k, v in tensors[part].items()}
         net = build_module(lambda: ShapeSpace(cfg), state, str(folder))
     except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+        raise_if_out_of_memory(exc)  # memory ran out: not a damaged file
         raise BundleError(
             f"the weights in {folder} do not fit the architecture its manifest describes: {str(exc)[:200]}"
         ) from None

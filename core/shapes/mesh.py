@@ -10,7 +10,7 @@ parts (ray parity and winding numbers are not robust to open boundaries and are 
 from __future__ import annotations
 
 import os
-import re
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,10 +20,11 @@ from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from core.errors import MeshLoadError
+from core.shapes.mesh_budget import check_declared_sizes
 from core.shapes.world import FIT_EXTENT, Shape, grid_axis, sdf_grid
 
 MESH_FORMATS = ("obj", "ply", "stl", "off", "glb")
-MAX_FACES = 2_000_000
+MAX_FACES = 1_000_000  # a 1 M-face file loads and grids in about 15 s and 1 GB; 2 M took 30 s and 2 GB
 MAX_FILE_BYTES = 512 * 1024 * 1024
 UP_AXES = ("y", "z", "x", "-y", "-z", "-x")
 UP_CHOICES = ("auto", *UP_AXES)  # "auto": guess_up_axis picks one
@@ -101,20 +102,38 @@ def load_mesh(path: str | os.PathLike, up: str = "y", max_faces: int = MAX_FACES
     path = Path(path)
     if up not in UP_CHOICES:
         raise MeshLoadError(f"unknown up axis {up!r}: choose one of {', '.join(UP_CHOICES)}")
-    if not path.is_file():
-        raise MeshLoadError(f"mesh file not found: {path}")
     fmt = path.suffix.lower().lstrip(".")
-    if fmt not in MESH_FORMATS:
-        raise MeshLoadError(f"unknown mesh format '.{fmt}' for {path.name}: open an OBJ, PLY, STL, OFF or GLB file")
-    size = path.stat().st_size
-    if size > MAX_FILE_BYTES:
-        raise MeshLoadError(f"{path.name} is larger than {MAX_FILE_BYTES >> 20} MB; simplify it first")
-    _check_declared_sizes(path, fmt, size, max_faces)
+    try:
+        st = path.stat()
+        if stat.S_ISDIR(st.st_mode):
+            raise MeshLoadError(f"{path} is a folder, not a mesh file: open the OBJ, PLY, STL, OFF or GLB file inside it")
+        if not stat.S_ISREG(st.st_mode):
+            raise MeshLoadError(f"{path} is not a regular file (a device or a pipe?): open a mesh file")
+        if fmt not in MESH_FORMATS:
+            raise MeshLoadError(f"unknown mesh format '.{fmt}' for {path.name}: open an OBJ, PLY, STL, OFF or GLB file")
+        size = st.st_size
+        if size > MAX_FILE_BYTES:
+            raise MeshLoadError(f"{path.name} is larger than {MAX_FILE_BYTES >> 20} MB; simplify it first")
+        with open(path, "rb"):  # readable at all? (a permission error here, not inside a parser)
+            pass
+        check_declared_sizes(path, fmt, size, max_faces)
+    except FileNotFoundError:
+        raise MeshLoadError(f"mesh file not found: {path}") from None
+    except PermissionError:
+        raise MeshLoadError(f"cannot read {path}: permission denied (check the file's permissions)") from None
+    except OSError as exc:  # a symlink loop, a name too long, an I/O error
+        raise MeshLoadError(f"cannot read {path}: {exc.strerror or exc}") from None
     try:
         loaded = trimesh.load(path, file_type=fmt, force="mesh", process=False)
         if isinstance(loaded, trimesh.Scene):
             geoms = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
             loaded = trimesh.util.concatenate(geoms) if geoms else trimesh.Trimesh()
+    except MemoryError:
+        raise MeshLoadError(
+            f"the computer ran out of memory reading {path.name}: decimate the mesh or close other programs"
+        ) from None
+    except OSError as exc:
+        raise MeshLoadError(f"cannot read {path}: {exc.strerror or exc}") from None
     except Exception as exc:  # trimesh raises many types for broken files
         if isinstance(exc, IndexError) and fmt in ("obj", "off", "ply"):
             raise MeshLoadError(f"{path.name} has faces that point at missing vertices: repair the file") from None
@@ -125,86 +144,6 @@ def load_mesh(path: str | os.PathLike, up: str = "y", max_faces: int = MAX_FACES
     if not isinstance(loaded, trimesh.Trimesh):
         raise MeshLoadError(f"{path.name} holds no triangle mesh (only points or lines?)")
     return normalise_mesh(loaded, up=up, max_faces=max_faces, name=path.name)
-
-
-_PLY_SIZES = {
-    "char": 1,
-    "uchar": 1,
-    "int8": 1,
-    "uint8": 1,
-    "short": 2,
-    "ushort": 2,
-    "int16": 2,
-    "uint16": 2,
-    "int": 4,
-    "uint": 4,
-    "int32": 4,
-    "uint32": 4,
-    "float": 4,
-    "float32": 4,
-    "double": 8,
-    "float64": 8,
-}
-
-
-def _check_declared_sizes(path: Path, fmt: str, size: int, max_faces: int) -> None:
-    """Refuse a file whose header declares more data than the file holds, or more faces
-    than allowed, before any parser allocates for the declared counts."""
-
-    def refuse(what: str) -> None:
-        raise MeshLoadError(f"{path.name} {what}: the file is truncated or damaged")
-
-    with open(path, "rb") as f:
-        head = f.read(1 << 16)
-        if fmt == "glb":  # 12-byte header (magic, version, length), then chunks (length, type, data)
-            if size < 12 or head[:4] != b"glTF":
-                refuse("is not a binary glTF (GLB) file")
-            length = int.from_bytes(head[8:12], "little")
-            if length > size:
-                refuse(f"says it is {length:,} bytes long but holds {size:,}")
-            offset = 12
-            while offset + 8 <= length:
-                f.seek(offset)
-                chunk = int.from_bytes(f.read(4), "little")
-                if offset + 8 + chunk > length:
-                    refuse(f"declares a {chunk:,}-byte chunk where {length - offset - 8:,} bytes remain")
-                offset += 8 + chunk
-            return
-    if fmt == "stl" and size >= 84 and head.lstrip(b"\xef\xbb\xbf \t\r\n")[:5].lower() != b"solid":
-        count = int.from_bytes(head[80:84], "little")
-        if 84 + 50 * count != size:
-            refuse(f"is a binary STL that declares {count:,} triangles ({84 + 50 * count:,} bytes) but holds {size:,} bytes")
-        if count > max_faces:
-            refuse(f"declares {count:,} triangles, more than the {max_faces:,} allowed")
-        return
-    if fmt not in ("ply", "off"):
-        return
-    text = head.decode("latin-1")
-    rows: list[tuple[str, int, int]] = []  # (element, count, fewest bytes a row can take)
-    if fmt == "ply":
-        end = text.find("end_header")
-        binary = "format binary" in text[: max(end, 0)]
-        for line in text[: max(end, 0)].splitlines():
-            words = line.split()
-            if len(words) == 3 and words[0] == "element" and re.fullmatch(r"-?\d+", words[2]):
-                rows.append((words[1], int(words[2]), 0))
-            elif rows and len(words) >= 3 and words[0] == "property":  # a list takes at least its count
-                name, count, least = rows[-1]
-                rows[-1] = (name, count, least + (_PLY_SIZES.get(words[2], 1) if binary else 2))
-    else:  # OFF: the keyword, then "vertices faces [edges]"; a text row takes at least 2 bytes
-        words = [w for ln in text.splitlines()[:8] for w in ln.split("#")[0].split()][:3]
-        if words and words[0].upper().endswith("OFF"):
-            words = words[1:]
-        numbers = [int(w) for w in words[:2] if re.fullmatch(r"-?\d+", w)]
-        rows = [(name, count, 2) for name, count in zip(("vertex", "face"), numbers, strict=False)]
-    for name, count, _ in rows:
-        if count < 0:
-            refuse(f"declares a negative number of {name} rows ({count:,})")
-        if name == "face" and count > max_faces:
-            refuse(f"declares {count:,} faces, more than the {max_faces:,} allowed")
-    if sum(count * least for _, count, least in rows) > size:
-        declared = ", ".join(f"{count:,} {name}" for name, count, _ in rows)
-        refuse(f"declares {declared} rows, more than its {size:,} bytes can hold")
 
 
 def normalise_mesh(mesh: trimesh.Trimesh, up: str = "y", max_faces: int = MAX_FACES, name: str = "mesh") -> trimesh.Trimesh:

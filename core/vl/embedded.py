@@ -17,7 +17,7 @@ import torch
 from torch import nn
 
 from core.bundle import BundleError, build_module, load_bundle, save_bundle
-from core.errors import VLError
+from core.errors import VLError, raise_if_out_of_memory
 from core.resources import RESOURCES
 from core.vl.base import VLBackend
 from core.vl.sketch_tower import SketchTower, SketchTowerConfig, to_ink
@@ -159,6 +159,7 @@ def load_embedded(folder: Path | None = None) -> EmbeddedBackend:
     except BundleError as exc:
         raise VLError(f"the embedded vision-language model cannot be used: {exc}") from None
     except (AttributeError, KeyError, TypeError, ValueError, OverflowError, RuntimeError) as exc:
+        raise_if_out_of_memory(exc)  # memory ran out: not a damaged file
         raise VLError(
             f"the vision-language model at {folder} does not match its configuration ({type(exc).__name__}: {str(exc)[:160]})"
         ) from None

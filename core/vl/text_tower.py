@@ -71,6 +71,7 @@ class TextTower:
         if missing:
             raise VLError(f"the text encoder's files are incomplete at {folder} ({', '.join(missing)} missing): {INSTALL_HINT}")
         self.folder = folder
+        self._verify = verify
         self.sha256 = PINNED_SHA256 if verify else sha256_file(weights)
         # transformers' tokenizer and BertModel, loaded on first use (load)
         self.tokenizer: Any = None
@@ -85,6 +86,14 @@ class TextTower:
         """Import transformers and load the tokenizer and model (once; ``encode`` calls it)."""
         with self._load_lock:
             if self.model is None:
+                if self._verify:  # the file is read now anyway: check its content, not the cached stamp
+                    weights = self.folder / "model.safetensors"
+                    digest = sha256_file(weights)
+                    if digest != PINNED_SHA256:
+                        raise VLError(
+                            f"the text encoder's weights at {weights} changed on disk (SHA-256 {digest[:16]}…, "
+                            f"expected {PINNED_SHA256[:16]}…): {INSTALL_HINT}"
+                        )
                 self.tokenizer, self.model = _load_model(self.folder)
         return self
 

@@ -22,6 +22,7 @@ from app.session import (
     RunMarker,
     SessionError,
     SessionState,
+    decode_png,
     load_session,
     save_session,
 )
@@ -167,3 +168,17 @@ def test_a_mesh_session_reopens_its_file_and_a_missing_file_is_explained(qtbot, 
         w2.open_session(session)
     assert "not found" in blocker.args[0].text and w2.reporter.dialog is not None
     w2.reporter.close_dialog()
+
+
+def test_a_session_sketch_with_a_transparent_background_reads_as_strokes_on_white():
+    import base64
+
+    import cv2
+
+    rgba = np.zeros((64, 64, 4), np.uint8)  # black colour channels, the strokes only in alpha
+    rgba[30:34, 8:56, 3] = 255
+    ok, buf = cv2.imencode(".png", rgba)
+    assert ok
+    image = decode_png(base64.b64encode(buf.tobytes()).decode("ascii"))
+    assert image.shape == (64, 64) and image[0, 0] == 255 and image[32, 32] == 0
+    assert (image < 128).mean() == pytest.approx(4 * 48 / 64**2)

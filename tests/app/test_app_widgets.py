@@ -139,6 +139,12 @@ def test_error_messages_are_plain_words():
     assert msg.text == "Chair.obj has no faces: export the object as a surface mesh."
     odd = describe(KeyError("x"), "Could not do it", "Traceback (most recent call last): ...")
     assert "Traceback" not in odd.text and "KeyError" not in odd.text and odd.details.startswith("Traceback")
+    import errno
+
+    full = describe(OSError(errno.ENOSPC, "No space left on device", "/data/chair.obj"), "Could not export")
+    assert full.text.startswith("The disk is full (/data/chair.obj): free some space") and "\n" not in full.text
+    denied = describe(PermissionError(errno.EACCES, "Permission denied", "/ro/x.obj"), "Could not export")
+    assert denied.text.startswith("Permission denied (/ro/x.obj)")
 
 
 def test_the_window_module_imports_without_the_engine():
