@@ -15,15 +15,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-
-def _process_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # someone else's process
-        return True
-    return True
+from core.processes import process_alive
 
 
 def remove_stale_parts(path: str | os.PathLike) -> list[Path]:
@@ -34,7 +26,7 @@ def remove_stale_parts(path: str | os.PathLike) -> list[Path]:
     for name in glob.glob(glob.escape(str(path.parent / f".{path.stem}.")) + f"*.part{glob.escape(path.suffix)}"):
         part = Path(name)
         match = own.fullmatch(part.name)
-        if match and not _process_alive(int(match.group(1))):
+        if match and not process_alive(int(match.group(1))):
             with contextlib.suppress(OSError):
                 part.unlink()
                 removed.append(part)

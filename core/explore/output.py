@@ -25,6 +25,7 @@ from pathlib import Path
 from types import TracebackType
 
 from core.errors import ExploreError
+from core.processes import process_alive
 
 SUMMARY = "summary.json"
 
@@ -42,16 +43,6 @@ def write_file(path: Path, data: bytes) -> None:
         os.fsync(fd)
     finally:
         os.close(fd)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # someone else's process
-        return True
-    return True
 
 
 def check_out(out: Path) -> None:
@@ -119,7 +110,7 @@ class OutputFolder:
         pattern = re.compile(rf"\.{re.escape(self.out.name)}\.(partial|old)-(\d+)")
         for p in self.parent.iterdir():
             m = pattern.fullmatch(p.name)
-            if m and (int(m.group(2)) == os.getpid() or not _alive(int(m.group(2)))):
+            if m and (int(m.group(2)) == os.getpid() or not process_alive(int(m.group(2)))):
                 shutil.rmtree(p, ignore_errors=True)
 
     def commit(self) -> None:
