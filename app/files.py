@@ -2,7 +2,8 @@
 
 The temporary file is ``.<stem>.<pid>.<random>.part<suffix>`` beside the target. A process
 killed mid-write cannot remove its own; the next write to the same target removes the
-ones whose process is gone.
+ones whose process is gone. The file gets the mode an ordinary ``open`` would give it (0666
+less the user's umask), not the owner-only mode of a temporary file.
 """
 
 from __future__ import annotations
@@ -33,6 +34,15 @@ def remove_stale_parts(path: str | os.PathLike) -> list[Path]:
     return removed
 
 
+def _umask() -> int:
+    """The process's umask, read without changing it (``os.umask`` sets it, racing other threads)."""
+    with contextlib.suppress(OSError, ValueError):
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    return 0o022
+
+
 @contextlib.contextmanager
 def atomic_target(path: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path beside ``path`` (same suffix, so writers that pick the format
@@ -47,6 +57,7 @@ def atomic_target(path: str | os.PathLike) -> Iterator[Path]:
         yield tmp
         with open(tmp, "rb+") as fh:  # make the bytes durable before the rename
             os.fsync(fh.fileno())
+            os.fchmod(fh.fileno(), 0o666 & ~_umask())  # mkstemp made it owner-only
         os.replace(tmp, path)
     finally:
         with contextlib.suppress(FileNotFoundError):

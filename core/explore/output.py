@@ -32,7 +32,7 @@ SUMMARY = "summary.json"
 
 def write_file(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` whole (create or truncate), flushed to the disk; ``OSError`` if not."""
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)  # less the umask, as an ordinary open
     try:
         view = memoryview(data)
         while view:

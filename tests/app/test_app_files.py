@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import stat
+
 import cv2
 import numpy as np
 import pytest
@@ -128,6 +131,21 @@ def test_exporting_the_edited_sketch_as_png(qtbot, make_window, tmp_path):
     with qtbot.waitSignal(w.fileWritten, timeout=SIGNAL_TIMEOUT_MS):
         w.export_sketch(path)
     assert np.array_equal(cv2.imread(str(path), cv2.IMREAD_GRAYSCALE), w.canvas.sketch())
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o027, 0o077])
+def test_exported_files_take_the_users_umask(qtbot, make_window, tmp_path, umask):
+    """A written file has the mode an ordinary save gives it, not the temporary file's 0600."""
+    w = make_window()
+    start_demo(qtbot, w)
+    old = os.umask(umask)
+    try:
+        for path, export in ((tmp_path / "shape.obj", w.export_shape), (tmp_path / "sketch.png", w.export_sketch)):
+            with qtbot.waitSignal(w.fileWritten, timeout=SIGNAL_TIMEOUT_MS):
+                export(path)
+            assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask, path.name
+    finally:
+        os.umask(old)
 
 
 def test_export_before_anything_is_explored_says_so(qtbot, make_window, tmp_path):
