@@ -30,7 +30,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from core.explore.contract import MODES, DirectionSpec, Mode
+from core.explore.contract import MODES, DirectionSpec, Mode, check_mode
 
 MODE_TITLES = {"attribute": "Attributes", "text": "Text", "sketch": "Sketch"}
 HELP_COLOUR = (96, 96, 104)
@@ -300,11 +300,10 @@ class ModePanel(QWidget):
         return MODES[self.tabs.currentIndex()]
 
     def set_mode(self, mode: str, notify: bool = False) -> None:
-        if mode not in MODES:
-            raise ValueError(f"unknown mode {mode!r}: choose one of {', '.join(MODES)}")
+        index = MODES.index(check_mode(mode))  # an unknown mode: ExploreError, a ValueError
         self.tabs.blockSignals(not notify)
         try:
-            self.tabs.setCurrentIndex(MODES.index(mode))
+            self.tabs.setCurrentIndex(index)
         finally:
             self.tabs.blockSignals(False)
 

@@ -251,7 +251,6 @@ def load_explorer(
     mapper = build_module(
         lambda: CLIP2Shape(mapper_cfg), {k: v.float() for k, v in tensors["mapper"].items()}, f"the {category} bundle"
     )
-    assert isinstance(mapper, CLIP2Shape)  # build_module gives back what the factory made
     return Explorer(category, backend, load_shape_space(category), mapper, manifest, tensors, cfg)
 
 

@@ -100,28 +100,28 @@ def check_request(
                 f"--alpha {alpha:g} is outside the trained range of {mode} mode ({lo:g} to {hi:g}); "
                 f"add --force to go up to ±{10 * max(abs(lo), abs(hi)):g} anyway"
             )
-    if shape.startswith("seed:"):
-        try:
-            seed = int(shape[5:])
-        except ValueError:
-            raise ExploreError(f"--shape {shape!r}: a seed is a whole number, e.g. seed:123") from None
-        if not 0 <= seed <= MAX_SEED:
-            raise ExploreError(f"--shape {shape!r}: a seed is from 0 to {MAX_SEED}")
+    shape_seed(shape)  # a bad seed:N is refused here, before any work
     check_out(Path(out))
     return Request(mode, list(args), alpha, candidates, auto_alpha)
 
 
+def shape_seed(spec: str) -> int | None:
+    """The seed of ``seed:123``, checked (0 to ``MAX_SEED``); None for a mesh path."""
+    if not spec.startswith("seed:"):
+        return None
+    try:
+        seed = int(spec[5:])
+    except ValueError:
+        raise ExploreError(f"--shape {spec!r}: a seed is a whole number, e.g. seed:123") from None
+    if not 0 <= seed <= MAX_SEED:
+        raise ExploreError(f"--shape {spec!r}: a seed is from 0 to {MAX_SEED}")
+    return seed
+
+
 def parse_shape(spec: str, category: str, up: str = "auto") -> Shape | trimesh.Trimesh:
     """``seed:123`` (a procedural shape) or a mesh path."""
-    if spec.startswith("seed:"):
-        try:
-            seed = int(spec[5:])
-        except ValueError:
-            raise ExploreError(f"--shape {spec!r}: a seed is a whole number, e.g. seed:123") from None
-        if not 0 <= seed <= MAX_SEED:
-            raise ExploreError(f"--shape {spec!r}: a seed is from 0 to {MAX_SEED}")
-        return generate(category, seed)
-    return load_mesh(spec, up=up)
+    seed = shape_seed(spec)
+    return generate(category, seed) if seed is not None else load_mesh(spec, up=up)
 
 
 def read_sketch(path: str | Path) -> np.ndarray:
