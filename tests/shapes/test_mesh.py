@@ -62,9 +62,11 @@ def test_mesh_to_sdf_matches_the_analytic_sdf(category):
     assert np.median(np.abs(exact - from_mesh)[near]) < 0.25 / 63
 
 
-def test_sign_is_right_for_open_multi_part_meshes():
+@pytest.mark.parametrize("res", [32, 129])
+def test_sign_is_right_for_open_multi_part_meshes(res):
     """Two interpenetrating boxes, one with a small hole in its top and the other with
-    inward normals, are still one solid; a wide-open tray stays open."""
+    inward normals, are still one solid; a wide-open tray stays open (on a grid the fill
+    runs finer than, and on one it runs on)."""
     a = trimesh.creation.box(extents=(0.6, 0.2, 0.3))
     for _ in range(5):
         a = a.subdivide()
@@ -75,7 +77,6 @@ def test_sign_is_right_for_open_multi_part_meshes():
     assert not a.is_watertight
     b = trimesh.creation.box(extents=(0.2, 0.6, 0.3))
     b.invert()
-    res = 32
     grid = mesh_to_sdf_grid(normalise_mesh(trimesh.util.concatenate([a, b])), MeshSDFConfig(resolution=res))
     ax = np.linspace(-0.5, 0.5, res)
     pts = np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), -1).reshape(-1, 3)
@@ -141,3 +142,108 @@ def test_a_real_mesh_loads_and_has_a_sane_sdf(realshapes):
     assert 0.02 < inside < 0.5
     # the outside is connected to the border and the grid's border is outside
     assert np.all(grid[0] > 0) and np.all(grid[-1] > 0)
+
+
+# --- 129³ (sign_oversample 1: a fill on the grid itself, exact distances to the triangles) ---
+
+
+def test_fast_grid_helpers_are_the_scipy_operations():
+    from scipy import ndimage
+
+    from core.shapes.mesh import _dilate, _erode, _flood_fill_inside, _shell_distance
+
+    rng = np.random.default_rng(0)
+    sparse = rng.random((23, 19, 27)) < 0.01
+    dense = rng.random((23, 19, 27)) < 0.7
+    for k in (1, 2):
+        assert np.array_equal(_dilate(sparse, k), ndimage.binary_dilation(sparse, iterations=k))
+        assert np.array_equal(_erode(dense, k), ndimage.binary_erosion(dense, iterations=k, border_value=0))
+    assert np.array_equal(
+        _shell_distance(ndimage.distance_transform_edt(~sparse)), ndimage.distance_transform_edt(~_dilate(sparse))
+    )
+    # the fill of a box with a free layer around the closed voxels is the whole grid's fill there
+    ax = np.linspace(-1, 1, 40)
+    r = np.linalg.norm(np.stack(np.meshgrid(ax, ax, ax, indexing="ij")), axis=0)
+    shells = (np.abs(r - 0.5) < 0.04) | (np.abs(r - 0.8) < 0.04)
+    shells[20:, 17:23, 17:23] &= r[20:, 17:23, 17:23] < 0.65  # a hole in the outer sphere only
+    surface = np.zeros((60, 60, 60), bool)
+    surface[10:50, 12:52, 8:48] = shells & (rng.random(shells.shape) < 0.9)
+    closed = ndimage.binary_dilation(surface)
+    labels, _ = ndimage.label(~closed)
+    border = np.unique(np.concatenate([labels[[0, -1]].ravel(), labels[:, [0, -1]].ravel(), labels[:, :, [0, -1]].ravel()]))
+    reference = ndimage.binary_erosion(~np.isin(labels, border[border > 0]), border_value=0)
+    assert reference[29, 31, 27] and not reference[29, 31, 40]  # the inner ball; between the spheres
+    box = (slice(8, 52), slice(10, 54), slice(6, 50))  # two voxels of free space around the closed ones
+    assert reference[box].sum() == reference.sum()
+    assert np.array_equal(_flood_fill_inside(_dilate(surface[box]), 1), reference[box])
+
+
+def test_triangle_distances_are_exact():
+    from core.shapes.mesh import _triangle_distance2, _triangle_table
+
+    rng = np.random.default_rng(1)
+    tri = rng.random((400, 3, 3)) - 0.5
+    tri[:20, 2] = tri[:20, 1]  # slivers: a repeated corner
+    tri[20:40, 2] = 0.3 * tri[20:40, 0] + 0.7 * tri[20:40, 1]  # three corners on a line
+    outward = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    outward /= np.maximum(np.linalg.norm(outward, axis=1, keepdims=True), 1e-300)
+    outward[rng.random(len(tri)) < 0.5] *= -1  # outwards is either way round
+    faces = rng.integers(0, len(tri), 5000)
+    pts = tri[faces].mean(axis=1) + rng.normal(0, 0.2, (5000, 3))
+    dist2, side = _triangle_distance2(pts.astype(np.float32), _triangle_table(tri, outward), faces)
+    solid = faces >= 40
+    nearest = trimesh.triangles.closest_point(tri[faces[solid]], pts[solid])
+    np.testing.assert_allclose(np.sqrt(dist2[solid]), np.linalg.norm(pts[solid] - nearest, axis=1), atol=2e-6)
+    np.testing.assert_allclose(side[solid], np.einsum("ij,ij->i", pts[solid] - nearest, outward[faces[solid]]), atol=2e-6)
+    # a sliver or three corners on a line: the nearest of its edges (trimesh gets these wrong)
+    a, b = tri[faces[~solid]], np.roll(tri[faces[~solid]], -1, axis=1)
+    p = pts[~solid, None]
+    t = np.clip(np.einsum("ijk,ijk->ij", p - a, b - a) / np.maximum(np.einsum("ijk,ijk->ij", b - a, b - a), 1e-300), 0, 1)
+    edges = np.linalg.norm(p - a - t[..., None] * (b - a), axis=2).min(axis=1)
+    np.testing.assert_allclose(np.sqrt(dist2[~solid]), edges, atol=2e-6)
+
+
+@pytest.fixture(scope="module")
+def procedural_chair():
+    from core.shapes.dataset import build_dataset
+
+    shape = build_dataset("chair", 50, seed=0, use_cache=False).shapes("test")[0]
+    return shape, shape_mesh(shape, 128)
+
+
+def test_129_grid_of_a_procedural_chair_is_its_sdf(procedural_chair):
+    shape, mesh = procedural_chair
+    grid = mesh_to_sdf_grid(mesh, MeshSDFConfig(resolution=129))
+    exact = sdf_grid(shape, 129)
+    assert grid.shape == (129, 129, 129) and grid.dtype == np.float32
+    assert np.mean((grid < 0) == (exact < 0)) > 0.999
+    near = np.abs(exact) < 0.02  # the marching-cubes mesh itself is off the shape by about 1e-4
+    assert np.median(np.abs(grid - exact)[near]) < 3e-4
+    # the 65³ grid (flood fill on 129³, as here) has the same sign at the nodes they share
+    coarse = mesh_to_sdf_grid(mesh, MeshSDFConfig(resolution=65))
+    assert np.mean((coarse < 0) == (grid[::2, ::2, ::2] < 0)) > 0.999
+
+
+def _check_near_distances(mesh: trimesh.Trimesh, grid: np.ndarray, count: int = 300) -> None:
+    """|grid| is the exact distance to the mesh at ``count`` grid points near its surface."""
+    res = grid.shape[0]
+    near = np.argwhere(np.abs(grid) < 0.02)
+    pick = near[np.random.default_rng(0).choice(len(near), min(count, len(near)), replace=False)]
+    pts = np.linspace(-0.5, 0.5, res)[pick]
+    _, exact, _ = trimesh.proximity.closest_point(mesh, pts)
+    assert np.max(np.abs(np.abs(grid[tuple(pick.T)]) - exact)) < 1.5e-3
+
+
+@pytest.mark.parametrize(
+    "rel",
+    ["chair/furniture__chair_agam_0005.obj", "chair/furniture__chair_ivar_0668.obj", "table/furniture__table_benno_0141.obj"],
+)
+def test_129_grid_of_real_meshes(realshapes, rel):
+    mesh = load_mesh(realshapes / rel, up="auto")
+    exact_cfg = {"min_thickness_voxels": None}  # no thickening: the distances are the mesh's
+    grid = mesh_to_sdf_grid(mesh, MeshSDFConfig(resolution=129, **exact_cfg))
+    _check_near_distances(mesh, grid)
+    coarse = mesh_to_sdf_grid(mesh, MeshSDFConfig(resolution=65, **exact_cfg))
+    assert np.mean((coarse < 0) == (grid[::2, ::2, ::2] < 0)) > 0.998
+    assert np.all(grid[0] > 0) and np.all(grid[-1] > 0) and np.all(grid[:, 0] > 0) and np.all(grid[:, :, -1] > 0)
+    assert 0.005 < (grid < 0).mean() < 0.5
