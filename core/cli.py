@@ -135,6 +135,11 @@ def _parser() -> argparse.ArgumentParser:
         help="write N candidates along the trajectory, 1 to 64 (with --auto-alpha: compare N, default 16)",
     )
     ex.add_argument("--auto-alpha", action="store_true", help="pick α by the paper's sketch similarity (sketch mode)")
+    ex.add_argument(
+        "--whole-shape",
+        action="store_true",
+        help="regenerate the whole shape, D_S(F(c̃ + αΔ)) (the paper's), instead of the input with the change",
+    )
     ex.add_argument("--vl", default="embedded", help='vision-language model: "embedded" or "openai-clip:PATH"')
     ex.add_argument("--out", required=True, type=Path, help="output folder")
     ex.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -220,6 +225,7 @@ def _cmd_explore(args: argparse.Namespace) -> int:
         vl=args.vl,
         up=args.up,
         force=args.force,
+        whole_shape=args.whole_shape,
     )
     if args.json:
         print(json.dumps(summary, indent=2))

@@ -37,6 +37,7 @@ class ConfidenceConfig:
     poor_iou_fraction: float = 0.4  # fit score 0 at this fraction of the held-out mean IoU
     edge_percentile: float = 95.0  # of the training codes' nearest-neighbour distances
     fit_resolution: int = 65  # "IoU at 64³", as the bundles report it
+    piece_cost: float = 0.1  # fit score lost per loose piece of the fitted start beyond the input's
 
 
 @dataclass(frozen=True)
@@ -75,6 +76,8 @@ class Confidence:
     encoder_iou: float  # IoU of D_S(z̄): what the shape space itself can hold
     code_distance: float  # of the sketch code c to the nearest training code
     calibration: Calibration
+    start_iou: float | None = None  # IoU of the fitted start (what results are composed on) with the input
+    extra_pieces: int = 0  # loose pieces the fitted start has beyond the input's
 
     def to_json(self) -> dict[str, Any]:
         out = {k: (round(float(v), 4) if isinstance(v, float) else v) for k, v in asdict(self).items() if k != "calibration"}
@@ -103,29 +106,39 @@ def confidence(
     code_distance: float,
     cal: Calibration,
     cfg: ConfidenceConfig = ConfidenceConfig(),
+    start_iou: float | None = None,
+    extra_pieces: int = 0,
 ) -> Confidence:
-    """The confidence figure of a start from its measures and the bundle's calibration."""
-    fit = fit_score(reconstruction_iou, cal, cfg)
+    """The confidence figure of a start from its measures and the bundle's calibration.
+
+    With a fitted start (``start_iou``, the start results are composed on), the fit scores that
+    start, less ``piece_cost`` per loose piece it has beyond the input's; else D_S(F(c̃)).
+    """
+    held = reconstruction_iou if start_iou is None else start_iou
+    fit = max(0.0, fit_score(held, cal, cfg) - cfg.piece_cost * max(0, int(extra_pieces)))
     near = distance_score(code_distance, cal, cfg)
     value = float(np.sqrt(fit * near))
     level = "high" if value >= cfg.high else ("medium" if value >= cfg.low else "low")
     return Confidence(
         value,
         level,
-        _message(category, level, fit, near, reconstruction_iou, encoder_iou),
+        _message(category, level, fit, near, held, encoder_iou, extra_pieces),
         fit,
         near,
         float(reconstruction_iou),
         float(encoder_iou),
         float(code_distance),
         cal,
+        None if start_iou is None else float(start_iou),
+        int(extra_pieces),
     )
 
 
-def _message(category: str, level: str, fit: float, near: float, iou: float, encoder_iou: float) -> str:
+def _message(category: str, level: str, fit: float, near: float, iou: float, encoder_iou: float, pieces: int = 0) -> str:
     plural = f"{category}s"
+    loose = f" Its fit has {pieces} loose piece{'s' if pieces != 1 else ''} the input lacks." if pieces > 0 else ""
     if level == "high":
-        return f"This shape is like the {plural} the model was trained on: results should follow your edits."
+        return f"This shape is like the {plural} the model was trained on: results should follow your edits.{loose}"
     far = near < fit
     if far:
         what = f"This shape is far from the {plural} the model was trained on"
@@ -134,5 +147,5 @@ def _message(category: str, level: str, fit: float, near: float, iou: float, enc
     else:
         what = f"The model rebuilds this shape only roughly (its rebuild overlaps it by {iou:.0%})"
     if level == "low":
-        return f"{what}; results may not look like it and may not follow your edit."
-    return f"{what}; results may drift from it and follow your edit only partly."
+        return f"{what}; results may not look like it and may not follow your edit.{loose}"
+    return f"{what}; results may drift from it and follow your edit only partly.{loose}"

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from core.explore.compose import ComposeConfig
 from core.explore.confidence import ConfidenceConfig
+from core.explore.fitting import FitConfig
 
 
 @dataclass(frozen=True)
@@ -27,10 +29,11 @@ class ExploreConfig:
     default_alphas: tuple[tuple[str, float], ...] = (("attribute", 1.0), ("text", 1.0), ("sketch", 1.0))
     category_temperature: float = 0.02
     cache_size: int = 96
-    # a mesh is turned about its up axis by the quarter turn E_S rebuilds best (files face
-    # any way; the shape space knows shapes facing +z), if that beats no turn by this IoU
+    # a mesh is turned about its up axis to face the shape space's front (+z), by the quarter turn
+    # its layout says (core.shapes.facing: right on all 40 real meshes, where E_S's own rebuild got
+    # 34); a runner-up within face_front_margin is a doubt the app offers
     face_front: bool = True
-    face_front_margin: float = 0.02
+    face_front_margin: float = 0.1
     # automatic α picks the candidate whose rendered sketch is closest to I': "drawing" (the
     # strokes, by drawing_distance) or "vl" (the paper's, cos of E_I). On 20 validation edits
     # per category, IoU with the true edit at the pick: drawing 0.582/0.591/0.626/0.882,
@@ -52,6 +55,18 @@ class ExploreConfig:
     local_sketch_edits: bool = True
     sketch_region_pad: int = 8
     confidence: ConfidenceConfig = field(default_factory=ConfidenceConfig)
+    # results are the input with the trajectory's change composed on it (core.explore.compose),
+    # from a start fitted to the input (core.explore.fitting); False: the paper's D_S(F(c̃ + αΔ))
+    # decoded whole ("regenerate the whole shape", the bench's ours_global)
+    compose: bool = True
+    # an attribute edit changes the input only within its part's region (core.explore.part_prior); a
+    # text edit within those of the attributes it moves most: within text_parts_share of the largest
+    # SVM reading per unit α, if that reaches text_parts_min class gaps
+    part_prior: bool = True
+    text_parts_share: float = 0.5
+    text_parts_min: float = 0.3
+    composition: ComposeConfig = field(default_factory=ComposeConfig)
+    fit: FitConfig = field(default_factory=FitConfig)
 
 
 DEFAULT_CONFIG = ExploreConfig()  # the defaults, shared (the config is frozen)

@@ -52,6 +52,8 @@ class StartResult:
     turns: int = 0  # quarter turns about the up axis given to a mesh to face the shape space's front
     fit: dict[str, Any] = field(default_factory=dict)  # reconstruction and encoder IoU with the input, code distances
     confidence: Confidence | None = None  # how far to trust this start (core.explore.confidence)
+    # the input's grids and the fitted start results are composed on (core.explore.input_field.InputField)
+    input_field: Any = field(default=None, repr=False, compare=False)
 
 
 @dataclass(frozen=True)
@@ -63,6 +65,9 @@ class Direction:
     label: str
     # a local sketch edit's weights m over D_S's feature volume (V³, 1 where the edit applies); None: everywhere
     region: np.ndarray | None = field(default=None, compare=False, repr=False)
+    # the attributes whose part regions (core.explore.part_prior) a composed result may change, each with
+    # the sign of its step (+1 adds the part, -1 removes it); (): anywhere
+    parts: tuple[tuple[str, float], ...] = field(default=(), compare=False)
 
     @property
     def norm(self) -> float:

@@ -125,7 +125,7 @@ class Directions:
         label = " + ".join(
             f"{'+' if w > 0 else '−'}{a}" + (f"×{abs(w):g}" if abs(w) != 1 else "") for a, w in weights.items() if w
         )
-        return Direction(vec, "attribute", label)
+        return Direction(vec, "attribute", label, parts=tuple((a, float(np.sign(w))) for a, w in weights.items() if w))
 
     def attribute_calibration(self, attribute: str, add: bool) -> tuple[str, float]:
         """The basis adding (or removing) ``attribute`` steps along and its gain, how much further
@@ -166,7 +166,23 @@ class Directions:
         n = float(np.linalg.norm(diff))
         if n < 1e-6:
             raise ExploreError("the two descriptions differ in nothing a sketch of the shape shows: say which part should change")
-        return Direction((diff / n * self.text_scale).astype(np.float32), "text", f"“{t_src}” → “{t_dst}”")
+        vec = (diff / n * self.text_scale).astype(np.float32)
+        return Direction(vec, "text", f"“{t_src}” → “{t_dst}”", parts=self.parts_moved(vec))
+
+    def parts_moved(self, vec: np.ndarray) -> tuple[tuple[str, float], ...]:
+        """The attributes a direction moves most, with the sign of the move: its SVM readings per unit α
+        (in class gaps), those within ``text_parts_share`` of the largest one, if that one reaches
+        ``text_parts_min``; else ()."""
+        normals, gaps = self.bases["svm"]
+        moves = np.asarray(vec, np.float32) @ normals.T / gaps
+        top = float(np.abs(moves).max()) if len(moves) else 0.0
+        if top < self.cfg.text_parts_min:
+            return ()
+        return tuple(
+            (a, float(np.sign(m)))
+            for a, m in zip(self.attributes, moves, strict=True)
+            if abs(m) >= self.cfg.text_parts_share * top
+        )
 
     def code_axes(self) -> np.ndarray:
         """The training sketch codes' principal axes (rows), largest variance first. Text

@@ -221,6 +221,30 @@ class Explorer:
         """The SDF grid of the shape at α (what ``mesh_at`` meshes), uncached: for judging results."""
         return self._trajectory.grid_at(start, direction, alpha, resolution)
 
+    def result_at(
+        self, start: StartResult, direction: Direction, alpha: float, resolution: Resolution = "preview"
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """The composed result at α (:mod:`core.explore.compose`): its SDF grid and what was done (the
+        weights w, the changed share, loose pieces dropped); uncached. ``ExploreError`` if ``start`` has
+        no input field or the whole-shape setting is on (use :meth:`grid_at`)."""
+        if not self._trajectory.composes(start):
+            raise ExploreError("results of this start are decoded whole (no input field, or the whole-shape setting)")
+        code = self._trajectory.code_at(start, direction, alpha)
+        return self._trajectory.composed_grid(start.input_field, direction, code, resolution)
+
+    @property
+    def whole_shape(self) -> bool:
+        """Results decoded whole, D_S(F(c̃ + αΔ)) (the paper's), instead of the input edited."""
+        return self._trajectory.whole_shape
+
+    @whole_shape.setter
+    def whole_shape(self, value: bool) -> None:
+        self._trajectory.whole_shape = bool(value)
+
+    def set_whole_shape(self, on: bool) -> None:
+        """Set :attr:`whole_shape` (a call, for callers that reach the engine through a proxy)."""
+        self.whole_shape = on
+
     def candidate_alphas(self, mode: str, n: int) -> np.ndarray:
         return self._trajectory.candidate_alphas(mode, n)
 

@@ -200,6 +200,7 @@ def run_explore(
     up: str = "auto",
     resolution: str = "final",
     force: bool = False,
+    whole_shape: bool = False,
 ) -> dict[str, Any]:
     """Check the request, load the shape and sketches, then explore into a partial folder moved into place at the end."""
     out = Path(out)
@@ -225,6 +226,7 @@ def run_explore(
         from core.explore.explorer import load_explorer
 
         ex = load_explorer(category, vl)
+        ex.whole_shape = whole_shape
         timings = {"load_s": time.perf_counter() - t0}
         summary = _explore(ex, obj, req, sketches, _Writer(folder), timings, resolution, category, shape, up)
         written = [*summary["files"], "summary.json"]
@@ -330,6 +332,11 @@ def _explore(
         raise ExploreError(f"α = {alpha:g} leads outside the shape space (empty shape): try a smaller α")
     w.mesh(result, "result")
     w.png(ex.render_sketch(result), "result_sketch.png")
+    summary["result"] = {  # the input with the change composed on it, or the paper's whole decode (--whole-shape)
+        "whole_shape": ex.whole_shape,
+        "changed_share": result.metadata.get("changed"),
+        "pieces_dropped": result.metadata.get("pieces_dropped"),
+    }
     summary.update({"alpha": alpha, "timings": {k: round(v, 4) for k, v in timings.items()}, "files": w.files})
     return summary
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -15,15 +15,19 @@ import trimesh
 
 from core.errors import ExploreCancelled, ExploreError, VLError
 from core.explore.bundle import BundleManifest
+from core.explore.compose import WEIGHT_RESOLUTION, loose_pieces
 from core.explore.confidence import Calibration, Confidence, calibrate
 from core.explore.confidence import confidence as confidence_figure
 from core.explore.config import DEFAULT_CONFIG, ExploreConfig
 from core.explore.contract import Progress, StartResult
+from core.explore.input_field import InputField
 from core.explore.trajectory import Trajectory
 from core.mapper.model import CLIP2Shape, InputGradient
+from core.shape_space.meshing import grid_mesh_with_normals
 from core.shape_space.metrics import iou
 from core.shape_space.space import ShapeSpaceModel
 from core.shapes import CATEGORIES, Shape, sdf_grid
+from core.shapes.facing import choose_turn, turn_scores, turned, turned_mesh
 from core.shapes.mesh import MeshSDFConfig, mesh_to_sdf_grid
 from core.sketch import render_sketch
 from core.threads import torch_threads
@@ -96,34 +100,32 @@ class Starter:
         raise ExploreError(f"start() takes a procedural Shape or a trimesh.Trimesh, got {type(obj).__name__}")
 
     def face_front(self, mesh: trimesh.Trimesh, grid: np.ndarray) -> tuple[trimesh.Trimesh, np.ndarray, int, list[float]]:
-        """Turn a mesh about its up axis (y) by the quarter turn that E_S rebuilds best.
+        """Turn a mesh about its up axis (y) to face the shape space's front, read from its layout.
 
-        Mesh files face any way, the shape space knows shapes facing +z. The four turns
-        of the grid are exact (the grid is symmetric about the centre); each is encoded and
-        decoded at the encoder's resolution and compared with itself. No turn is kept unless
-        another beats it by ``face_front_margin`` IoU. Returns the turned mesh, its grid,
-        the number of quarter turns (counter-clockwise seen from above) and the four IoUs.
+        Mesh files face any way, the shape space knows shapes facing +z; the four quarter turns
+        are scored by :func:`core.shapes.facing.turn_scores` (a chair's back behind its seat, a
+        car's length, an airplane's tail) and the best is kept (:func:`~core.shapes.facing.choose_turn`;
+        a close runner-up goes in the mesh's metadata as ``turn_doubt``, for the app to offer).
+        The turns of the grid are exact (the grid is symmetric about the centre). Returns the
+        turned mesh, its grid, the number of quarter turns (counter-clockwise seen from above)
+        and the four scores.
         """
-        r = self.space.config.input_resolution
-        grids = np.stack([np.ascontiguousarray(np.rot90(grid, -k, axes=(0, 2))) for k in range(4)])
-        codes = self.space.encode_grids(grids)
-        scores = [iou(self.space.decode_grid(z, r), g) for z, g in zip(codes, grids, strict=True)]
-        best = int(np.argmax(scores))
-        if best == 0 or scores[best] < scores[0] + self.cfg.face_front_margin:
+        scores = turn_scores(grid, self.category)
+        best, doubt = choose_turn(scores, self.cfg.face_front_margin, grid, self.category)
+        if best == 0:
+            mesh.metadata["turn_doubt"] = doubt
             return mesh, grid, 0, scores
-        rotation = trimesh.transformations.rotation_matrix(best * np.pi / 2, [0, 1, 0])  # type: ignore[no-untyped-call]  # trimesh is untyped
-        turn = np.rint(rotation[:3, :3])
-        turned = trimesh.Trimesh(np.asarray(mesh.vertices) @ turn.T, mesh.faces, process=False)
-        turned.metadata.update(mesh.metadata)
-        turned.metadata["turns"] = best
-        return turned, grids[best], best, scores
+        out = turned_mesh(mesh, best)
+        out.metadata["turn_doubt"] = doubt
+        return out, np.ascontiguousarray(turned(grid, best)), best, scores
 
     def start(
         self, obj: Shape | trimesh.Trimesh, progress: Progress | None = None, cancel: threading.Event | None = None
     ) -> StartResult:
         """Render I, c = E_I(I), z̄ = E_S(S), then co-optimize c -> c̃ with F frozen.
 
-        A mesh is first turned to face the shape space's front (``face_front``); the result
+        A mesh is first turned to face the shape space's front (``face_front``; not one whose metadata
+        says ``facing_fixed``: the user chose its facing); the result
         carries how well the shape space holds the input and the confidence figure.
         """
         if isinstance(obj, Shape) and obj.category != self.category:
@@ -132,9 +134,9 @@ class Starter:
         timings: dict[str, float] = {}
         grid, input_mesh = self.input_grid(obj)
         turns = 0
-        turn_scores: list[float] = []
-        if isinstance(obj, trimesh.Trimesh) and self.cfg.face_front:
-            input_mesh, grid, turns, turn_scores = self.face_front(obj, grid)
+        layout: list[float] = []
+        if isinstance(obj, trimesh.Trimesh) and self.cfg.face_front and not obj.metadata.get("facing_fixed"):
+            input_mesh, grid, turns, layout = self.face_front(obj, grid)
         timings["grid_s"] = time.perf_counter() - t0
         shown = input_mesh if isinstance(obj, trimesh.Trimesh) else obj
         sketch = render_sketch(shown, size=self.cfg.sketch_size, category=self.category)
@@ -151,10 +153,19 @@ class Starter:
         c_opt, curve = self.co_optimize(c, z_bar, progress, cancel)
         timings["co_optimize_s"] = time.perf_counter() - t1
         present = dict(obj.attributes) if isinstance(obj, Shape) else self.read_attributes(c)
-        recon = self._trajectory.decode(c_opt, "preview")
+        t1 = time.perf_counter()
+        field = InputField.fit(
+            self.space, self.input_sdf(shown), self.space.volume(self._trajectory.map(c_opt)), WEIGHT_RESOLUTION, self.cfg.fit
+        )
+        timings["fit_s"] = time.perf_counter() - t1
+        if self.cfg.compose:  # the result at α = 0: the input itself
+            recon = grid_mesh_with_normals(field.input_grid(self.space.resolution("preview")))
+        else:
+            recon = self._trajectory.decode(c_opt, "preview")
         t2 = time.perf_counter()
-        fit = self.fit(shown, z_bar, c, c_opt)
-        fit["turn_ious"] = [round(float(x), 4) for x in turn_scores]
+        fit = self.fit(shown, z_bar, c, c_opt, field)
+        fit["turn_scores"] = [round(float(x), 4) for x in layout]
+        fit["turn_doubt"] = input_mesh.metadata.get("turn_doubt") if isinstance(obj, trimesh.Trimesh) else None
         conf = self.confidence(fit)
         timings["confidence_s"] = time.perf_counter() - t2
         result = StartResult(
@@ -174,6 +185,7 @@ class Starter:
             turns=turns,
             fit=fit,
             confidence=conf,
+            input_field=field,
         )
         self.last = result
         return result
@@ -223,19 +235,44 @@ class Starter:
             progress(len(curve), len(curve), curve[-1])
         return best_code.numpy(), curve
 
+    @staticmethod
+    def input_sdf(obj: Shape | trimesh.Trimesh) -> Callable[[int], np.ndarray]:
+        """The input's SDF grid at any resolution: a procedural shape's exact SDF, a mesh's grid."""
+        if isinstance(obj, Shape):
+            return lambda r: sdf_grid(obj, r)
+        return lambda r: mesh_to_sdf_grid(obj, MeshSDFConfig(resolution=r))
+
     # --- how well the input is held, and the confidence figure --------------------------------
-    def fit(self, obj: Shape | trimesh.Trimesh, z_bar: np.ndarray, c: np.ndarray, c_opt: np.ndarray) -> dict[str, Any]:
-        """IoU at 64³ of D_S(F(c̃)) and of D_S(z̄) with the input's SDF grid (``obj``: the Shape,
-        or the mesh as turned), and the distances of c and c̃ to the nearest training code."""
+    def fit(
+        self,
+        obj: Shape | trimesh.Trimesh,
+        z_bar: np.ndarray,
+        c: np.ndarray,
+        c_opt: np.ndarray,
+        field: InputField | None = None,
+    ) -> dict[str, Any]:
+        """IoU at 64³ of D_S(F(c̃)), of D_S(z̄) and of the fitted start (``field``) with the input's
+        SDF grid (``obj``: the Shape, or the mesh as turned), their loose pieces, and the
+        distances of c and c̃ to the nearest training code."""
         r = self.cfg.confidence.fit_resolution
-        grid = sdf_grid(obj, r) if isinstance(obj, Shape) else mesh_to_sdf_grid(obj, MeshSDFConfig(resolution=r))
-        return {
+        if field is not None:
+            grid = field.input_grid(r)
+        else:
+            grid = sdf_grid(obj, r) if isinstance(obj, Shape) else mesh_to_sdf_grid(obj, MeshSDFConfig(resolution=r))
+        out: dict[str, Any] = {
             "resolution": int(r),
             "reconstruction_iou": iou(self.space.decode_grid(self._trajectory.map(c_opt), r), grid),
             "encoder_iou": iou(self.space.decode_grid(z_bar, r), grid),
             "code_distance": self.code_distance(c_opt),
             "sketch_code_distance": self.code_distance(c),
+            "input_pieces": loose_pieces(grid, self.cfg.composition.min_piece) + 1,
         }
+        if field is not None:
+            base = field.base_grid(r)
+            out["start_iou"] = iou(base, grid)
+            out["start_pieces"] = loose_pieces(base, self.cfg.composition.min_piece) + 1
+            out["fit"] = {k: round(float(v), 5) for k, v in field.fit_info.items()}
+        return out
 
     def code_distance(self, clip_code: np.ndarray) -> float:
         """Distance of a code to its nearest training code (the bundle's sample)."""
@@ -274,6 +311,8 @@ class Starter:
             fit["sketch_code_distance"],
             self.confidence_calibration(),
             self.cfg.confidence,
+            start_iou=fit.get("start_iou"),
+            extra_pieces=max(0, int(fit.get("start_pieces", 1)) - int(fit.get("input_pieces", 1))),
         )
 
 

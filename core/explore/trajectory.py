@@ -7,15 +7,20 @@ import hashlib
 import threading
 from collections import OrderedDict
 from collections.abc import Callable, Mapping
+from typing import Any
 
 import numpy as np
 import torch
 import trimesh
 
 from core.errors import ExploreError, VLError
+from core.explore.compose import WEIGHT_RESOLUTION, change_weights, compose, drop_loose_pieces, resample_weights
 from core.explore.config import ExploreConfig
 from core.explore.contract import AutoAlpha, Candidate, Direction, Resolution, StartResult, check_mode
+from core.explore.input_field import InputField
+from core.explore.part_prior import load_boxes, load_gain_shares, part_maps, where
 from core.mapper.model import CLIP2Shape
+from core.shape_space.meshing import grid_mesh_with_normals
 from core.shape_space.space import ShapeSpaceModel
 from core.shapes import Shape
 from core.sketch import drawing_distance, render_sketch
@@ -25,7 +30,12 @@ CacheKey = tuple[bytes | str, ...]  # the code's bytes, the resolution, and for 
 
 
 class Trajectory:
-    """F and D_S of one category along c̃ + αΔ; thread-safe, meshes cached by code."""
+    """F and D_S of one category along c̃ + αΔ; thread-safe, meshes cached by code.
+
+    A result is the input with the trajectory's change (:mod:`core.explore.compose`) when
+    ``whole_shape`` is False (the default) and the start has an :class:`InputField`; with
+    ``whole_shape`` it is the paper's D_S(F(c̃ + αΔ)), decoded whole.
+    """
 
     def __init__(
         self,
@@ -45,6 +55,9 @@ class Trajectory:
         self._lock = threading.RLock()
         self.cache: OrderedDict[CacheKey, trimesh.Trimesh] = OrderedDict()
         self._keep_volumes: OrderedDict[bytes, torch.Tensor] = OrderedDict()  # V(F(c̃)) of recent starts, for local edits
+        self._part_maps: dict[str, np.ndarray] | None = None  # the part prior's maps, read on first use
+        self._gain_shares: dict[str, float] | None = None  # each attribute's share of material gained on adding it
+        self.whole_shape = not cfg.compose  # the paper's decode everywhere instead of the input edited
 
     # --- α --------------------------------------------------------------------------------
     def alpha_range(self, mode: str) -> tuple[float, float]:
@@ -124,14 +137,94 @@ class Trajectory:
     ) -> trimesh.Trimesh:
         return self._mesh_of(start, direction, self.code_at(start, direction, alpha), resolution)
 
+    def composes(self, start: StartResult) -> bool:
+        """Whether results of ``start`` are the input edited (else the whole decoded shape)."""
+        return not self.whole_shape and isinstance(start.input_field, InputField)
+
     def _mesh_of(self, start: StartResult, direction: Direction, code: np.ndarray, resolution: Resolution) -> trimesh.Trimesh:
+        if self.composes(start):
+            field = start.input_field
+            assert isinstance(field, InputField)
+            region = b"" if direction.region is None else _digest(direction.region)
+            key = (code.tobytes(), str(resolution), field.key, region, repr(direction.parts))
+            return self._cached(key, lambda: self._composed_mesh(field, direction, code, resolution))
         if direction.region is None:
             return self.decode(code, resolution)
         return self.decode_local(code, start.clip_code_opt, direction.region, resolution)
 
+    def _composed_mesh(
+        self, field: InputField, direction: Direction, code: np.ndarray, resolution: Resolution
+    ) -> trimesh.Trimesh:
+        grid, info = self.composed_grid(field, direction, code, resolution)
+        mesh = grid_mesh_with_normals(grid)
+        mesh.metadata.update({k: v for k, v in info.items() if k != "weights"})
+        return mesh
+
+    def composed_grid(
+        self, field: InputField, direction: Direction, code: np.ndarray, resolution: Resolution
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """The input's grid with the change of D_S along the trajectory at ``code`` composed on it
+        (:mod:`core.explore.compose`), and what was done: the weights w (``weights``, the grid's
+        shape), the changed share of the cube (w > 0) and the loose pieces dropped."""
+        res = self.space.resolution(resolution)
+        volume = field.volume_at(self.space.volume(self.map(code)), direction.region)
+        moved = self.space.decode_grid(None, res, volume=volume)
+        base = field.base_grid(res)
+        if res <= WEIGHT_RESOLUTION:  # the preview's grid, or a coarser one (thumbnails, soaks): its own weights
+            moved_w, base_w = moved, base
+        elif res > WEIGHT_RESOLUTION and (res - 1) % (WEIGHT_RESOLUTION - 1) == 0:
+            step = (res - 1) // (WEIGHT_RESOLUTION - 1)  # nested grids: the coarse nodes are every step-th fine one
+            moved_w, base_w = moved[::step, ::step, ::step], base[::step, ::step, ::step]
+        else:
+            moved_w = self.space.decode_grid(None, WEIGHT_RESOLUTION, volume=volume)
+            base_w = field.base_grid(WEIGHT_RESOLUTION)
+        allowed = self.part_region(tuple(a for a, _ in direction.parts))
+        keep = self.change_kind(direction.parts)
+        if allowed is not None and allowed.shape[0] != base_w.shape[0]:
+            allowed = resample_weights(allowed.astype(np.float32), base_w.shape[0]) > 0.5
+        localized = allowed is not None or direction.region is not None
+        c = self.cfg.composition
+        weights = resample_weights(change_weights(base_w, moved_w, c, allowed, localized, keep), res)
+        grid = compose(field.input_grid(res), base, moved, weights, c.truncation, c.how, c.overlap_voxels / (res - 1), keep)
+        grid, dropped = drop_loose_pieces(grid, weights, c.min_piece, field.input_grid(res))
+        return grid, {"weights": weights, "changed": float(np.mean(weights > 0)), "pieces_dropped": dropped, "keeps": keep}
+
+    def part_region(self, parts: tuple[str, ...]) -> np.ndarray | None:
+        """Where ``parts`` may change (:mod:`core.explore.part_prior`, on the weights' 65³ grid); None: anywhere."""
+        if not parts or not self.cfg.part_prior:
+            return None
+        with self._lock:
+            if self._part_maps is None:
+                self._part_maps = part_maps(load_boxes(self.category), WEIGHT_RESOLUTION)
+            maps = self._part_maps
+        return where(maps, {a: 1.0 for a in parts})
+
+    def change_kind(self, parts: tuple[tuple[str, float], ...]) -> str:
+        """What a change along ``parts`` may do: "gain" (only add material: adding armrests), "loss" (only
+        take it away: removing them, or adding a back hole) or "both", from the attributes' gain shares
+        (:func:`core.explore.part_prior.gain_shares`); "both" for a sketch or an unnamed text."""
+        if not parts or not self.cfg.part_prior:
+            return "both"
+        with self._lock:
+            if self._gain_shares is None:
+                self._gain_shares = load_gain_shares(self.category)
+            shares = self._gain_shares
+        one_way = self.cfg.composition.one_way_share
+        kinds = set()
+        for a, sign in parts:
+            share = shares.get(a)
+            if share is None or 1.0 - one_way < share < one_way:
+                return "both"
+            adds = (share >= one_way) == (sign > 0)
+            kinds.add("gain" if adds else "loss")
+        return kinds.pop() if len(kinds) == 1 else "both"
+
     def grid_at(self, start: StartResult, direction: Direction, alpha: float, resolution: Resolution = "preview") -> np.ndarray:
         """The SDF grid of the shape at α (what ``mesh_at`` meshes), uncached: for judging results."""
         code = self.code_at(start, direction, alpha)
+        if self.composes(start):
+            assert isinstance(start.input_field, InputField)
+            return self.composed_grid(start.input_field, direction, code, resolution)[0]
         if direction.region is None:
             return self.space.decode_grid(self.map(code), resolution)
         return self.space.decode_grid(None, resolution, volume=self._local_volume(code, start.clip_code_opt, direction.region))

@@ -115,19 +115,30 @@ class _GridQuery:
             and len(set(volume.shape[2:])) == 1
         )
 
-    def __call__(self, ijk: torch.Tensor) -> torch.Tensor:
-        """SDF at (N, 3) integer nodes -> (N,)."""
-        r = self.res
+    def corners(self, ijk: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The trilinear corners of (N, 3) integer nodes: (N, 8) feature rows and (N, 8) weights."""
         i, j, k = ijk.unbind(1)
-        jk = j * r + k
+        jk = j * self.res + k
         base = self.corner_x[i] + self.corner_yz[jk]
         weights = (self.pair_x[i][:, :, None] * self.pair_yz[jk][:, None, :]).reshape(-1, 8)
-        feats = F.embedding_bag(base[:, None] + self.offsets[None], self.features, mode="sum", per_sample_weights=weights)
-        own = F.embedding_bag(ijk + self.axis_rows, self.table, mode="sum")
-        h = torch.addmm(own.add_(self.bias), feats, self.w_feat)
+        return base[:, None] + self.offsets[None], weights
+
+    def point_terms(self, ijk: torch.Tensor) -> torch.Tensor:
+        """The first layer's share of the nodes' own terms (p, sin, cos) plus its bias: (N, width)."""
+        return F.embedding_bag(ijk + self.axis_rows, self.table, mode="sum").add_(self.bias)
+
+    def head(self, feats: torch.Tensor, terms: torch.Tensor) -> torch.Tensor:
+        """The MLP on (N, C) interpolated features and the nodes' :meth:`point_terms` -> (N,) SDF."""
+        h = torch.addmm(terms, feats, self.w_feat)
         for layer in self.rest:  # the MLP's other layers, activations in place
             h = F.silu(h, inplace=True) if isinstance(layer, torch.nn.SiLU) else layer(h)
         return h.squeeze(-1)
+
+    def __call__(self, ijk: torch.Tensor) -> torch.Tensor:
+        """SDF at (N, 3) integer nodes -> (N,)."""
+        ids, weights = self.corners(ijk)
+        feats = F.embedding_bag(ids, self.features, mode="sum", per_sample_weights=weights)
+        return self.head(feats, self.point_terms(ijk))
 
 
 def volume_rows(volume: torch.Tensor) -> torch.Tensor:
@@ -244,7 +255,7 @@ def grid_mesh_with_normals(grid: np.ndarray, level: float = 0.0) -> trimesh.Trim
     """:func:`core.shapes.mesh.grid_to_mesh` of ``grid`` with the SDF gradient as vertex normals."""
     from skimage.measure import marching_cubes
 
-    grid = np.asarray(grid, dtype=np.float32)
+    grid = np.require(grid, np.float32, ["C", "W"])  # scikit-image's memory views need a writable array
     if grid.ndim != 3 or min(grid.shape) < 2 or not (grid.min() < level < grid.max()):
         return grid_to_mesh(grid, level)  # its errors and its empty mesh
     spacing = tuple(1.0 / (n - 1) for n in grid.shape)

@@ -24,7 +24,7 @@ class ShapeSpaceModel:
     """E_S and D_S of one category, float32 on the CPU, ready for the slider."""
 
     def __init__(self, net: ShapeSpace, manifest: dict, meshing: MeshingConfig = DEFAULT_MESHING):
-        self.net = net.eval()
+        self.net = net.eval().requires_grad_(False)  # the engine never trains it (fitting moves a volume, not weights)
         self.manifest = manifest
         self.meshing = meshing
         self.category = manifest.get("category", "")

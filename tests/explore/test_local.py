@@ -81,13 +81,18 @@ def edit(table):
 
 @needs_bundles
 def test_a_sketch_edit_changes_the_shape_only_where_the_drawing_changed(table, edit):
+    """The local decode itself, in the whole-shape setting (composed results: tests/explore/test_compose.py)."""
     start, _, d = edit
     assert d.region is not None and 0.02 < d.region_fraction < 0.6
     side = d.region.shape[0]  # a full grid of that many nodes puts one on every feature voxel
     unedited = table.space.decode_grid(table.map(start.clip_code_opt), side)
-    # at α = 0 the local decode is the start's own reconstruction
-    np.testing.assert_allclose(table.grid_at(start, d, 0.0, side), unedited, atol=1e-5)
-    local = table.grid_at(start, d, 1.0, side)
+    table.whole_shape = True
+    try:
+        # at α = 0 the local decode is the start's own reconstruction
+        np.testing.assert_allclose(table.grid_at(start, d, 0.0, side), unedited, atol=1e-5)
+        local = table.grid_at(start, d, 1.0, side)
+    finally:
+        table.whole_shape = False
     # a grid node reads the 8 feature voxels around it: where all of them are outside the region it is untouched
     m = d.region
     touched = np.zeros_like(m, bool)

@@ -1,0 +1,186 @@
+"""Your shape, edited: the trajectory's change composed onto the input's own SDF.
+
+The paper shows D_S(F(c̃ + αΔ)), a shape decoded from scratch: the edit moves the whole
+shape and a real mesh comes back as a generic one. Here the result at α is the input with
+the change the trajectory makes to the decoded start:
+
+    result = s_in + w · (s_α − s_0)
+
+where s_in is the input's SDF grid (the exact SDF of a procedural shape, the mesh's SDF grid
+for a file), s_0 the decoded start (the fitted volume, :mod:`core.explore.fitting`) and s_α
+the decode at α (the start's volume plus the trajectory's change of features). Where s_α gains
+material against s_0 the result gains it; where it loses material, the result loses it from the
+input. w is 1 around the change and fades to 0 over a few voxels; elsewhere the result *is* the
+input, to the bit. At α = 0, s_α = s_0 and the result is the input.
+
+Where the change is (:func:`change_weights`): voxels that s_α and s_0 put on different sides of
+the surface where the surface moved past them by more than ``move_voxels`` (|s_α| + |s_0|),
+i.e. material that is really gained or lost, not the surface sliding by a voxel (a trajectory
+also drifts the whole decoded shape a little). A thin part removed counts: the voxel was barely
+inside it, but the surface that is left is far. Those cores are grown by ``grow_voxels`` (to take in
+the part's rim and its seam with the input) and faded out over 2 · ``fade_voxels``. The weights are
+computed on the 65³ grid (the judge's and the preview's) and resampled for the export's 129³, so
+the preview and the export change the same region (a coarser grid takes its own).
+
+Loose pieces (:func:`drop_loose_pieces`): pieces of the result under ``min_piece`` of its
+volume that touch the changed region and are not the input's own are debris of the change and
+are dropped; the input's pieces stay, however small.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from scipy import ndimage
+
+WEIGHT_RESOLUTION = 65  # the grid the change region is found on (64 cells per axis)
+
+
+@dataclass(frozen=True)
+class ComposeConfig:
+    move_voxels: float = 1.5  # gained (lost) material counts where the surface moved past it by more than this
+    move_voxels_local: float = 1.0  # the same within a part's region or a sketch edit's (drift is kept out already)
+    grow_voxels: int = 2  # the cores grown by this many voxels (a cube, per axis)
+    fade_voxels: int = 2  # then faded to 0 over twice this many
+    how: str = "csg"
+    overlap_voxels: float = 1.0
+    truncation: float = 0.1  # the input grids' (core.shapes.world.DEFAULT_TRUNCATION, MeshSDFConfig's)
+    # an attribute whose adding gains at least this share of the material it changes (armrests) only
+    # adds when added and only takes away when removed; one at most 1 - this (a back hole) the other
+    # way round; in between (a swivel base for legs) both
+    one_way_share: float = 0.9
+    min_piece: float = 0.005  # pieces of the result under this share of its volume, in the change, are dropped
+
+
+def change_cores(
+    base: np.ndarray, moved: np.ndarray, cfg: ComposeConfig, localized: bool = False, keep: str = "both"
+) -> np.ndarray:
+    """Voxels gained or lost by ``moved`` against ``base`` (SDF grids, negative inside) where the
+    surface moved by more than ``move_voxels`` (``move_voxels_local`` for a change already kept
+    to a region): |base| + |moved| is about how far the surface passed over the voxel. (R, R, R) bool."""
+    step = (cfg.move_voxels_local if localized else cfg.move_voxels) / (base.shape[0] - 1)
+    if keep == "gain":  # material moved has and base lacks
+        flipped = (moved < 0) & (base >= 0)
+    elif keep == "loss":
+        flipped = (base < 0) & (moved >= 0)
+    else:
+        flipped = (moved < 0) != (base < 0)
+    cores: np.ndarray = flipped & (np.abs(moved) + np.abs(base) > step)
+    return cores
+
+
+def change_weights(
+    base: np.ndarray,
+    moved: np.ndarray,
+    cfg: ComposeConfig = ComposeConfig(),
+    allowed: np.ndarray | None = None,
+    localized: bool = False,
+    keep: str = "both",
+) -> np.ndarray:
+    """w over the grid of ``base``: 1 within ``grow_voxels`` of a change core (per axis), falling
+    smoothly to 0 over the next 2 · ``fade_voxels``; all 0 where nothing changes. Cores outside
+    ``allowed`` (R³ bool, a part prior) do not count. (R, R, R) float32."""
+    cores = change_cores(base, moved, cfg, localized or allowed is not None, keep)
+    if allowed is not None:
+        cores &= allowed
+    if not cores.any():
+        return np.zeros(base.shape, np.float32)
+    g = torch.from_numpy(cores.astype(np.float32))[None, None]
+    grown = F.max_pool3d(g, 2 * cfg.grow_voxels + 1, stride=1, padding=cfg.grow_voxels) if cfg.grow_voxels else g
+    w = grown
+    if cfg.fade_voxels:
+        # the box average of the grown region widened by fade_voxels: 1 on the grown region, a
+        # ramp to 0 at 2 · fade_voxels outside it
+        k, pad = 2 * cfg.fade_voxels + 1, cfg.fade_voxels
+        wider = F.max_pool3d(grown, k, stride=1, padding=pad)
+        w = F.avg_pool3d(wider, k, stride=1, padding=pad, count_include_pad=False)
+    out: np.ndarray = w[0, 0].clamp_(0.0, 1.0).numpy()
+    return out
+
+
+def resample_weights(weights: np.ndarray, resolution: int) -> np.ndarray:
+    """``weights`` of one grid over the unit cube on another's nodes (trilinear; nested grids keep
+    the shared nodes' values)."""
+    if weights.shape[0] == resolution:
+        return weights
+    w = torch.from_numpy(np.ascontiguousarray(weights, np.float32))[None, None]
+    out: np.ndarray = F.interpolate(w, size=(resolution,) * 3, mode="trilinear", align_corners=True)[0, 0].numpy()
+    return out
+
+
+def compose(
+    input_grid: np.ndarray,
+    base: np.ndarray,
+    moved: np.ndarray,
+    weights: np.ndarray,
+    truncation: float = 0.1,
+    how: str = "csg",
+    overlap: float = 0.0,
+    keep: str = "both",
+) -> np.ndarray:
+    """The input's grid with the change from ``base`` to ``moved`` where ``weights`` allow it;
+    exactly ``input_grid`` where w is 0. Both decodes are clipped to ±``truncation`` as the
+    input's grid is. ``keep`` "gain" applies only the material gained, "loss" only that lost
+    (an edit that by its nature only adds, or only takes away), "both" both."""
+    w = np.asarray(weights, np.float32)
+    out = np.asarray(input_grid, np.float32).copy()
+    where = w > 0
+    s_in = out[where]
+    m = np.clip(np.asarray(moved, np.float32)[where], -truncation, truncation)
+    b = np.clip(np.asarray(base, np.float32)[where], -truncation, truncation)
+    if how == "replace":
+        target = m
+    elif how == "add":
+        target = s_in + m - b
+    else:
+        gained = np.maximum(m, -b - overlap)  # inside moved, outside base (reaching ``overlap`` into it)
+        lost = np.maximum(b - overlap, -m)  # inside base (and ``overlap`` around it), outside moved
+        if keep == "gain":
+            target = np.minimum(s_in, gained)
+        elif keep == "loss":
+            target = np.maximum(s_in, -lost)
+        else:
+            target = np.maximum(np.minimum(s_in, gained), -lost)
+    out[where] = s_in + w[where] * (target - s_in)
+    return out
+
+
+def drop_loose_pieces(
+    grid: np.ndarray, weights: np.ndarray, min_piece: float, input_grid: np.ndarray | None = None
+) -> tuple[np.ndarray, int]:
+    """``grid`` without the pieces (connected inside, 26-neighbours) under ``min_piece`` of its
+    inside volume that touch the changed region (w > 0) and are not the input's own (less than
+    half of the piece inside ``input_grid``); and how many were dropped. A dropped piece's voxels
+    are set just outside (+ one voxel), so it leaves no surface."""
+    inside = grid < 0
+    labels, n = ndimage.label(inside, structure=np.ones((3, 3, 3), bool))
+    if n <= 1:
+        return grid, 0
+    sizes = np.bincount(labels.reshape(-1), minlength=n + 1)
+    touched = np.zeros(n + 1, bool)
+    touched[np.unique(labels[(weights > 0) & inside])] = True
+    small = (sizes < min_piece * max(int(inside.sum()), 1)) & touched
+    if input_grid is not None:
+        own = np.bincount(labels[inside & (input_grid < 0)], minlength=n + 1)
+        small &= own < 0.5 * sizes
+    small[0] = False
+    if not small.any():
+        return grid, 0
+    out = grid.copy()
+    drop = small[labels]
+    out[drop] = 1.0 / (grid.shape[0] - 1)
+    return out, int(small.sum())
+
+
+def loose_pieces(grid: np.ndarray, min_piece: float = 0.0) -> int:
+    """Pieces (connected inside, 26-neighbours) of a grid beyond its largest, counting those of at
+    least ``min_piece`` of the inside volume."""
+    inside = grid < 0
+    labels, n = ndimage.label(inside, structure=np.ones((3, 3, 3), bool))
+    if n <= 1:
+        return 0
+    sizes = np.bincount(labels.reshape(-1))[1:]
+    return int((sizes >= min_piece * sizes.sum()).sum()) - 1

@@ -1,0 +1,124 @@
+"""Fit the input: optimise D_S's feature volume so that the decoded start lies on the input.
+
+E_S and the co-optimization give a code whose decode keeps the input's proportions but not
+its design (a real chair's spindles, splats and turned legs melt: IoU 0.39 on a real chair).
+An edit composed onto the input (:mod:`core.explore.compose`) only keeps the input's own
+parts where the decoded start lies on them, so after the start the engine auto-decodes, as
+DeepSDF does, but one level down: it optimises the feature volume V that D_S's MLP reads
+(:class:`core.shape_space.model.ShapeDecoder`), starting from V(F(c̃)), against the input's
+SDF at grid nodes near its surface (and a few far ones), with the MLP frozen and a pull
+back toward V(F(c̃)) that keeps the volume where the input says nothing. A code alone
+(256 numbers through the transposed convolutions) reached IoU 0.51 on that chair in 7 s;
+the volume reaches 0.88 in a fraction of that.
+
+The points are the nodes of the input's SDF grid, so the MLP's per-axis terms are computed
+once (:class:`core.shape_space.meshing._GridQuery`, which also decodes the slider's grids).
+Deterministic: a fixed point sample from ``seed`` and full-batch Adam steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from core.shape_space.meshing import _GridQuery, volume_rows
+from core.threads import torch_threads
+
+
+@dataclass(frozen=True)
+class FitConfig:
+    steps: int = 60
+    lr: float = 0.1  # the features' scale is about 15 (their standard deviation on the shipped decoders)
+    near_voxels: float = 2.5  # grid nodes this close to the input's surface (in voxels) are the near points
+    near_points: int = 12288
+    far_points: int = 2048
+    truncation: float = 0.1  # both fields are compared clipped to ±this (the input grids' truncation)
+    pull: float = 1e-3  # weight of the mean squared distance to the starting volume
+    seed: int = 0
+
+
+DEFAULT_FIT = FitConfig()
+
+
+def sample_nodes(grid: np.ndarray, cfg: FitConfig) -> np.ndarray:
+    """(N, 3) node indices of ``grid``: up to ``near_points`` within ``near_voxels`` of its
+    surface and ``far_points`` elsewhere, a fixed sample from ``cfg.seed``."""
+    res = grid.shape[0]
+    flat = np.abs(np.asarray(grid, np.float32)).reshape(-1)
+    near = flat < cfg.near_voxels / (res - 1)
+    rng = np.random.default_rng(cfg.seed)
+    picked = []
+    for where, n in ((np.flatnonzero(near), cfg.near_points), (np.flatnonzero(~near), cfg.far_points)):
+        picked.append(where if len(where) <= n else np.sort(rng.choice(where, n, replace=False)))
+    ids = np.concatenate(picked)
+    return np.stack(np.unravel_index(ids, grid.shape), axis=1).astype(np.int64)
+
+
+def fit_volume(
+    decoder: Any, volume: torch.Tensor, grid: np.ndarray, cfg: FitConfig = DEFAULT_FIT
+) -> tuple[torch.Tensor, dict[str, float]]:
+    """The feature volume (1, C, V, V, V) whose decode fits the SDF ``grid`` (R³ over the unit cube,
+    the input's), from ``volume``; and the fit's figures (loss before and after, steps, points)."""
+    res = grid.shape[0]
+    nodes = torch.from_numpy(sample_nodes(grid, cfg))
+    target = torch.from_numpy(np.asarray(grid, np.float32)[tuple(nodes.T.numpy())]).clamp(-cfg.truncation, cfg.truncation)
+    v0 = volume.detach().clone()
+    channels, side = v0.shape[1], v0.shape[2]
+    rows0 = volume_rows(v0)
+    with torch_threads(1):
+        with torch.no_grad():
+            query = _GridQuery(decoder, v0, torch.linspace(-0.5, 0.5, res), rows0)
+            ids, weights = query.corners(nodes)
+            terms = query.point_terms(nodes)
+        # only the volume nodes some point reads move: the rest keep V(F(c̃)) (the pull's optimum)
+        active, local_ids = torch.unique(ids, return_inverse=True)
+        start = rows0[active]
+        rows = start.clone().requires_grad_(True)
+        opt = torch.optim.Adam([rows], lr=cfg.lr)
+        curve = []
+        with torch.enable_grad():
+            for _ in range(cfg.steps):
+                pred = query.head(_Trilinear.apply(rows, local_ids, weights), terms)  # type: ignore[no-untyped-call]  # torch's Function.apply is untyped
+                loss = _sdf_loss(pred, target, cfg.truncation) + cfg.pull * (rows - start).pow(2).sum() / rows0.numel()
+                opt.zero_grad(set_to_none=True)
+                loss.backward()  # type: ignore[no-untyped-call]  # torch's backward is untyped
+                opt.step()
+                curve.append(float(loss.detach()))
+    fitted_rows = rows0.clone()
+    fitted_rows[active] = rows.detach()
+    fitted = fitted_rows.T.reshape(1, channels, side, side, side).contiguous()
+    first, last = (curve[0], curve[-1]) if curve else (float("nan"), float("nan"))
+    return fitted, {"steps": cfg.steps, "points": len(nodes), "loss_first": first, "loss_last": last}
+
+
+class _Trilinear(torch.autograd.Function):
+    """(N, C) features of (V³, C) volume rows at fixed trilinear corners; its backward adds the
+    weighted gradients back into the rows (``index_add_``: embedding_bag's own backward with
+    per-sample weights was 3x slower than the whole step's rest)."""
+
+    @staticmethod
+    def forward(ctx: Any, rows: torch.Tensor, ids: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+        ctx.save_for_backward(ids, weights)
+        ctx.shape = rows.shape
+        return F.embedding_bag(ids, rows, mode="sum", per_sample_weights=weights)
+
+    @staticmethod
+    def backward(ctx: Any, grad: torch.Tensor) -> tuple[torch.Tensor, None, None]:
+        ids, weights = ctx.saved_tensors
+        out = torch.zeros(ctx.shape, dtype=grad.dtype)
+        out.index_add_(0, ids.reshape(-1), (weights[:, :, None] * grad[:, None, :]).reshape(-1, grad.shape[1]))
+        return out, None, None
+
+
+def _sdf_loss(pred: torch.Tensor, target: torch.Tensor, truncation: float) -> torch.Tensor:
+    """Mean L1 to the target where it is within the truncation; where it is clipped (±truncation),
+    only a prediction short of it counts (a clamp on the prediction would stop the gradient where
+    the starting volume is far from the input, which is where the fit has most to do)."""
+    clipped = target.abs() >= truncation
+    near = (pred - target).abs()
+    beyond = torch.relu(target.sign() * (target - pred))
+    return torch.where(clipped, beyond, near).mean()

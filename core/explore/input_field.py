@@ -1,0 +1,92 @@
+"""The input as the engine edits it: its SDF grids, the fitted start and the decoded start.
+
+One :class:`InputField` per start. It holds the input's own SDF grid at every resolution the
+engine asks for (the exact SDF of a procedural shape; the SDF grid of a mesh, as turned to face
+the front), computed once each; the start's feature volume V(F(c̃)) and the fitted one
+(:mod:`core.explore.fitting`); and the decoded start s_0 = D_S(fitted) per resolution. The
+trajectory (:mod:`core.explore.trajectory`) composes every result onto it
+(:mod:`core.explore.compose`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import threading
+from collections.abc import Callable
+
+import numpy as np
+import torch
+
+from core.explore.fitting import DEFAULT_FIT, FitConfig, fit_volume
+from core.shape_space.space import ShapeSpaceModel
+
+
+class InputField:
+    """The input's grids, V(F(c̃)), the fitted volume and the decoded start; thread-safe, lazy per resolution."""
+
+    def __init__(
+        self,
+        space: ShapeSpaceModel,
+        input_grid: Callable[[int], np.ndarray],
+        start_volume: torch.Tensor,
+        fitted_volume: torch.Tensor,
+        fit_info: dict[str, float] | None = None,
+    ):
+        self.space = space
+        self._input_grid = input_grid
+        self.start_volume = start_volume  # V(F(c̃))
+        self.fitted_volume = fitted_volume  # the fit of the input, the trajectory's origin
+        self.fit_info = dict(fit_info or {})
+        self._lock = threading.Lock()
+        self._inputs: dict[int, np.ndarray] = {}
+        self._bases: dict[int, np.ndarray] = {}
+        digest = hashlib.blake2b(digest_size=16)
+        digest.update(np.ascontiguousarray(fitted_volume.numpy()).tobytes())
+        digest.update(np.ascontiguousarray(start_volume.numpy()).tobytes())
+        self.key = digest.digest()  # names this start in the decode cache
+
+    @classmethod
+    def fit(
+        cls,
+        space: ShapeSpaceModel,
+        input_grid: Callable[[int], np.ndarray],
+        start_volume: torch.Tensor,
+        resolution: int,
+        cfg: FitConfig = DEFAULT_FIT,
+    ) -> InputField:
+        """Fit the decoder's volume to the input's grid at ``resolution`` from ``start_volume``."""
+        field = cls(space, input_grid, start_volume, start_volume, None)
+        fitted, info = fit_volume(space.net.decoder, start_volume, field.input_grid(resolution), cfg)
+        out = cls(space, input_grid, start_volume, fitted, info)
+        out._inputs.update(field._inputs)  # the grid the fit read, computed once
+        return out
+
+    def input_grid(self, resolution: int) -> np.ndarray:
+        """s_in: the input's SDF grid at ``resolution`` points per axis (computed once; do not modify)."""
+        with self._lock:
+            grid = self._inputs.get(resolution)
+        if grid is None:
+            grid = np.asarray(self._input_grid(resolution), np.float32)
+            grid.setflags(write=False)
+            with self._lock:
+                self._inputs.setdefault(resolution, grid)
+        return grid
+
+    def base_grid(self, resolution: int) -> np.ndarray:
+        """s_0: the decoded fitted start at ``resolution`` (computed once; do not modify)."""
+        with self._lock:
+            grid = self._bases.get(resolution)
+        if grid is None:
+            grid = self.space.decode_grid(None, resolution, volume=self.fitted_volume)
+            grid.setflags(write=False)
+            with self._lock:
+                self._bases.setdefault(resolution, grid)
+        return grid
+
+    def volume_at(self, moved_volume: torch.Tensor, region: np.ndarray | None = None) -> torch.Tensor:
+        """The fitted volume plus the trajectory's change of features, V(F(c̃ + αΔ)) − V(F(c̃)),
+        where ``region`` (V³ weights, a local sketch edit's) allows it; everywhere without one."""
+        change = moved_volume - self.start_volume
+        if region is not None:
+            change = change * torch.as_tensor(region, dtype=torch.float32).reshape(1, 1, *change.shape[2:])
+        return self.fitted_volume + change
