@@ -50,6 +50,8 @@ class WindowActions:
     frame_action: QAction
     side_action: QAction
     candidates_action: QAction
+    whole_shape_action: QAction
+    other_facing_action: QAction
     about_action: QAction
     shortcuts_action: QAction
 
@@ -117,6 +119,19 @@ def build_actions(w: MainWindow) -> None:
         _action(w, "Side by side", lambda: viewport.set_side_by_side(w.side_action.isChecked()), K("Ctrl+T")), True
     )
     w.candidates_action = _action(w, "Show candidates", lambda: w.request_candidates(w.strip.count()), K("C"))
+    w.whole_shape_action = _checkable(
+        _action(
+            w,
+            "Regenerate the whole shape",
+            lambda: w.explore.set_whole_shape(w.whole_shape_action.isChecked()),
+            None,
+            "Show the model's decode of the whole shape (the paper's) instead of your shape with the change",
+        )
+    )
+    w.other_facing_action = _action(
+        w, "Try the other facing", w.try_other_facing, K("Ctrl+Shift+F"), "Start again with the mesh turned the other likely way"
+    )
+    w.other_facing_action.setEnabled(False)
     w.about_action = _action(w, "About CLIPXPlore", lambda: show_help(w, "About CLIPXPlore", ABOUT_TEXT))
     w.shortcuts_action = _action(
         w, "Keyboard shortcuts", lambda: show_help(w, "Keyboard shortcuts", shortcut_text(w)), K(K.StandardKey.HelpContents)
@@ -154,7 +169,19 @@ def build_menus(w: MainWindow) -> None:
     )
     edit = (w.undo_action, w.redo_action, None, w.reset_sketch_action, w.clear_sketch_action, None, w.pen_action, w.eraser_action)
     _fill(bar.addMenu("&Edit"), edit)
-    _fill(bar.addMenu("&View"), (w.frame_action, w.side_action, w.overlay_action, None, w.candidates_action))
+    _fill(
+        bar.addMenu("&View"),
+        (
+            w.frame_action,
+            w.side_action,
+            w.overlay_action,
+            None,
+            w.candidates_action,
+            None,
+            w.whole_shape_action,
+            w.other_facing_action,
+        ),
+    )
     _fill(bar.addMenu("&Help"), (w.shortcuts_action, w.about_action))
     tools = (w.pen_action, w.eraser_action, None, w.undo_action, w.redo_action, w.reset_sketch_action, None, w.overlay_action)
     _fill(w.canvas_tools, tools)

@@ -37,7 +37,13 @@ def confidence_text(conf: Confidence | None) -> tuple[str, str]:
     lines = [
         conf.message,
         "",
-        f"Reconstruction overlap: {conf.reconstruction_iou:.0%} (the model's test shapes: {cal.iou_typical:.0%} on average)",
+        *(
+            [f"Fit of the start to the input: {conf.start_iou:.0%} overlap (results are your shape with the change)"]
+            if conf.start_iou is not None
+            else []
+        ),
+        *([f"Loose pieces in the fit the input lacks: {conf.extra_pieces}"] if conf.extra_pieces else []),
+        f"Model's own reconstruction: {conf.reconstruction_iou:.0%} overlap (its test shapes: {cal.iou_typical:.0%} on average)",
         f"Distance of the sketch code to the training codes: {conf.code_distance:.2f} "
         f"(training shapes: {cal.distance_median:.2f} typically, {cal.distance_edge:.2f} at most for 95%)",
         "",
@@ -53,7 +59,10 @@ def orientation_note(mesh: trimesh.Trimesh | None) -> str:
     if "up" in meta:
         parts.append(f"loaded with {str(meta['up']).upper().replace('-', '−')} up")
     if meta.get("turns"):
-        parts.append(f"turned {90 * int(meta['turns'])}° about the up axis to face the model's front")
+        how = "as you chose" if meta.get("facing_fixed") else "to face the model's front"
+        parts.append(f"turned {90 * int(meta['turns'])}° about the up axis {how}")
+    if meta.get("turn_doubt") is not None:
+        parts.append(f"it may face {90 * int(meta['turn_doubt'])}° instead (View ▸ Try the other facing)")
     return ("Input " + ", ".join(parts) + ".") if parts else ""
 
 

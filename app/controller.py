@@ -80,6 +80,7 @@ class Controller(QObject):
         self._listing: jobs.Demos | None = None  # the demos listed: their thumbnails are drawn
         self._thumbs_waiting: tuple[jobs.Demos, int] | None = None  # the group to draw once the start is shown
         self._closed = False
+        self.whole_shape = False  # the paper's whole-shape decode instead of the input edited (View menu)
         for q in (self.queue, self.io):
             q.finished.connect(self._job_finished)
             q.failed.connect(self._job_failed)
@@ -262,6 +263,10 @@ class Controller(QObject):
         self.state.started = started
         self.started.emit(started)
 
+    def set_whole_shape(self, on: bool) -> None:
+        """Results decoded whole (the paper's D_S(F(c̃ + αΔ))) or the input edited, for the jobs from now on."""
+        self.whole_shape = bool(on)
+
     def _start_failed(self, failure: Failure) -> bool:
         self.state.start_failed()
         self.start_over()
@@ -295,9 +300,15 @@ class Controller(QObject):
         started = self.state.started
         if started is None:
             return None
+        whole = self.whole_shape
+
+        def run() -> jobs.Explored:
+            _apply_whole_shape(started.explorer, whole)
+            return jobs.direction_job(started.explorer, started.start, spec, alpha, "preview")
+
         return self.submit(
             "direction",
-            lambda: jobs.direction_job(started.explorer, started.start, spec, alpha, "preview"),
+            run,
             self._on_explored,
             "Could not find that direction",
             dialog=explicit,
@@ -326,7 +337,13 @@ class Controller(QObject):
         started, direction = self.state.started, self.state.direction
         if started is None or direction is None:
             return None
-        return self.submit(channel, job(started, direction), on_done, doing, **kw)
+        fn, whole = job(started, direction), self.whole_shape
+
+        def run() -> Any:  # on the engine's thread: the setting travels with the job
+            _apply_whole_shape(started.explorer, whole)
+            return fn()
+
+        return self.submit(channel, run, on_done, doing, **kw)
 
     def request_mesh(self, alpha: float, resolution: str) -> int | None:
         """The shape at ``alpha`` along the current direction (None: no direction yet)."""
@@ -378,3 +395,10 @@ class Controller(QObject):
     def write(self, channel: str, fn: Callable[[], Path], doing: str) -> int:
         """Write a file on the file queue; ``written(path)`` when it is on disk."""
         return self.submit(channel, fn, self.written.emit, doing, versioned=False, queue=self.io)
+
+
+def _apply_whole_shape(explorer: object, on: bool) -> None:
+    """Tell the engine which results to make (the real engine's ``set_whole_shape``; a stand-in may lack it)."""
+    setter = getattr(explorer, "set_whole_shape", None)
+    if callable(setter):
+        setter(on)

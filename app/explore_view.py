@@ -105,6 +105,17 @@ class ExploreView:
             self.w.strip.clear()
             self.show_result(self.state.started.start.reconstruction, 0.0, "final", RECONSTRUCTION_CAPTION)
 
+    def set_whole_shape(self, on: bool) -> None:
+        """The View menu's "Regenerate the whole shape": redo the shape on screen the other way."""
+        self.w.controller.set_whole_shape(on)
+        self.w.strip.clear()
+        if self.state.started is None:
+            return
+        if self.state.direction is None:
+            self.show_reconstruction()
+        else:
+            self.w.controller.request_mesh(self.w.slider.alpha(), "final")
+
     def explored(self, result: jobs.Explored) -> None:
         self.show_result(result.mesh, result.alpha, result.resolution)
         self.w.directionShown.emit(result.direction)

@@ -56,6 +56,7 @@ from app.viewport import Viewport, ViewportConfig
 from app.window_files import WindowFiles
 from core.explore.contract import DirectionSpec
 from core.shapes import CATEGORIES, Shape
+from core.shapes.facing import turned_mesh
 from core.shapes.mesh import MESH_FORMATS
 
 __all__ = ["APP_NAME", "AppConfig", "MainWindow", "engine_factory", "engine_threads"]
@@ -122,6 +123,7 @@ class MainWindow(QMainWindow, actions.WindowActions):
         self.state = self.controller.state  # what is explored (GUI thread only)
         self.cache, self.queue, self.io = self.controller.cache, self.controller.queue, self.controller.io
         self.help_dialog: QMessageBox | None = None
+        self._other_facing: tuple[trimesh.Trimesh, int] | None = None  # the loaded mesh and the turn to offer
         self.start_display = StartDisplay(self)
         self.explore = ExploreView(self)
         self._closed = False
@@ -314,8 +316,14 @@ class MainWindow(QMainWindow, actions.WindowActions):
                 f"{loaded.path.name} looks like a {loaded.category} ({p:.0%}); pick another category if it is not.",
                 self.config.status_ms,
             )
-        source = {"kind": "mesh", "path": str(loaded.path.resolve()), "up": loaded.up}
-        self._begin_input(loaded.category, loaded.mesh, source, restore)
+        source: dict[str, Any] = {"kind": "mesh", "path": str(loaded.path.resolve()), "up": loaded.up}
+        mesh = loaded.mesh
+        turns = restore.source.get("turns") if restore is not None else None
+        if isinstance(turns, int) and 0 <= turns < 4:  # a facing the user chose (Try the other facing), kept
+            mesh = turned_mesh(mesh, turns)
+            mesh.metadata["facing_fixed"] = True
+            source["turns"] = turns
+        self._begin_input(loaded.category, mesh, source, restore)
 
     def _begin_input(
         self, category: str, obj: Shape | trimesh.Trimesh, source: dict[str, Any], restore: SessionState | None = None
@@ -326,6 +334,27 @@ class MainWindow(QMainWindow, actions.WindowActions):
         self.confidence_label.set_confidence(None)
         self.start_display.running()
         self.controller.begin(category, obj, source, restore)
+
+    def try_other_facing(self) -> None:
+        """Start the loaded mesh again, turned the other way its layout allows (the engine's doubt)."""
+        started, other = self.controller.state.started, self._other_facing
+        inp = self.controller.state.input
+        if started is None or other is None or inp is None:
+            return
+        original, k = other
+        obj = turned_mesh(original, k)
+        obj.metadata["facing_fixed"] = True
+        self._other_facing = (original, int(started.start.turns))  # and back again
+        self.statusBar().showMessage(f"Starting again turned {90 * k}°…")
+        self._begin_input(started.category, obj, {**inp.source, "turns": k})
+
+    def offer_other_facing(self, started: jobs.Started) -> None:
+        """After a start: a mesh that could face another way gets View ▸ Try the other facing."""
+        doubt = started.start.fit.get("turn_doubt")
+        obj = started.obj
+        if isinstance(obj, trimesh.Trimesh) and not obj.metadata.get("facing_fixed"):
+            self._other_facing = (obj, int(doubt)) if doubt is not None else None
+        self.other_facing_action.setEnabled(self._other_facing is not None and isinstance(obj, trimesh.Trimesh))
 
     def cancel_start(self) -> None:
         """Stop the running start (the Cancel button)."""

@@ -110,9 +110,12 @@ class StartDisplay:
         w.controller.start_over()
         w.set_explore_enabled(True)
         w.confidence_label.set_confidence(started.start.confidence, started.start.input_mesh)
+        w.offer_other_facing(started)
+        doubt = started.start.fit.get("turn_doubt")
+        facing = f" It may face another way ({90 * int(doubt)}°): View ▸ Try the other facing." if doubt is not None else ""
         w.statusBar().showMessage(
             f"Ready: {started.category} fitted in {started.start.seconds:.1f} s. "
-            "Pick an attribute, type a target or edit the sketch.",
+            f"Pick an attribute, type a target or edit the sketch.{facing}",
             w.config.status_ms,
         )
         restore, w.state.restore = w.state.restore, None

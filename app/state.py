@@ -27,7 +27,7 @@ if TYPE_CHECKING:
 
     from app.jobs import Started
 
-RECONSTRUCTION_CAPTION = "Reconstruction (α = 0)"
+RECONSTRUCTION_CAPTION = "Your shape (α = 0)"
 
 
 def same_spec(a: DirectionSpec | None, b: DirectionSpec | None) -> bool:

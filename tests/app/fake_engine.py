@@ -170,6 +170,14 @@ class FakeExplorer:
     def threads(self) -> set[str]:
         return {t for _n, t in self.calls}
 
+    def set_whole_shape(self, on: bool) -> None:
+        """The "regenerate the whole shape" setting, recorded (the fake's results are the same either way)."""
+        self._enter("set_whole_shape")
+        try:
+            self.whole_shape = bool(on)
+        finally:
+            self._leave()
+
     def count(self, method: str) -> int:
         return sum(1 for n, _t in self.calls if n == method)
 

@@ -150,3 +150,20 @@ def test_canvas_undo_and_redo(qtbot, make_window):
     assert np.array_equal(w.canvas.sketch(), original)
     w.undo_action.trigger()
     assert np.array_equal(w.canvas.sketch(), one)
+
+
+def test_the_whole_shape_setting_reaches_the_engine_on_its_thread(qtbot, make_window):
+    w = make_window()
+    start_demo(qtbot, w)
+    ex = explorer(w)
+    assert not w.whole_shape_action.isChecked()
+    with qtbot.waitSignal(w.directionShown, timeout=SIGNAL_TIMEOUT_MS):
+        w.modes.checkbox(w.modes.attribute_names()[0]).click()
+    settle(qtbot, w)
+    assert getattr(ex, "whole_shape", False) is False
+    with qtbot.waitSignal(w.meshShown, timeout=SIGNAL_TIMEOUT_MS, check_params_cb=lambda res, a: res == "final"):
+        w.whole_shape_action.trigger()  # View ▸ Regenerate the whole shape: the shape on screen is made again
+    settle(qtbot, w)
+    assert w.whole_shape_action.isChecked() and ex.whole_shape is True
+    assert threading.main_thread().name not in ex.threads()
+    assert not w.other_facing_action.isEnabled()  # a procedural shape has no facing to doubt
