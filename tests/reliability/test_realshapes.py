@@ -1,5 +1,6 @@
 """Real meshes no one here made (../shared/realshapes): they load upright, give sane SDF
-grids, and one per category goes through the engine and every mode.
+grids, and one per category goes through the engine and every mode, and its edits (those of
+scripts/bench/bench_realshapes.py) keep the input outside the region they change.
 
 The meshes are read where they are, never copied into the project; the tests skip when
 the folder is absent. The up axis truth (judged by eye, see the JSON's note) lives in
@@ -96,7 +97,7 @@ def explorers():
 
 @pytest.mark.parametrize("rel", ENGINE_FILES)
 def test_one_file_per_category_starts_and_explores_in_every_mode(realshapes, explorers, rel):
-    from core.bench.realshapes import mode_specs
+    from core.bench.realshapes import OUTSIDE_BAR, edit_specs, measure_edit, mode_specs
 
     category = rel.split("/")[0]
     if not (BUNDLES_DIR / category / "manifest.json").is_file():
@@ -112,3 +113,8 @@ def test_one_file_per_category_starts_and_explores_in_every_mode(realshapes, exp
         assert direction.mode == mode
         mesh = ex.mesh_at(start, direction, ex.default_alpha(mode), "preview")
         assert len(mesh.faces) > 0, (rel, mode)
+    # the run's edits: the input is the result wherever the change does not reach
+    for edit in edit_specs(ex, start):
+        figures, _ = measure_edit(ex, start, edit, mesh=False)
+        assert "error" not in figures, (rel, figures)
+        assert figures["outside_iou"] >= OUTSIDE_BAR and figures["pieces"] >= 1, (rel, figures)
