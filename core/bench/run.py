@@ -50,8 +50,8 @@ from core.vl.prompts import attribute_prompt_pair
 
 VERSION = 1
 METHODS = {
-    "attribute": ("ours", "ours_other_basis", "svm_shape_space", "pairs_shape_space"),
-    "text": ("ours", "mapper_direct", "no_coopt"),
+    "attribute": ("ours", "ours_global", "ours_other_basis", "svm_shape_space", "pairs_shape_space"),
+    "text": ("ours", "ours_global", "mapper_direct", "no_coopt"),
     "sketch": ("ours", "ours_global", "ours_vl_pick", "edited_sketch_recon", "no_coopt", "no_edit"),
 }
 # ours with the attribute basis the calibration did not choose, and sketch edits decoded everywhere
@@ -60,10 +60,10 @@ ABLATIONS = {"ours_other_basis", "ours_global"}
 # D_S(F(c̃)) unedited: what the whole-shape gt_iou gives for keeping S (a part is a small share of the
 # volume, so not editing scores high: chairs 0.754 on the protocol), a reference, not a baseline
 REFERENCES = {"no_edit"}
-TARGETS = {
-    "attribute": {"success": 0.85, "preservation": 0.85, "gt_iou": 0.75},
-    "text": {"success": 0.75},
-    "sketch": {"gt_iou": 0.80},
+TARGETS = {  # the bars of "Your shape, edited" (results composed onto the input)
+    "attribute": {"success": 0.88, "preservation": 0.95, "gt_iou": 0.85},
+    "text": {"success": 0.77, "preservation": 0.95, "gt_iou": 0.80},
+    "sketch": {"success": 0.85, "preservation": 0.95, "gt_iou": 0.88},
 }
 
 
@@ -184,8 +184,11 @@ def run_case(ex: Explorer, svm: ShapeSpaceSVM, case: Case, cfg: BenchConfig) -> 
     dz, dz_pairs = svm.direction(a, sign), svm.direction(a, sign, basis="pairs")
     alpha_a = ex.default_alpha("attribute")
     results["attribute"] = {
-        "ours": run.trajectory("attribute", lambda al: F(ex.code_at(st, d, al)), alpha_a, grid_a),
-        "ours_other_basis": run.trajectory("attribute", lambda al: F(ex.code_at(st, d_other, al)), alpha_a, grid_a),
+        "ours": run.trajectory("attribute", lambda al: ex.grid_at(st, d, al, JUDGE_RESOLUTION), alpha_a, grid_a),
+        "ours_global": run.trajectory("attribute", lambda al: F(ex.code_at(st, d, al)), alpha_a, grid_a),
+        "ours_other_basis": run.trajectory(
+            "attribute", lambda al: ex.grid_at(st, d_other, al, JUDGE_RESOLUTION), alpha_a, grid_a
+        ),
         "svm_shape_space": run.trajectory("attribute", lambda al: st.shape_code + al * dz, alpha_a, grid_a),
         "pairs_shape_space": run.trajectory("attribute", lambda al: st.shape_code + al * dz_pairs, alpha_a, grid_a),
     }
@@ -196,7 +199,8 @@ def run_case(ex: Explorer, svm: ShapeSpaceSVM, case: Case, cfg: BenchConfig) -> 
     grid_t = ex.candidate_alphas("text", cfg.alphas)
     target_text = ex.vl.encode_texts([dst])[0]
     results["text"] = {
-        "ours": run.trajectory("text", lambda al: F(st.clip_code_opt + al * d.vector), ex.default_alpha("text"), grid_t),
+        "ours": run.trajectory("text", lambda al: ex.grid_at(st, d, al, JUDGE_RESOLUTION), ex.default_alpha("text"), grid_t),
+        "ours_global": run.trajectory("text", lambda al: F(st.clip_code_opt + al * d.vector), ex.default_alpha("text"), grid_t),
         "mapper_direct": run.single(F(target_text)),
         "no_coopt": run.trajectory("text", lambda al: F(st.clip_code + al * d.vector), ex.default_alpha("text"), grid_t),
     }
@@ -208,7 +212,7 @@ def run_case(ex: Explorer, svm: ShapeSpaceSVM, case: Case, cfg: BenchConfig) -> 
     t0 = time.perf_counter()
     auto = ex.auto_alpha(st, d, edited, n=cfg.auto_n)
     out["auto_alpha_s"] = time.perf_counter() - t0
-    st_raw = dataclasses.replace(st, clip_code_opt=st.clip_code)
+    st_raw = dataclasses.replace(st, clip_code_opt=st.clip_code, input_field=None)  # no co-optimization, no fit
     auto_raw = ex.auto_alpha(st_raw, d, edited, n=cfg.auto_n)
     d_global = dataclasses.replace(d, region=None)
     auto_global = ex.auto_alpha(st, d_global, edited, n=cfg.auto_n)

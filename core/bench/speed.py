@@ -16,7 +16,8 @@ from core.sketch import render_sketch
 
 
 def speed(ex: Explorer, repeats: int) -> dict:
-    """Medians (ms) for start, one preview, 8 final candidates and automatic α over 16, split by stage."""
+    """Medians (ms) for start (with the fit), one preview (composed onto the input, and the paper's whole
+    decode beside it), an export at 129³, 8 final candidates and automatic α over 16, split by stage."""
     shapes = ex.demo_shapes(max(repeats, 1))[:repeats]
     t: dict[str, list[float]] = {}
 
@@ -27,11 +28,15 @@ def speed(ex: Explorer, repeats: int) -> dict:
         t0 = time.perf_counter()
         st = ex.start(s)
         add("start", time.perf_counter() - t0)
-        for k in ("render_s", "encode_s", "co_optimize_s"):
+        for k in ("render_s", "encode_s", "co_optimize_s", "fit_s"):
             add("start_" + k[:-2], st.timings[k])
         d = ex.attribute_direction(ex.attributes[0])
         for i, a in enumerate(np.linspace(0.05, 1.0, 7)):  # a new α each time: no cache hits
-            code = ex.code_at(st, d, float(a) + 1e-3 * (len(t.get("preview", [])) + i))
+            alpha = float(a) + 1e-3 * (len(t.get("preview", [])) + i)
+            t0 = time.perf_counter()
+            ex.mesh_at(st, d, alpha, "preview")
+            add("preview", time.perf_counter() - t0)
+            code = ex.code_at(st, d, alpha + 5e-4)
             t0 = time.perf_counter()
             z = ex.map(code)
             t1 = time.perf_counter()
@@ -39,10 +44,13 @@ def speed(ex: Explorer, repeats: int) -> dict:
             t2 = time.perf_counter()
             grid_to_mesh(grid)
             t3 = time.perf_counter()
-            add("preview", t3 - t0)
+            add("preview_whole_shape", t3 - t0)
             add("preview_map", t1 - t0)
             add("preview_decode", t2 - t1)
             add("preview_marching_cubes", t3 - t2)
+        t0 = time.perf_counter()
+        ex.mesh_at(st, d, 0.777, "final")
+        add("export_129", time.perf_counter() - t0)
         t0 = time.perf_counter()
         ex.candidates(st, ex.attribute_direction({ex.attributes[1]: 1.0}), 8, "final")
         add("candidates_8", time.perf_counter() - t0)

@@ -88,16 +88,39 @@ def change_weights(
         cores &= allowed
     if not cores.any():
         return np.zeros(base.shape, np.float32)
-    g = torch.from_numpy(cores.astype(np.float32))[None, None]
-    grown = F.max_pool3d(g, 2 * cfg.grow_voxels + 1, stride=1, padding=cfg.grow_voxels) if cfg.grow_voxels else g
-    w = grown
+    w = _box_max(cores, cfg.grow_voxels).astype(np.float32)
     if cfg.fade_voxels:
-        # the box average of the grown region widened by fade_voxels: 1 on the grown region, a
-        # ramp to 0 at 2 · fade_voxels outside it
-        k, pad = 2 * cfg.fade_voxels + 1, cfg.fade_voxels
-        wider = F.max_pool3d(grown, k, stride=1, padding=pad)
-        w = F.avg_pool3d(wider, k, stride=1, padding=pad, count_include_pad=False)
-    out: np.ndarray = w[0, 0].clamp_(0.0, 1.0).numpy()
+        # the box mean of the grown region widened by fade_voxels: 1 on the grown region, a ramp
+        # to 0 at 2 · fade_voxels outside it
+        w = _box_mean(_box_max(w > 0, cfg.fade_voxels), cfg.fade_voxels)
+    out: np.ndarray = np.clip(w, 0.0, 1.0).astype(np.float32)
+    return out
+
+
+def _box_max(m: np.ndarray, r: int) -> np.ndarray:
+    """A bool grid dilated by a (2r + 1)³ box, one axis at a time by shifted ORs (torch's 5³
+    max_pool3d took 50 ms at 65³)."""
+    out = m.copy()
+    for axis in range(3):
+        src = np.moveaxis(out.copy(), axis, 0)
+        dst = np.moveaxis(out, axis, 0)
+        for k in range(1, r + 1):
+            dst[k:] |= src[:-k]
+            dst[:-k] |= src[k:]
+    return out
+
+
+def _box_mean(x: np.ndarray, r: int) -> np.ndarray:
+    """The mean over the (2r + 1)³ box clipped to the grid, one axis at a time (running sums)."""
+    out = x.astype(np.float32)
+    for axis in range(3):
+        v = np.moveaxis(out, axis, 0)
+        n = v.shape[0]
+        c = np.concatenate([np.zeros((1, *v.shape[1:]), np.float32), np.cumsum(v, axis=0, dtype=np.float32)])
+        hi = np.minimum(np.arange(n) + r + 1, n)
+        lo = np.maximum(np.arange(n) - r, 0)
+        shape = (n,) + (1,) * (v.ndim - 1)
+        out = np.moveaxis((c[hi] - c[lo]) / (hi - lo).reshape(shape).astype(np.float32), 0, axis)
     return out
 
 
