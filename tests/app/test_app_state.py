@@ -146,7 +146,7 @@ def test_the_caption_names_the_direction(spec, label, caption):
     state.found(Direction(np.ones(4, np.float32), spec.mode, label))
     assert state.caption(0.5, "preview") == caption
     assert state.caption(1.0, "final").endswith("α = 1.00")
-    assert RECONSTRUCTION_CAPTION.startswith("Reconstruction")
+    assert RECONSTRUCTION_CAPTION.startswith("Your shape")  # at α = 0 the result is the input itself
 
 
 def test_a_failed_start_forgets_the_session_to_restore():
