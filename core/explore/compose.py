@@ -45,7 +45,6 @@ class ComposeConfig:
     move_voxels_local: float = 1.0  # the same within a part's region or a sketch edit's (drift is kept out already)
     grow_voxels: int = 2  # the cores grown by this many voxels (a cube, per axis)
     fade_voxels: int = 2  # then faded to 0 over twice this many
-    how: str = "csg"
     overlap_voxels: float = 1.0
     truncation: float = 0.1  # the input grids' (core.shapes.world.DEFAULT_TRUNCATION, MeshSDFConfig's)
     # an attribute whose adding gains at least this share of the material it changes (armrests) only
@@ -140,7 +139,6 @@ def compose(
     moved: np.ndarray,
     weights: np.ndarray,
     truncation: float = 0.1,
-    how: str = "csg",
     overlap: float = 0.0,
     keep: str = "both",
 ) -> np.ndarray:
@@ -154,19 +152,14 @@ def compose(
     s_in = out[where]
     m = np.clip(np.asarray(moved, np.float32)[where], -truncation, truncation)
     b = np.clip(np.asarray(base, np.float32)[where], -truncation, truncation)
-    if how == "replace":
-        target = m
-    elif how == "add":
-        target = s_in + m - b
+    gained = np.maximum(m, -b - overlap)  # inside moved, outside base (reaching ``overlap`` into it)
+    lost = np.maximum(b - overlap, -m)  # inside base (and ``overlap`` around it), outside moved
+    if keep == "gain":
+        target = np.minimum(s_in, gained)
+    elif keep == "loss":
+        target = np.maximum(s_in, -lost)
     else:
-        gained = np.maximum(m, -b - overlap)  # inside moved, outside base (reaching ``overlap`` into it)
-        lost = np.maximum(b - overlap, -m)  # inside base (and ``overlap`` around it), outside moved
-        if keep == "gain":
-            target = np.minimum(s_in, gained)
-        elif keep == "loss":
-            target = np.maximum(s_in, -lost)
-        else:
-            target = np.maximum(np.minimum(s_in, gained), -lost)
+        target = np.maximum(np.minimum(s_in, gained), -lost)
     out[where] = s_in + w[where] * (target - s_in)
     return out
 

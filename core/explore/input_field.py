@@ -55,10 +55,11 @@ class InputField:
         cfg: FitConfig = DEFAULT_FIT,
     ) -> InputField:
         """Fit the decoder's volume to the input's grid at ``resolution`` from ``start_volume``."""
-        field = cls(space, input_grid, start_volume, start_volume, None)
-        fitted, info = fit_volume(space.net.decoder, start_volume, field.input_grid(resolution), cfg)
+        grid = np.asarray(input_grid(resolution), np.float32)
+        fitted, info = fit_volume(space.net.decoder, start_volume, grid, cfg)
         out = cls(space, input_grid, start_volume, fitted, info)
-        out._inputs.update(field._inputs)  # the grid the fit read, computed once
+        grid.setflags(write=False)
+        out._inputs[resolution] = grid  # the grid the fit read, computed once
         return out
 
     def input_grid(self, resolution: int) -> np.ndarray:

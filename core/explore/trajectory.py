@@ -185,7 +185,7 @@ class Trajectory:
         localized = allowed is not None or direction.region is not None
         c = self.cfg.composition
         weights = resample_weights(change_weights(base_w, moved_w, c, allowed, localized, keep), res)
-        grid = compose(field.input_grid(res), base, moved, weights, c.truncation, c.how, c.overlap_voxels / (res - 1), keep)
+        grid = compose(field.input_grid(res), base, moved, weights, c.truncation, c.overlap_voxels / (res - 1), keep)
         grid, dropped = drop_loose_pieces(grid, weights, c.min_piece, field.input_grid(res))
         return grid, {"weights": weights, "changed": float(np.mean(weights > 0)), "pieces_dropped": dropped, "keeps": keep}
 
