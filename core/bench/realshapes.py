@@ -170,6 +170,7 @@ def measure_edit(
                 "whole_iou": round(iou(grid, truth), 4),
                 "changed": round(float(changed.mean()), 5),
                 "pieces_dropped": int(info["pieces_dropped"]),
+                "pairs": info.get("pairs"),
                 "pieces": loose_pieces(grid) + 1,
                 "inside_share": round(float((grid < 0).mean()), 5),
                 **kept_and_gained(grid, truth),

@@ -22,6 +22,14 @@ the part's rim and its seam with the input) and faded out over 2 · ``fade_voxel
 computed on the 65³ grid (the judge's and the preview's) and resampled for the export's 129³, so
 the preview and the export change the same region (a coarser grid takes its own).
 
+Two decoded pairs (:class:`Pair`): the fitted one, D_S(V_fit) → D_S(V_fit + ΔV), lies on the input,
+so its losses take the input's own material; but the decoder does not respond to ΔV on the fitted
+volume as it does on the one it was trained on, and thin parts a trajectory adds (a spoiler, a
+spare wheel, winglets) often do not appear there. Where the decoded start D_S(V(F(c̃))) already
+agrees with the input in the edit's region, its own pair D_S(V(F(c̃))) → D_S(V(F(c̃ + αΔ))) shows
+them: the trajectory then takes gains (and losses) from that pair too (:func:`change_weights_of`,
+:func:`compose_pairs` take any number of pairs).
+
 Loose pieces (:func:`drop_loose_pieces`): pieces of the result under ``min_piece`` of its
 volume that touch the changed region and are not the input's own are debris of the change and
 are dropped; the input's pieces stay, however small.
@@ -29,6 +37,7 @@ are dropped; the input's pieces stay, however small.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,6 +61,19 @@ class ComposeConfig:
     # way round; in between (a swivel base for legs) both
     one_way_share: float = 0.9
     min_piece: float = 0.005  # pieces of the result under this share of its volume, in the change, are dropped
+    # the decoded start's own pair is composed too where it agrees with the input this well (IoU
+    # of inside in the edit's region, 64³); above 1: never
+    pair_agreement: float = 0.8
+
+
+@dataclass(frozen=True)
+class Pair:
+    """One decoded change: ``base`` → ``moved`` (SDF grids on the same nodes, negative inside) and
+    what of it counts: "gain" (material ``moved`` has and ``base`` lacks), "loss" or "both"."""
+
+    base: np.ndarray
+    moved: np.ndarray
+    keep: str = "both"
 
 
 def change_cores(
@@ -79,21 +101,49 @@ def change_weights(
     localized: bool = False,
     keep: str = "both",
 ) -> np.ndarray:
-    """w over the grid of ``base``: 1 within ``grow_voxels`` of a change core (per axis), falling
-    smoothly to 0 over the next 2 · ``fade_voxels``; all 0 where nothing changes. Cores outside
-    ``allowed`` (R³ bool, a part prior) do not count. (R, R, R) float32."""
-    cores = change_cores(base, moved, cfg, localized or allowed is not None, keep)
+    """:func:`change_weights_of` one pair."""
+    return change_weights_of([Pair(base, moved, keep)], cfg, allowed, localized)
+
+
+def change_weights_of(
+    pairs: Sequence[Pair],
+    cfg: ComposeConfig = ComposeConfig(),
+    allowed: np.ndarray | None = None,
+    localized: bool = False,
+) -> np.ndarray:
+    """w over the grid of the pairs: 1 within ``grow_voxels`` of a change core of any pair (per
+    axis), falling smoothly to 0 over the next 2 · ``fade_voxels``; all 0 where nothing changes.
+    Cores outside ``allowed`` (R³ bool, a part prior) do not count. (R, R, R) float32."""
+    shape = pairs[0].base.shape
+    cores = np.zeros(shape, bool)
+    for p in pairs:
+        cores |= change_cores(p.base, p.moved, cfg, localized or allowed is not None, p.keep)
     if allowed is not None:
         cores &= allowed
-    if not cores.any():
-        return np.zeros(base.shape, np.float32)
-    w = _box_max(cores, cfg.grow_voxels).astype(np.float32)
+    out = np.zeros(shape, np.float32)
+    box = _bounds(cores, cfg.grow_voxels + 3 * cfg.fade_voxels + 1)
+    if box is None:
+        return out
+    # within the cores' bounds, widened past where a box mean could still see them: the same
+    # weights as over the whole grid, for the cost of the changed part of it
+    w = _box_max(cores[box], cfg.grow_voxels).astype(np.float32)
     if cfg.fade_voxels:
         # the box mean of the grown region widened by fade_voxels: 1 on the grown region, a ramp
         # to 0 at 2 · fade_voxels outside it
         w = _box_mean(_box_max(w > 0, cfg.fade_voxels), cfg.fade_voxels)
-    out: np.ndarray = np.clip(w, 0.0, 1.0).astype(np.float32)
+    out[box] = np.clip(w, 0.0, 1.0)
     return out
+
+
+def _bounds(mask: np.ndarray, pad: int) -> tuple[slice, ...] | None:
+    """The slices of ``mask``'s bounding box widened by ``pad`` (clipped to the grid); None when it is empty."""
+    found = []
+    for axis in range(mask.ndim):
+        hit = np.flatnonzero(mask.any(axis=tuple(a for a in range(mask.ndim) if a != axis)))
+        if len(hit) == 0:
+            return None
+        found.append(slice(max(int(hit[0]) - pad, 0), min(int(hit[-1]) + pad + 1, mask.shape[axis])))
+    return tuple(found)
 
 
 def _box_max(m: np.ndarray, r: int) -> np.ndarray:
@@ -142,24 +192,37 @@ def compose(
     overlap: float = 0.0,
     keep: str = "both",
 ) -> np.ndarray:
-    """The input's grid with the change from ``base`` to ``moved`` where ``weights`` allow it;
-    exactly ``input_grid`` where w is 0. Both decodes are clipped to ±``truncation`` as the
-    input's grid is. ``keep`` "gain" applies only the material gained, "loss" only that lost
-    (an edit that by its nature only adds, or only takes away), "both" both."""
+    """:func:`compose_pairs` of one pair."""
+    return compose_pairs(input_grid, [Pair(base, moved, keep)], weights, truncation, overlap)
+
+
+def compose_pairs(
+    input_grid: np.ndarray, pairs: Sequence[Pair], weights: np.ndarray, truncation: float = 0.1, overlap: float = 0.0
+) -> np.ndarray:
+    """The input's grid with the pairs' changes where ``weights`` allow them; exactly ``input_grid``
+    where w is 0. The decodes are clipped to ±``truncation`` as the input's grid is. A pair that
+    keeps "gain" applies only the material it gains (reaching ``overlap`` into its base, so that
+    the part joins), "loss" only what it loses (with ``overlap`` around it), "both" both; every
+    gain is applied first, then every loss."""
     w = np.asarray(weights, np.float32)
     out = np.asarray(input_grid, np.float32).copy()
     where = w > 0
     s_in = out[where]
-    m = np.clip(np.asarray(moved, np.float32)[where], -truncation, truncation)
-    b = np.clip(np.asarray(base, np.float32)[where], -truncation, truncation)
-    gained = np.maximum(m, -b - overlap)  # inside moved, outside base (reaching ``overlap`` into it)
-    lost = np.maximum(b - overlap, -m)  # inside base (and ``overlap`` around it), outside moved
-    if keep == "gain":
-        target = np.minimum(s_in, gained)
-    elif keep == "loss":
-        target = np.maximum(s_in, -lost)
-    else:
-        target = np.maximum(np.minimum(s_in, gained), -lost)
+    target = s_in
+    clipped = [
+        (
+            p,
+            np.clip(np.asarray(p.moved, np.float32)[where], -truncation, truncation),
+            np.clip(np.asarray(p.base, np.float32)[where], -truncation, truncation),
+        )
+        for p in pairs
+    ]
+    for p, m, b in clipped:
+        if p.keep in ("gain", "both"):  # inside moved, outside base
+            target = np.minimum(target, np.maximum(m, -b - overlap))
+    for p, m, b in clipped:
+        if p.keep in ("loss", "both"):  # inside base (and ``overlap`` around it), outside moved
+            target = np.maximum(target, -np.maximum(b - overlap, -m))
     out[where] = s_in + w[where] * (target - s_in)
     return out
 
@@ -172,22 +235,36 @@ def drop_loose_pieces(
     half of the piece inside ``input_grid``); and how many were dropped. A dropped piece's voxels
     are set just outside (+ one voxel), so it leaves no surface."""
     inside = grid < 0
-    labels, n = ndimage.label(inside, structure=np.ones((3, 3, 3), bool))
-    if n <= 1:
+    changed = weights > 0
+    box = _bounds(changed, 1)
+    if box is None:
+        return grid, 0
+    # a piece that touches the change lies in its bounds; one that reaches their edge goes on into
+    # the unchanged input, and is not debris
+    sub = inside[box]
+    labels, n = ndimage.label(sub, structure=np.ones((3, 3, 3), bool))
+    if n == 0:
         return grid, 0
     sizes = np.bincount(labels.reshape(-1), minlength=n + 1)
     touched = np.zeros(n + 1, bool)
-    touched[np.unique(labels[(weights > 0) & inside])] = True
+    touched[np.unique(labels[changed[box] & sub])] = True
     small = (sizes < min_piece * max(int(inside.sum()), 1)) & touched
+    edge = np.zeros(n + 1, bool)
+    for axis in range(3):
+        for end, limit in ((box[axis].start, 0), (box[axis].stop, grid.shape[axis])):
+            if end != limit:  # a face of the bounds inside the grid
+                face = np.take(labels, 0 if end == box[axis].start else -1, axis=axis)
+                edge[np.unique(face)] = True
+    small &= ~edge
     if input_grid is not None:
-        own = np.bincount(labels[inside & (input_grid < 0)], minlength=n + 1)
+        own = np.bincount(labels[sub & (np.asarray(input_grid)[box] < 0)], minlength=n + 1)
         small &= own < 0.5 * sizes
     small[0] = False
-    if not small.any():
+    if not small.any() or sizes[small].sum() >= inside.sum():  # never all of it
         return grid, 0
     out = grid.copy()
-    drop = small[labels]
-    out[drop] = 1.0 / (grid.shape[0] - 1)
+    view = out[box]
+    view[small[labels]] = 1.0 / (grid.shape[0] - 1)
     return out, int(small.sum())
 
 

@@ -3,7 +3,8 @@
 One :class:`InputField` per start. It holds the input's own SDF grid at every resolution the
 engine asks for (the exact SDF of a procedural shape; the SDF grid of a mesh, as turned to face
 the front), computed once each; the start's feature volume V(F(c̃)) and the fitted one
-(:mod:`core.explore.fitting`); and the decoded start s_0 = D_S(fitted) per resolution. The
+(:mod:`core.explore.fitting`); the decoded fitted start s_0 = D_S(fitted) and the decoded start
+before the fit s̃_0 = D_S(V(F(c̃))) per resolution, and how well s̃_0 agrees with the input. The
 trajectory (:mod:`core.explore.trajectory`) composes every result onto it
 (:mod:`core.explore.compose`).
 """
@@ -40,6 +41,8 @@ class InputField:
         self._lock = threading.Lock()
         self._inputs: dict[int, np.ndarray] = {}
         self._bases: dict[int, np.ndarray] = {}
+        self._starts: dict[int, np.ndarray] = {}
+        self._agreements: dict[bytes, float] = {}
         digest = hashlib.blake2b(digest_size=16)
         digest.update(np.ascontiguousarray(fitted_volume.numpy()).tobytes())
         digest.update(np.ascontiguousarray(start_volume.numpy()).tobytes())
@@ -84,10 +87,50 @@ class InputField:
                 self._bases.setdefault(resolution, grid)
         return grid
 
-    def volume_at(self, moved_volume: torch.Tensor, region: np.ndarray | None = None) -> torch.Tensor:
-        """The fitted volume plus the trajectory's change of features, V(F(c̃ + αΔ)) − V(F(c̃)),
-        where ``region`` (V³ weights, a local sketch edit's) allows it; everywhere without one."""
+    def start_grid(self, resolution: int) -> np.ndarray:
+        """s̃_0: the decoded start before the fit, D_S(V(F(c̃))), at ``resolution`` (computed once; do not modify)."""
+        with self._lock:
+            grid = self._starts.get(resolution)
+        if grid is None:
+            grid = self.space.decode_grid(None, resolution, volume=self.start_volume)
+            grid.setflags(write=False)
+            with self._lock:
+                self._starts.setdefault(resolution, grid)
+        return grid
+
+    def start_agreement(self, zone: np.ndarray | None, resolution: int) -> float:
+        """IoU of the inside of s̃_0 with the input's within ``zone`` (bool, ``resolution``³; None:
+        the whole cube): how well the decoded start lies on the input where an edit acts. Cached
+        by zone."""
+        key = b"" if zone is None else hashlib.blake2b(np.packbits(zone).tobytes(), digest_size=16).digest()
+        key += str(resolution).encode()
+        with self._lock:
+            found = self._agreements.get(key)
+        if found is not None:
+            return found
+        a, b = self.input_grid(resolution) < 0, self.start_grid(resolution) < 0
+        if zone is not None:
+            a, b = a & zone, b & zone
+        union = int((a | b).sum())
+        value = float((a & b).sum() / union) if union else 1.0
+        with self._lock:
+            self._agreements[key] = value
+        return value
+
+    def start_volume_at(self, moved_volume: torch.Tensor, region: np.ndarray | None = None) -> torch.Tensor:
+        """V(F(c̃)) plus the trajectory's change of features where ``region`` allows it (the decoded
+        pair's moved volume; without a region, ``moved_volume`` itself)."""
+        if region is None:
+            return moved_volume
+        return self.start_volume + self._change(moved_volume, region)
+
+    def _change(self, moved_volume: torch.Tensor, region: np.ndarray | None) -> torch.Tensor:
         change = moved_volume - self.start_volume
         if region is not None:
             change = change * torch.as_tensor(region, dtype=torch.float32).reshape(1, 1, *change.shape[2:])
-        return self.fitted_volume + change
+        return change
+
+    def volume_at(self, moved_volume: torch.Tensor, region: np.ndarray | None = None) -> torch.Tensor:
+        """The fitted volume plus the trajectory's change of features, V(F(c̃ + αΔ)) − V(F(c̃)),
+        where ``region`` (V³ weights, a local sketch edit's) allows it; everywhere without one."""
+        return self.fitted_volume + self._change(moved_volume, region)

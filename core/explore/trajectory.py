@@ -14,7 +14,14 @@ import torch
 import trimesh
 
 from core.errors import ExploreError, VLError
-from core.explore.compose import WEIGHT_RESOLUTION, change_weights, compose, drop_loose_pieces, resample_weights
+from core.explore.compose import (
+    WEIGHT_RESOLUTION,
+    Pair,
+    change_weights_of,
+    compose_pairs,
+    drop_loose_pieces,
+    resample_weights,
+)
 from core.explore.config import ExploreConfig
 from core.explore.contract import AutoAlpha, Candidate, Direction, Resolution, StartResult, check_mode
 from core.explore.input_field import InputField
@@ -165,29 +172,46 @@ class Trajectory:
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """The input's grid with the change of D_S along the trajectory at ``code`` composed on it
         (:mod:`core.explore.compose`), and what was done: the weights w (``weights``, the grid's
-        shape), the changed share of the cube (w > 0) and the loose pieces dropped."""
+        shape), the changed share of the cube (w > 0), the loose pieces dropped, what the change
+        keeps and which decoded pairs it took.
+
+        The fitted pair D_S(V_fit) → D_S(V_fit + ΔV) gives the losses (they take the input's own
+        material). Where the decoded start agrees with the input in the edit's region (IoU ≥
+        ``pair_agreement``), the start's own pair D_S(V(F(c̃))) → D_S(V(F(c̃ + αΔ))) gives the gains
+        and adds its losses: it shows the thin parts the fitted volume loses. Elsewhere the fitted
+        pair gives both."""
         res = self.space.resolution(resolution)
-        volume = field.volume_at(self.space.volume(self.map(code)), direction.region)
-        moved = self.space.decode_grid(None, res, volume=volume)
-        base = field.base_grid(res)
-        if res <= WEIGHT_RESOLUTION:  # the preview's grid, or a coarser one (thumbnails, soaks): its own weights
-            moved_w, base_w = moved, base
-        elif res > WEIGHT_RESOLUTION and (res - 1) % (WEIGHT_RESOLUTION - 1) == 0:
-            step = (res - 1) // (WEIGHT_RESOLUTION - 1)  # nested grids: the coarse nodes are every step-th fine one
-            moved_w, base_w = moved[::step, ::step, ::step], base[::step, ::step, ::step]
-        else:
-            moved_w = self.space.decode_grid(None, WEIGHT_RESOLUTION, volume=volume)
-            base_w = field.base_grid(WEIGHT_RESOLUTION)
+        c = self.cfg.composition
         allowed = self.part_region(tuple(a for a, _ in direction.parts))
         keep = self.change_kind(direction.parts)
-        if allowed is not None and allowed.shape[0] != base_w.shape[0]:
-            allowed = resample_weights(allowed.astype(np.float32), base_w.shape[0]) > 0.5
         localized = allowed is not None or direction.region is not None
-        c = self.cfg.composition
-        weights = resample_weights(change_weights(base_w, moved_w, c, allowed, localized, keep), res)
-        grid = compose(field.input_grid(res), base, moved, weights, c.truncation, c.overlap_voxels / (res - 1), keep)
+        moved_volume = self.space.volume(self.map(code))
+        use_start = c.pair_agreement <= 1.0 and field.start_agreement(allowed, WEIGHT_RESOLUTION) >= c.pair_agreement
+        pairs: list[Pair] = []
+        if use_start:
+            moved = self.space.decode_grid(None, res, volume=field.start_volume_at(moved_volume, direction.region))
+            pairs.append(Pair(field.start_grid(res), moved, keep))
+        if keep != "gain" or not use_start:
+            moved = self.space.decode_grid(None, res, volume=field.volume_at(moved_volume, direction.region))
+            pairs.append(Pair(field.base_grid(res), moved, "loss" if use_start else keep))
+        if res <= WEIGHT_RESOLUTION:  # the preview's grid, or a coarser one (thumbnails, soaks): its own weights
+            pairs_w = pairs
+        else:  # finer grids are the coarse one refined by doubling: its nodes are every step-th fine one
+            step = (res - 1) // (WEIGHT_RESOLUTION - 1)
+            pairs_w = [Pair(p.base[::step, ::step, ::step], p.moved[::step, ::step, ::step], p.keep) for p in pairs]
+        if allowed is not None and allowed.shape[0] != pairs_w[0].base.shape[0]:
+            allowed = resample_weights(allowed.astype(np.float32), pairs_w[0].base.shape[0]) > 0.5
+        weights = resample_weights(change_weights_of(pairs_w, c, allowed, localized), res)
+        grid = compose_pairs(field.input_grid(res), pairs, weights, c.truncation, c.overlap_voxels / (res - 1))
         grid, dropped = drop_loose_pieces(grid, weights, c.min_piece, field.input_grid(res))
-        return grid, {"weights": weights, "changed": float(np.mean(weights > 0)), "pieces_dropped": dropped, "keeps": keep}
+        info = {
+            "weights": weights,
+            "changed": float(np.mean(weights > 0)),
+            "pieces_dropped": dropped,
+            "keeps": keep,
+            "pairs": "start+fitted" if len(pairs) == 2 else ("start" if use_start else "fitted"),
+        }
+        return grid, info
 
     def part_region(self, parts: tuple[str, ...]) -> np.ndarray | None:
         """Where ``parts`` may change (:mod:`core.explore.part_prior`, on the weights' 65³ grid); None: anywhere."""

@@ -7,6 +7,7 @@ a real mesh go through it, and the whole-shape setting still gives the paper's d
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -16,9 +17,12 @@ from core.errors import ExploreError
 from core.explore import BUNDLES_DIR, load_explorer
 from core.explore.compose import (
     ComposeConfig,
+    Pair,
     change_cores,
     change_weights,
+    change_weights_of,
     compose,
+    compose_pairs,
     drop_loose_pieces,
     loose_pieces,
     resample_weights,
@@ -79,6 +83,25 @@ def test_a_removed_part_goes_from_the_input():
     out = compose(WITH_ARM, WITH_ARM, SEAT, w)
     assert np.all(out[ARM < -H] > 0)
     assert np.all(out[SEAT < -2 * H] < 0)  # the seat stays
+
+
+def test_two_pairs_gain_from_one_and_lose_from_both():
+    # the start's own pair shows the thin armrest the fitted pair lost; the fitted pair takes the input's
+    # own back away (its base lies on the input there), the start's pair a crumb of the seat
+    back = _box((-0.3, 0.05, -0.3), (0.3, 0.4, -0.24))
+    s_in = np.minimum(SEAT, back)
+    start = Pair(SEAT, WITH_ARM, "both")
+    fitted = Pair(s_in, SEAT, "loss")
+    w = change_weights_of([start, fitted])
+    assert np.all(w >= change_weights(SEAT, WITH_ARM) - 1e-6)  # the union of their regions
+    assert np.all(w >= change_weights(s_in, SEAT, keep="loss") - 1e-6)
+    out = compose_pairs(s_in, [start, fitted], w)
+    assert np.all(out[ARM < -H] < 0)  # gained from the start's pair
+    assert np.all(out[back < -2 * H] > 0)  # lost by the fitted pair
+    assert np.all(out[SEAT < -2 * H] < 0)  # the seat stays
+    # one pair is compose() itself
+    one = change_weights(SEAT, WITH_ARM)
+    assert np.array_equal(compose_pairs(SEAT, [Pair(SEAT, WITH_ARM, "gain")], one), compose(SEAT, SEAT, WITH_ARM, one, keep="gain"))
 
 
 def test_the_part_prior_keeps_changes_where_they_are_allowed():
@@ -189,6 +212,28 @@ def test_outside_the_changed_region_nothing_changes(chair, started, shape):
     d = _directions(chair, started, shape)["attribute"]
     mesh = chair.mesh_at(started, d, chair.default_alpha("attribute"), "preview")
     assert len(mesh.split(only_watertight=False)) == 1
+
+
+@needs_bundles
+def test_the_starts_own_pair_is_taken_only_where_the_start_agrees_with_the_input(chair, started, shape):
+    d = _directions(chair, started, shape)["attribute"]
+    a = chair.default_alpha("attribute")
+    field = started.input_field
+    allowed = chair._trajectory.part_region(("armrests",))
+    agreement = field.start_agreement(allowed, R)
+    assert 0.0 <= agreement <= 1.0 and field.start_agreement(allowed, R) == agreement  # cached, the same
+    assert field.start_agreement(np.zeros((R,) * 3, bool), R) == 1.0  # nothing to disagree on
+    cfg = chair.cfg
+    try:
+        for threshold, pairs in ((0.0, "start"), (2.0, "fitted")):  # adding armrests only gains: one pair
+            chair._trajectory.cfg = replace(cfg, composition=replace(cfg.composition, pair_agreement=threshold))
+            _, info = chair.result_at(started, d, a, R)
+            assert info["pairs"] == pairs and info["keeps"] == "gain"
+        removal = chair.attribute_direction({"armrests": -1.0})  # a removal: the losses of both pairs
+        chair._trajectory.cfg = replace(cfg, composition=replace(cfg.composition, pair_agreement=0.0))
+        assert chair.result_at(started, removal, a, R)[1]["pairs"] == "start+fitted"
+    finally:
+        chair._trajectory.cfg = cfg
 
 
 @needs_bundles
