@@ -28,7 +28,7 @@ from core.shape_space.metrics import iou
 from core.shape_space.space import ShapeSpaceModel
 from core.shapes import CATEGORIES, Shape, sdf_grid
 from core.shapes.facing import choose_turn, turn_scores, turned, turned_mesh
-from core.shapes.mesh import MeshSDFConfig, mesh_to_sdf_grid
+from core.shapes.mesh_sdf import MeshSDFConfig, mesh_to_sdf_grid
 from core.sketch import render_sketch
 from core.threads import torch_threads
 from core.vl.base import VLBackend

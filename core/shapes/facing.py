@@ -20,7 +20,7 @@ a round table: every turn scores alike).
 Turn k is the grid turned by ``np.rot90(grid, -k, axes=(0, 2))``: k quarter turns
 counter-clockwise seen from above, what turning a mesh's vertices by k × 90° about +y
 does. Grids are SDFs (negative inside) indexed [x, y, z] over the unit cube, as
-:func:`core.shapes.sdf_grid` and :func:`core.shapes.mesh.mesh_to_sdf_grid` make them.
+:func:`core.shapes.sdf_grid` and :func:`core.shapes.mesh_sdf.mesh_to_sdf_grid` make them.
 Turns whose turned shapes are alike (a square or round table, a stool) are one facing:
 :func:`choose_turn` folds them and does not call them a doubt.
 """

@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 from core.explore.bundle import BUNDLES_DIR
-from core.shapes.mesh import MeshSDFConfig, load_mesh, mesh_to_sdf_grid
+from core.shapes.mesh import load_mesh
+from core.shapes.mesh_sdf import MeshSDFConfig, mesh_to_sdf_grid
 
 HERE = Path(__file__).resolve().parent
 TRUTH = json.loads((HERE / "realshapes_up.json").read_text())["files"]

@@ -13,7 +13,8 @@ import trimesh
 
 from core.shapes import CATEGORIES, generate, sdf_grid
 from core.shapes.facing import SAME, alike, choose_turn, solid, turn_scores, turned
-from core.shapes.mesh import MeshSDFConfig, load_mesh, mesh_to_sdf_grid, shape_mesh
+from core.shapes.mesh import load_mesh, shape_mesh
+from core.shapes.mesh_sdf import MeshSDFConfig, mesh_to_sdf_grid
 
 RES = 32
 SEEDS = range(500, 504)

@@ -9,14 +9,13 @@ import trimesh
 from core.errors import MeshLoadError
 from core.shapes import generate, sdf_grid
 from core.shapes.mesh import (
-    MeshSDFConfig,
     export_mesh,
     grid_to_mesh,
     load_mesh,
-    mesh_to_sdf_grid,
     normalise_mesh,
     shape_mesh,
 )
+from core.shapes.mesh_sdf import MeshSDFConfig, mesh_to_sdf_grid
 
 
 def _iou(a: np.ndarray, b: np.ndarray) -> float:
@@ -150,7 +149,7 @@ def test_a_real_mesh_loads_and_has_a_sane_sdf(realshapes):
 def test_fast_grid_helpers_are_the_scipy_operations():
     from scipy import ndimage
 
-    from core.shapes.mesh import _dilate, _erode, _flood_fill_inside, _shell_distance
+    from core.shapes.mesh_sdf import _dilate, _erode, _flood_fill_inside, _shell_distance
 
     rng = np.random.default_rng(0)
     sparse = rng.random((23, 19, 27)) < 0.01
@@ -179,7 +178,7 @@ def test_fast_grid_helpers_are_the_scipy_operations():
 
 
 def test_triangle_distances_are_exact():
-    from core.shapes.mesh import _triangle_distance2, _triangle_table
+    from core.shapes.mesh_sdf import _triangle_distance2, _triangle_table
 
     rng = np.random.default_rng(1)
     tri = rng.random((400, 3, 3)) - 0.5
