@@ -27,7 +27,7 @@ from core.explore.contract import AutoAlpha, Candidate, Direction, Resolution, S
 from core.explore.input_field import InputField
 from core.explore.part_prior import load_boxes, load_gain_shares, part_maps, where
 from core.mapper.model import CLIP2Shape
-from core.shape_space.meshing import grid_mesh_with_normals
+from core.shape_space.meshing import Box, grid_mesh_with_normals
 from core.shape_space.space import ShapeSpaceModel
 from core.shapes import Shape
 from core.sketch import drawing_distance, render_sketch
@@ -187,12 +187,14 @@ class Trajectory:
         localized = allowed is not None or direction.region is not None
         moved_volume = self.space.volume(self.map(code))
         use_start = c.pair_agreement <= 1.0 and field.start_agreement(allowed, WEIGHT_RESOLUTION) >= c.pair_agreement
+        within = None if allowed is None else self._reach(allowed)
         pairs: list[Pair] = []
         if use_start:
-            moved = self.space.decode_grid(None, res, volume=field.start_volume_at(moved_volume, direction.region))
-            pairs.append(Pair(field.start_grid(res), moved, keep))
+            volume = field.start_volume_at(moved_volume, direction.region)
+            pairs.append(Pair(field.start_grid(res), self.space.decode_grid(None, res, volume=volume, within=within), keep))
         if keep != "gain" or not use_start:
-            moved = self.space.decode_grid(None, res, volume=field.volume_at(moved_volume, direction.region))
+            volume = field.volume_at(moved_volume, direction.region)
+            moved = self.space.decode_grid(None, res, volume=volume, within=within)
             pairs.append(Pair(field.base_grid(res), moved, "loss" if use_start else keep))
         if res <= WEIGHT_RESOLUTION:  # the preview's grid, or a coarser one (thumbnails, soaks): its own weights
             pairs_w = pairs
@@ -212,6 +214,21 @@ class Trajectory:
             "pairs": "start+fitted" if len(pairs) == 2 else ("start" if use_start else "fitted"),
         }
         return grid, info
+
+    def _reach(self, allowed: np.ndarray) -> Box | None:
+        """The box (per axis, in [0, 1] across the cube) that holds every voxel a change kept to
+        ``allowed`` can weigh: its cores lie in ``allowed`` and w reaches ``grow_voxels`` +
+        2 · ``fade_voxels`` beyond them (a voxel more for the seam). Decodes are exact there."""
+        c = self.cfg.composition
+        cells = allowed.shape[0] - 1
+        reach = c.grow_voxels + 2 * c.fade_voxels + 2
+        box = []
+        for axis in range(3):
+            hit = np.flatnonzero(allowed.any(axis=tuple(a for a in range(3) if a != axis)))
+            if len(hit) == 0:
+                return None
+            box.append((max(int(hit[0]) - reach, 0) / cells, min(int(hit[-1]) + reach, cells) / cells))
+        return box[0], box[1], box[2]
 
     def part_region(self, parts: tuple[str, ...]) -> np.ndarray | None:
         """Where ``parts`` may change (:mod:`core.explore.part_prior`, on the weights' 65³ grid); None: anywhere."""

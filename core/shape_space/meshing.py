@@ -167,7 +167,13 @@ def _full(decoder, volume, res: int, chunk: int, rows: torch.Tensor | None = Non
 
 
 def _refine(
-    decoder, volume, coarse: torch.Tensor, band: float, chunk: int, rows: torch.Tensor | None = None
+    decoder,
+    volume,
+    coarse: torch.Tensor,
+    band: float,
+    chunk: int,
+    rows: torch.Tensor | None = None,
+    within: Box | None = None,
 ) -> tuple[torch.Tensor, int]:
     rc = coarse.shape[0]
     rf = 2 * rc - 1
@@ -179,6 +185,10 @@ def _refine(
     low = -F.max_pool3d(-g, 2, stride=1)[0, 0]
     nearest = -F.max_pool3d(-g.abs(), 2, stride=1)[0, 0]
     active = ((low < 0) & (high > 0)) | (nearest < band * diag)
+    if within is not None:  # only the cells that reach into the box
+        keep = torch.zeros_like(active)
+        keep[_cells_within(within, rc - 1)] = True
+        active &= keep
     if not bool(active.any()):
         return fine, 0
     # the fine nodes of the active cells: cell (a, b, c) owns nodes 2a..2a+2 per axis
@@ -191,6 +201,19 @@ def _refine(
     ijk = torch.nonzero(nodes)  # in ascending node order, as the node ids were before
     fine[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = _query_nodes(decoder, volume, ijk, _fine_axis(rf), chunk, rows)
     return fine, len(ijk)
+
+
+Box = tuple[tuple[float, float], tuple[float, float], tuple[float, float]]  # per axis, in [0, 1] across the cube
+
+
+def _cells_within(box: Box, cells: int) -> tuple[slice, slice, slice]:
+    """The cells (``cells`` per axis) of a grid over the cube that overlap ``box``."""
+    out = []
+    for lo, hi in box:
+        first = min(max(int(np.floor(lo * cells)), 0), cells)
+        last = min(max(int(np.ceil(hi * cells)), first), cells)
+        out.append(slice(first, last))
+    return out[0], out[1], out[2]
 
 
 def _reaches(res: int, target: int) -> bool:
@@ -207,9 +230,13 @@ def decode_grid(
     resolution: int,
     config: MeshingConfig = MeshingConfig(),
     volume: torch.Tensor | None = None,
+    within: Box | None = None,
 ) -> tuple[np.ndarray, dict[str, Any]]:
     """D_S(z) on a ``resolution``-point grid over the unit cube, coarse to fine; or the field of
     a feature ``volume`` (``decoder.volume(z)``, or a blend of such volumes) in place of z's.
+    ``within`` (per axis (lo, hi) in [0, 1] across the cube) refines only the cells that reach
+    into that box: elsewhere the grid is the coarse level's, upsampled (for callers that read
+    the box alone).
 
     ``resolution`` must be ``config.coarse`` refined k times (33, 65, 129, 257), or smaller
     than it (a full grid). The grid starts at ``config.first`` (17) when that refines to
@@ -227,7 +254,7 @@ def decode_grid(
     grid = _full(decoder, volume, res, config.chunk, rows)
     stats: dict[str, Any] = {"evaluated": res**3, "levels": [res]}
     while res < resolution:
-        grid, n = _refine(decoder, volume, grid, config.band, config.chunk, rows)
+        grid, n = _refine(decoder, volume, grid, config.band, config.chunk, rows, within)
         res = 2 * res - 1
         stats["evaluated"] += n
         stats["levels"].append(res)

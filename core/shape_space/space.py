@@ -11,7 +11,7 @@ import trimesh
 from core.bundle import BundleError, build_module, load_bundle, save_bundle
 from core.errors import raise_if_out_of_memory
 from core.resources import RESOURCES
-from core.shape_space.meshing import MeshingConfig, decode_grid, extract_mesh
+from core.shape_space.meshing import Box, MeshingConfig, decode_grid, extract_mesh
 from core.shape_space.model import ShapeSpace, ShapeSpaceConfig
 from core.shape_space.train import KIND, VERSION
 from core.shapes import Shape, sdf_grid
@@ -73,10 +73,15 @@ class ShapeSpaceModel:
         return torch.lerp(keep, self.volume(z), m)
 
     def decode_grid(
-        self, z: np.ndarray | None, resolution: str | int = "preview", volume: torch.Tensor | None = None
+        self,
+        z: np.ndarray | None,
+        resolution: str | int = "preview",
+        volume: torch.Tensor | None = None,
+        within: Box | None = None,
     ) -> np.ndarray:
-        """D_S(z) on a grid, or the field of a feature ``volume`` (:meth:`blend`) in place of z's."""
-        grid, _ = decode_grid(self.net.decoder, z, self.resolution(resolution), self.meshing, volume)
+        """D_S(z) on a grid, or the field of a feature ``volume`` (:meth:`blend`) in place of z's;
+        exact only ``within`` a box where one is given (:func:`core.shape_space.meshing.decode_grid`)."""
+        grid, _ = decode_grid(self.net.decoder, z, self.resolution(resolution), self.meshing, volume, within)
         return grid
 
     def extract_mesh(

@@ -117,6 +117,24 @@ def test_a_coarser_first_level_gives_the_same_surface_for_fewer_points():
         np.testing.assert_array_equal(g17[near], g33[near])
 
 
+def test_a_decode_within_a_box_is_the_full_decode_inside_it():
+    from core.shape_space.space import load_shape_space
+    from core.shapes import generate
+
+    if not (SHAPE_SPACE_DIR / "chair" / "manifest.json").is_file():
+        pytest.skip("the chair shape space is not built")
+    space = load_shape_space("chair")
+    z = torch.as_tensor(space.encode_shape(generate("chair", 5))).reshape(1, -1)
+    box = ((0.1, 0.6), (0.3, 0.9), (0.0, 0.5))  # per axis, across the cube
+    for res in (65, 129):
+        full, s_full = decode_grid(space.net.decoder, z, res)
+        part, s_part = decode_grid(space.net.decoder, z, res, within=box)
+        assert s_part["evaluated"] < s_full["evaluated"]
+        inner = tuple(slice(int(np.ceil(lo * (res - 1))) + 1, int(hi * (res - 1))) for lo, hi in box)
+        np.testing.assert_allclose(part[inner], full[inner], atol=1e-6)
+        assert np.array_equal(part[inner] < 0, full[inner] < 0)
+
+
 def test_smaller_resolutions_are_full_grids_and_others_are_refused(tiny_decoder):
     z = torch.zeros(1, TINY.code_dim)
     grid, stats = decode_grid(tiny_decoder, z, 32)
