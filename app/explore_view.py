@@ -136,6 +136,12 @@ class ExploreView:
         if label is None:
             label = self.state.caption(alpha, resolution)
         self.w.viewport.show_mesh("result", mesh, label=label, outline=resolution != "preview")
+        left_out = int(mesh.metadata.get("pieces_dropped") or 0)
+        if left_out:
+            pieces = "a piece" if left_out == 1 else f"{left_out} pieces"
+            self.w.statusBar().showMessage(
+                f"Left out {pieces} of the edit that did not join your shape.", self.w.config.status_ms
+            )
         self.w.meshShown.emit(resolution, float(alpha))
 
     # --- candidates ----------------------------------------------------------------------

@@ -32,7 +32,9 @@ them: the trajectory then takes gains (and losses) from that pair too (:func:`ch
 
 Loose pieces (:func:`drop_loose_pieces`): pieces of the result under ``min_piece`` of its
 volume that touch the changed region and are not the input's own are debris of the change and
-are dropped; the input's pieces stay, however small.
+are dropped, and (``drop_detached``) so are new pieces of any size that hold nothing of the
+input: a part that joins nothing is not an edit a designer can use. The input's pieces stay,
+however small.
 """
 
 from __future__ import annotations
@@ -61,6 +63,7 @@ class ComposeConfig:
     # way round; in between (a swivel base for legs) both
     one_way_share: float = 0.9
     min_piece: float = 0.005  # pieces of the result under this share of its volume, in the change, are dropped
+    drop_detached: bool = True  # and new pieces of any size that hold nothing of the input (they join nothing)
     # the decoded start's own pair is composed too where it agrees with the input this well (IoU
     # of inside in the edit's region, 64³); above 1: never
     pair_agreement: float = 0.8
@@ -228,12 +231,18 @@ def compose_pairs(
 
 
 def drop_loose_pieces(
-    grid: np.ndarray, weights: np.ndarray, min_piece: float, input_grid: np.ndarray | None = None
+    grid: np.ndarray,
+    weights: np.ndarray,
+    min_piece: float,
+    input_grid: np.ndarray | None = None,
+    detached: bool = False,
 ) -> tuple[np.ndarray, int]:
     """``grid`` without the pieces (connected inside, 26-neighbours) under ``min_piece`` of its
     inside volume that touch the changed region (w > 0) and are not the input's own (less than
-    half of the piece inside ``input_grid``); and how many were dropped. A dropped piece's voxels
-    are set just outside (+ one voxel), so it leaves no surface."""
+    half of the piece inside ``input_grid``); with ``detached``, also every piece of any size that
+    touches the change and holds no voxel of the input (a part that does not join the shape). And
+    how many were dropped. A dropped piece's voxels are set just outside (+ one voxel), so it
+    leaves no surface; the whole shape is never dropped."""
     inside = grid < 0
     changed = weights > 0
     box = _bounds(changed, 1)
@@ -259,6 +268,8 @@ def drop_loose_pieces(
     if input_grid is not None:
         own = np.bincount(labels[sub & (np.asarray(input_grid)[box] < 0)], minlength=n + 1)
         small &= own < 0.5 * sizes
+        if detached:  # new material that joins nothing of the input, whatever its size
+            small |= touched & (own == 0) & ~edge
     small[0] = False
     if not small.any() or sizes[small].sum() >= inside.sum():  # never all of it
         return grid, 0

@@ -205,7 +205,7 @@ class Trajectory:
             allowed = resample_weights(allowed.astype(np.float32), pairs_w[0].base.shape[0]) > 0.5
         weights = resample_weights(change_weights_of(pairs_w, c, allowed, localized), res)
         grid = compose_pairs(field.input_grid(res), pairs, weights, c.truncation, c.overlap_voxels / (res - 1))
-        grid, dropped = drop_loose_pieces(grid, weights, c.min_piece, field.input_grid(res))
+        grid, dropped = drop_loose_pieces(grid, weights, c.min_piece, field.input_grid(res), c.drop_detached)
         info = {
             "weights": weights,
             "changed": float(np.mean(weights > 0)),

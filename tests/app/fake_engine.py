@@ -148,6 +148,7 @@ class FakeExplorer:
         self.start_delay = float(start_delay)
         self.mesh_delay = float(mesh_delay)
         self.mesh_gate = mesh_gate
+        self.left_out_from: float | None = None  # meshes at α at least this say a piece was left out
         self.calls: list[tuple[str, str]] = []  # (method, thread name)
         self.call_threads: list[threading.Thread] = []  # the calling thread of each call
         self._inside = threading.Lock()
@@ -367,6 +368,8 @@ class FakeExplorer:
         axis = d.vector[:3] / max(float(np.linalg.norm(d.vector[:3])), 1e-6)
         scale = np.clip(1.0 + SIZE_GAIN * float(alpha) * axis, 0.2, None)
         mesh.vertices = np.asarray(mesh.vertices) * scale
+        if self.left_out_from is not None and float(alpha) >= self.left_out_from:
+            mesh.metadata["pieces_dropped"] = 1  # as the engine's composition reports a detached piece
         self._cache[key] = mesh
         return mesh
 

@@ -167,3 +167,18 @@ def test_the_whole_shape_setting_reaches_the_engine_on_its_thread(qtbot, make_wi
     assert w.whole_shape_action.isChecked() and ex.whole_shape is True
     assert threading.main_thread().name not in ex.threads()
     assert not w.other_facing_action.isEnabled()  # a procedural shape has no facing to doubt
+
+
+def test_a_piece_left_out_of_the_edit_is_said_in_the_status_bar(qtbot, make_window):
+    w = make_window()
+    start_demo(qtbot, w)
+    ex = explorer(w)
+    with qtbot.waitSignal(w.directionShown, timeout=SIGNAL_TIMEOUT_MS):
+        w.modes.checkbox(w.modes.attribute_names()[0]).click()
+    settle(qtbot, w)
+    assert "Left out" not in w.statusBar().currentMessage()
+    ex.left_out_from = 0.8
+    with qtbot.waitSignal(w.meshShown, timeout=SIGNAL_TIMEOUT_MS, check_params_cb=lambda res, a: res == "final"):
+        drag_slider(qtbot, w.slider, [0.5, 0.95])
+    settle(qtbot, w)
+    assert "Left out a piece of the edit that did not join your shape" in w.statusBar().currentMessage()

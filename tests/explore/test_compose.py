@@ -101,7 +101,9 @@ def test_two_pairs_gain_from_one_and_lose_from_both():
     assert np.all(out[SEAT < -2 * H] < 0)  # the seat stays
     # one pair is compose() itself
     one = change_weights(SEAT, WITH_ARM)
-    assert np.array_equal(compose_pairs(SEAT, [Pair(SEAT, WITH_ARM, "gain")], one), compose(SEAT, SEAT, WITH_ARM, one, keep="gain"))
+    assert np.array_equal(
+        compose_pairs(SEAT, [Pair(SEAT, WITH_ARM, "gain")], one), compose(SEAT, SEAT, WITH_ARM, one, keep="gain")
+    )
 
 
 def test_the_part_prior_keeps_changes_where_they_are_allowed():
@@ -130,6 +132,22 @@ def test_loose_debris_of_the_change_is_dropped_but_the_inputs_pieces_stay():
     # a small piece the input has is the input's, even where the change touches it
     kept, n = drop_loose_pieces(grid, w, 0.005, input_grid=grid)
     assert n == 0 and np.array_equal(kept, grid)
+
+
+def test_a_new_piece_that_joins_nothing_is_dropped_whatever_its_size():
+    shelf = _box((-0.25, -0.4, -0.25), (0.25, -0.35, 0.25))  # a big sheet under the seat, touching nothing
+    grid = np.minimum(SEAT, shelf)
+    w = np.zeros_like(grid)
+    w[shelf < 0.05] = 1.0
+    kept, n = drop_loose_pieces(grid, w, 0.005, input_grid=SEAT)
+    assert n == 0 and np.array_equal(kept, grid)  # over 0.5 %: not debris
+    dropped, n = drop_loose_pieces(grid, w, 0.005, input_grid=SEAT, detached=True)
+    assert n == 1 and np.array_equal(dropped < 0, SEAT < 0)
+    # the same sheet where the input has it is the input's own; attached to the seat it is one piece
+    assert drop_loose_pieces(grid, w, 0.005, input_grid=grid, detached=True)[1] == 0
+    leg = _box((-0.02, -0.4, -0.02), (0.02, 0.0, 0.02))
+    attached = np.minimum(grid, leg)
+    assert drop_loose_pieces(attached, w, 0.005, input_grid=SEAT, detached=True)[1] == 0
 
 
 def test_node_samples_are_deterministic_and_near_the_surface():
