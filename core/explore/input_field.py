@@ -78,24 +78,20 @@ class InputField:
 
     def base_grid(self, resolution: int) -> np.ndarray:
         """s_0: the decoded fitted start at ``resolution`` (computed once; do not modify)."""
-        with self._lock:
-            grid = self._bases.get(resolution)
-        if grid is None:
-            grid = self.space.decode_grid(None, resolution, volume=self.fitted_volume)
-            grid.setflags(write=False)
-            with self._lock:
-                self._bases.setdefault(resolution, grid)
-        return grid
+        return self._decoded(self._bases, self.fitted_volume, resolution)
 
     def start_grid(self, resolution: int) -> np.ndarray:
         """s̃_0: the decoded start before the fit, D_S(V(F(c̃))), at ``resolution`` (computed once; do not modify)."""
+        return self._decoded(self._starts, self.start_volume, resolution)
+
+    def _decoded(self, store: dict[int, np.ndarray], volume: torch.Tensor, resolution: int) -> np.ndarray:
         with self._lock:
-            grid = self._starts.get(resolution)
+            grid = store.get(resolution)
         if grid is None:
-            grid = self.space.decode_grid(None, resolution, volume=self.start_volume)
+            grid = self.space.decode_grid(None, resolution, volume=volume)
             grid.setflags(write=False)
             with self._lock:
-                self._starts.setdefault(resolution, grid)
+                grid = store.setdefault(resolution, grid)
         return grid
 
     def start_agreement(self, zone: np.ndarray | None, resolution: int) -> float:
