@@ -63,7 +63,8 @@ class ComposeConfig:
     # way round; in between (a swivel base for legs) both
     one_way_share: float = 0.9
     min_piece: float = 0.005  # pieces of the result under this share of its volume, in the change, are dropped
-    drop_detached: bool = True  # and new pieces of any size that hold nothing of the input (they join nothing)
+    drop_detached: bool = True  # and new pieces of any size that come nowhere near the input (they join nothing)
+    attach_voxels: int = 2  # near: within this many voxels (a spoiler on struts thinner than a voxel is near)
     # the decoded start's own pair is composed too where it agrees with the input this well (IoU
     # of inside in the edit's region, 64³); above 1: never
     pair_agreement: float = 0.8
@@ -236,11 +237,13 @@ def drop_loose_pieces(
     min_piece: float,
     input_grid: np.ndarray | None = None,
     detached: bool = False,
+    attach_voxels: int = 2,
 ) -> tuple[np.ndarray, int]:
     """``grid`` without the pieces (connected inside, 26-neighbours) under ``min_piece`` of its
     inside volume that touch the changed region (w > 0) and are not the input's own (less than
     half of the piece inside ``input_grid``); with ``detached``, also every piece of any size that
-    touches the change and holds no voxel of the input (a part that does not join the shape). And
+    touches the change and comes no nearer the input than ``attach_voxels`` (per axis): a part that
+    does not join the shape (struts thinner than a voxel may leave a real part a voxel or two off). And
     how many were dropped. A dropped piece's voxels are set just outside (+ one voxel), so it
     leaves no surface; the whole shape is never dropped."""
     inside = grid < 0
@@ -268,8 +271,12 @@ def drop_loose_pieces(
     if input_grid is not None:
         own = np.bincount(labels[sub & (np.asarray(input_grid)[box] < 0)], minlength=n + 1)
         small &= own < 0.5 * sizes
-        if detached:  # new material that joins nothing of the input, whatever its size
-            small |= touched & (own == 0) & ~edge
+        if detached:  # new material that comes nowhere near the input, whatever its size
+            near = np.asarray(input_grid)[box] < 0
+            if attach_voxels:
+                near = _box_max(near, attach_voxels)
+            close = np.bincount(labels[sub & near], minlength=n + 1)
+            small |= touched & (close == 0) & ~edge
     small[0] = False
     if not small.any() or sizes[small].sum() >= inside.sum():  # never all of it
         return grid, 0

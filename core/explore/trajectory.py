@@ -183,10 +183,10 @@ class Trajectory:
         res = self.space.resolution(resolution)
         c = self.cfg.composition
         allowed = self.part_region(tuple(a for a, _ in direction.parts))
-        keep = self.change_kind(direction.parts)
         localized = allowed is not None or direction.region is not None
         moved_volume = self.space.volume(self.map(code))
         use_start = c.pair_agreement <= 1.0 and field.start_agreement(allowed, WEIGHT_RESOLUTION) >= c.pair_agreement
+        keep = self.change_kind(direction.parts)
         within = None if allowed is None else self._reach(allowed)
         pairs: list[Pair] = []
         if use_start:
@@ -205,7 +205,9 @@ class Trajectory:
             allowed = resample_weights(allowed.astype(np.float32), pairs_w[0].base.shape[0]) > 0.5
         weights = resample_weights(change_weights_of(pairs_w, c, allowed, localized), res)
         grid = compose_pairs(field.input_grid(res), pairs, weights, c.truncation, c.overlap_voxels / (res - 1))
-        grid, dropped = drop_loose_pieces(grid, weights, c.min_piece, field.input_grid(res), c.drop_detached)
+        grid, dropped = drop_loose_pieces(
+            grid, weights, c.min_piece, field.input_grid(res), c.drop_detached, c.attach_voxels * (res - 1) // 64
+        )
         info = {
             "weights": weights,
             "changed": float(np.mean(weights > 0)),

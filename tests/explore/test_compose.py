@@ -148,6 +148,12 @@ def test_a_new_piece_that_joins_nothing_is_dropped_whatever_its_size():
     leg = _box((-0.02, -0.4, -0.02), (0.02, 0.0, 0.02))
     attached = np.minimum(grid, leg)
     assert drop_loose_pieces(attached, w, 0.005, input_grid=SEAT, detached=True)[1] == 0
+    # a part a voxel and a half off the input (its struts thinner than a voxel) is near enough
+    spoiler = _box((-0.2, 0.05 + 1.5 * H, -0.2), (0.2, 0.05 + 3.5 * H, 0.2))
+    near = np.minimum(SEAT, spoiler)
+    w2 = np.where(spoiler < 0.05, 1.0, 0.0).astype(np.float32)
+    assert drop_loose_pieces(near, w2, 0.005, input_grid=SEAT, detached=True)[1] == 0
+    assert drop_loose_pieces(near, w2, 0.005, input_grid=SEAT, detached=True, attach_voxels=0)[1] == 1
 
 
 def test_node_samples_are_deterministic_and_near_the_surface():
