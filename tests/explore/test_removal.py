@@ -3,8 +3,8 @@
 Each case is a held-out test shape S with attribute A (core.explore.evaluate.cases, cycling over
 the attributes); the result at the attribute mode's default α, composed onto S, is compared with
 the generator's toggle(S, A) at 64³. The issue's bar is a mean IoU of 0.9 on 20 shapes per
-category; 8 keep the suite's time, and the chair and table floors are the level reached (their
-0.9 is not met yet: see docs/bench/README.md), so that a change that loses ground fails.
+category; the chair and table floors are the level reached (their 0.9 is not met yet: see
+docs/bench/README.md), so that a change that loses ground fails.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from core.explore.judge import JUDGE_RESOLUTION
 from core.shape_space.metrics import iou
 from core.shapes import CATEGORIES, sdf_grid, toggle
 
-REMOVALS = 8
-BARS = {"chair": 0.78, "table": 0.70, "airplane": 0.9, "car": 0.9}  # measured: 0.806, 0.721, ≥ 0.9, ≥ 0.9
+REMOVALS = 20
+BARS = {"chair": 0.84, "table": 0.70, "airplane": 0.9, "car": 0.9}  # measured: 0.858, 0.714, 0.935, 0.965
 
 pytestmark = [
     pytest.mark.skipif(not (BUNDLES_DIR / "chair" / "manifest.json").exists(), reason="no shipped bundles"),
