@@ -160,24 +160,20 @@ def markdown(bench: dict, figures: dict[str, list[str]]) -> str:
         "",
         "## Targets",
         "",
-        "| category | attribute success ≥ 0.85 | preservation ≥ 0.85 | gt_iou ≥ 0.75 | text success ≥ 0.75 "
-        "| sketch gt_iou ≥ 0.80 | ours ahead of every baseline |",
-        "|---|---|---|---|---|---|---|",
     ]
+    bars = [(mode, k, v) for mode, b in TARGETS.items() for k, v in b.items()]
+    lines += [
+        "| category | " + " | ".join(f"{mode} {k} ≥ {v}" for mode, k, v in bars) + " | ours ahead of every baseline |",
+        "|---|" + "---|" * (len(bars) + 1),
+    ]
+    met = 0
     for cat, t in bench["targets"].items():
         ahead = all(v["ahead"] for mode in MODES for v in t[mode]["ahead_of_baselines"].values())
         behind = [f"{mode}/{m}" for mode in MODES for m, v in t[mode]["ahead_of_baselines"].items() if not v["ahead"]]
-        cells = [
-            f"{_fmt(t[mode][k]['value'])} {'✓' if t[mode][k]['met'] else '✗'}"
-            for mode, k in (
-                ("attribute", "success"),
-                ("attribute", "preservation"),
-                ("attribute", "gt_iou"),
-                ("text", "success"),
-                ("sketch", "gt_iou"),
-            )
-        ]
+        cells = [f"{_fmt(t[mode][k]['value'])} {'✓' if t[mode][k]['met'] else '✗'}" for mode, k, _ in bars if k in t[mode]]
+        met += sum(bool(t[mode][k]["met"]) for mode, k, _ in bars if k in t[mode])
         lines.append(f"| {cat} | {' | '.join(cells)} | {'✓' if ahead else '✗ behind: ' + ', '.join(behind)} |")
+    lines += ["", f"{met} of {len(bars) * len(bench['targets'])} bars met."]
     lines += [
         "",
         "Targets: "

@@ -156,7 +156,7 @@ def test_bench_quick_writes_a_valid_bench_json_and_report(tmp_path, capsys):
     assert set(bench["speed_ms"]) >= {"start", "preview", "candidates_8", "auto_alpha"}
     assert all(v > 0 for v in bench["speed_ms"].values())
     report = (out / "report.md").read_text()
-    assert "## chair" in report and "## Targets" in report
+    assert "## chair" in report and "## Targets" in report and " bars met." in report
     for name in ("bars_attribute.png", "bars_text.png", "bars_sketch.png", "alpha_chair.png", "examples_chair.png"):
         assert (out / name).stat().st_size > 1000, name
         assert f"]({name})" in report
