@@ -125,7 +125,7 @@ def change_weights_of(
     if allowed is not None:
         cores &= allowed
     out = np.zeros(shape, np.float32)
-    box = _bounds(cores, cfg.grow_voxels + 3 * cfg.fade_voxels + 1)
+    box = bounds(cores, cfg.grow_voxels + 3 * cfg.fade_voxels + 1)
     if box is None:
         return out
     # within the cores' bounds, widened past where a box mean could still see them: the same
@@ -139,7 +139,7 @@ def change_weights_of(
     return out
 
 
-def _bounds(mask: np.ndarray, pad: int) -> tuple[slice, ...] | None:
+def bounds(mask: np.ndarray, pad: int) -> tuple[slice, ...] | None:
     """The slices of ``mask``'s bounding box widened by ``pad`` (clipped to the grid); None when it is empty."""
     found = []
     for axis in range(mask.ndim):
@@ -248,7 +248,7 @@ def drop_loose_pieces(
     leaves no surface; the whole shape is never dropped."""
     inside = grid < 0
     changed = weights > 0
-    box = _bounds(changed, 1)
+    box = bounds(changed, 1)
     if box is None:
         return grid, 0
     # a piece that touches the change lies in its bounds; one that reaches their edge goes on into

@@ -17,6 +17,7 @@ from core.errors import ExploreError, VLError
 from core.explore.compose import (
     WEIGHT_RESOLUTION,
     Pair,
+    bounds,
     change_weights_of,
     compose_pairs,
     drop_loose_pieces,
@@ -222,15 +223,12 @@ class Trajectory:
         ``allowed`` can weigh: its cores lie in ``allowed`` and w reaches ``grow_voxels`` +
         2 · ``fade_voxels`` beyond them (a voxel more for the seam). Decodes are exact there."""
         c = self.cfg.composition
+        found = bounds(allowed, c.grow_voxels + 2 * c.fade_voxels + 2)
+        if found is None:
+            return None
         cells = allowed.shape[0] - 1
-        reach = c.grow_voxels + 2 * c.fade_voxels + 2
-        box = []
-        for axis in range(3):
-            hit = np.flatnonzero(allowed.any(axis=tuple(a for a in range(3) if a != axis)))
-            if len(hit) == 0:
-                return None
-            box.append((max(int(hit[0]) - reach, 0) / cells, min(int(hit[-1]) + reach, cells) / cells))
-        return box[0], box[1], box[2]
+        x, y, z = ((s.start / cells, (s.stop - 1) / cells) for s in found)
+        return x, y, z
 
     def part_region(self, parts: tuple[str, ...]) -> np.ndarray | None:
         """Where ``parts`` may change (:mod:`core.explore.part_prior`, on the weights' 65³ grid); None: anywhere."""
