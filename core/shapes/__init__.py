@@ -8,6 +8,8 @@ from core.shapes.world import (
     CATEGORIES,
     DEFAULT_TRUNCATION,
     GENERATOR_VERSION,
+    STYLED_WORLD,
+    WORLDS,
     Shape,
     attributes,
     captions,
@@ -22,12 +24,15 @@ from core.shapes.world import (
     sdf_grid,
     toggle,
     toggled_attributes,
+    with_style,
 )
 
 __all__ = [
     "CATEGORIES",
     "DEFAULT_TRUNCATION",
     "GENERATOR_VERSION",
+    "STYLED_WORLD",
+    "WORLDS",
     "Shape",
     "attributes",
     "captions",
@@ -42,4 +47,5 @@ __all__ = [
     "sdf_grid",
     "toggle",
     "toggled_attributes",
+    "with_style",
 ]

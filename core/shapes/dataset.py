@@ -23,6 +23,7 @@ from core.shapes.world import (
     CATEGORIES,
     GENERATOR_VERSION,
     Shape,
+    check_world,
     generate,
     generator,
     sdf_grid,
@@ -171,8 +172,11 @@ def build_dataset(
     min_per_attribute: int | None = None,
     cache_dir: str | os.PathLike | None = None,
     use_cache: bool = True,
+    world: str = GENERATOR_VERSION,
 ) -> Dataset:
     """``n`` shapes of ``category`` split 80/10/10 into train/val/test, deterministic by seed.
+
+    ``world`` is the shape world the records are drawn from (:data:`core.shapes.WORLDS`).
 
     The training split holds at least ``min_per_attribute`` shapes with and as many
     without every attribute; the default is the paper's 1,000 where the split is large
@@ -181,6 +185,7 @@ def build_dataset(
     """
     if category not in CATEGORIES:
         generator(category)  # raises the user-facing error
+    check_world(world)
     n = int(n)
     if n < 3:
         raise DatasetError(f"a dataset needs at least 3 shapes (one per split), got {n}")
@@ -196,9 +201,9 @@ def build_dataset(
             f"the shapes): ask for n ≥ {need}"
         )
     root = Path(cache_dir) if cache_dir is not None else cache_root() / "datasets"
-    path = root / f"{category}-n{n}-s{seed}-g{GENERATOR_VERSION}"
+    path = root / f"{category}-n{n}-s{seed}-g{world}"
     if use_cache and (path / "manifest.json").exists():
-        ds = _load(path)
+        ds = _load(path, world)
         if ds is not None and ds.manifest.get("min_per_attribute") == min_per_attribute:
             return ds
     # aim a little above the minimum: the sampler's feedback lags by about a window
@@ -211,7 +216,7 @@ def build_dataset(
         for i in range(sizes[split]):
             s = shape_seed(seed, split, i)
             attrs = sampler.draw(np.random.default_rng([CATEGORIES.index(category), s, 1]))
-            shapes.append(generate(category, s, attrs))
+            shapes.append(generate(category, s, attrs, world=world))
         splits[split] = shapes
     ds = Dataset(category, int(seed), splits, path=path)
     counts = ds.attribute_counts("train")
@@ -223,7 +228,7 @@ def build_dataset(
         "category": category,
         "n": n,
         "seed": int(seed),
-        "generator_version": GENERATOR_VERSION,
+        "generator_version": world,
         "splits": sizes,
         "min_per_attribute": min_per_attribute,
         "attribute_counts_train": counts,
@@ -244,7 +249,7 @@ def _save(ds: Dataset, path: Path) -> None:
     ds.path = path
 
 
-def _load(path: Path) -> Dataset | None:
+def _load(path: Path, world: str = GENERATOR_VERSION) -> Dataset | None:
     """A cached dataset, or None when the cache is stale or damaged (it is rebuilt)."""
     try:
         manifest = json.loads((path / "manifest.json").read_text())
@@ -254,7 +259,7 @@ def _load(path: Path) -> Dataset | None:
             splits[rec.pop("split")].append(Shape.from_json(rec))
     except (OSError, ValueError, KeyError):
         return None
-    if manifest.get("generator_version") != GENERATOR_VERSION or _records_hash(splits) != manifest.get("records_sha256"):
+    if manifest.get("generator_version") != world or _records_hash(splits) != manifest.get("records_sha256"):
         return None
     return Dataset(manifest["category"], manifest["seed"], splits, manifest, path)
 

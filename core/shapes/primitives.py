@@ -340,6 +340,134 @@ class Torus(Primitive):
         return _key("torus", self.part, self.center, self.major, self.minor, self.rot)
 
 
+@dataclass(frozen=True, eq=False)
+class Prism(Primitive):
+    """A convex polygon extruded into a slab, with rounded edges: tapered and delta wings, raked cabins.
+
+    ``outline`` (K, 2) lists the polygon's corners (local x, local z) in order, either way
+    round; the slab is ``2 * half_y`` thick along local y; ``rot`` places the local frame
+    (world = center + rot @ local, as for :class:`Box`). ``rounding`` rounds every edge
+    inwards, so the solid keeps its outline and thickness: the exact SDF is that of the
+    polygon inset by ``rounding`` (its edges moved in, corners re-intersected), extruded
+    and grown back by ``rounding``. The rounding must stay below half the thickness and
+    the polygon's inradius.
+    """
+
+    center: Array
+    outline: Array
+    half_y: float
+    part: str
+    rot: Array = field(default_factory=lambda: np.eye(3))
+    rounding: float = 0.0
+
+    def sdf(self, p: Array) -> Array:
+        local = (p - _f32(self.center)) @ _f32(self.rot)
+        r = np.float32(self.rounding)
+        d2 = _convex_polygon_sdf(_f32(_inset_polygon(self.outline, self.rounding)), local[:, [0, 2]])
+        dy = np.abs(local[:, 1]) - (np.float32(self.half_y) - r)
+        outside = np.sqrt(np.maximum(d2, 0.0) ** 2 + np.maximum(dy, 0.0) ** 2)
+        return (outside + np.minimum(np.maximum(d2, dy), 0.0) - r).astype(np.float32)
+
+    def corners(self) -> Array:
+        xz = np.asarray(self.outline, dtype=np.float64)
+        local = np.concatenate([np.column_stack([xz[:, 0], np.full(len(xz), s * self.half_y), xz[:, 1]]) for s in (-1, 1)])
+        return np.asarray(self.center) + local @ np.asarray(self.rot).T
+
+    def aabb(self):
+        c = self.corners()
+        return c.min(axis=0), c.max(axis=0)
+
+    def transformed(self, scale, offset):
+        return replace(
+            self,
+            center=scale * np.asarray(self.center) + offset,
+            outline=scale * np.asarray(self.outline),
+            half_y=scale * self.half_y,
+            rounding=scale * self.rounding,
+        )
+
+    def key(self):
+        return _key("prism", self.part, self.center, self.outline, self.half_y, self.rot, self.rounding)
+
+    def mesh(self):
+        if self.rounding > RENDER_ROUNDING_MIN:
+            # marching cubes in the slab's own frame, where its thickness is the thin side of
+            # the grid: a thin wing turned by sweep and dihedral would slip between voxels
+            local = replace(self, center=np.zeros(3), rot=np.eye(3))
+            m = _sdf_mesh(local)
+            tf = np.eye(4)
+            tf[:3, :3] = self.rot
+            tf[:3, 3] = self.center
+            m.apply_transform(tf)
+            return m
+        xz = _counter_clockwise(np.asarray(self.outline, dtype=np.float64))
+        n = len(xz)
+        bottom = np.column_stack([xz[:, 0], np.full(n, -self.half_y), xz[:, 1]])
+        top = bottom * [1.0, -1.0, 1.0]
+        verts = np.vstack([bottom, top]) @ np.asarray(self.rot).T + np.asarray(self.center)
+        i = np.arange(n)
+        j = (i + 1) % n
+        sides = np.concatenate([np.column_stack([i, j, n + j]), np.column_stack([i, n + j, n + i])])
+        fan = np.arange(1, n - 1)
+        caps = np.concatenate(
+            [np.column_stack([np.zeros(n - 2, int), fan, fan + 1]), np.column_stack([np.full(n - 2, n), n + fan + 1, n + fan])]
+        )
+        mesh = trimesh.Trimesh(verts, np.concatenate([sides, caps]), process=False)
+        mesh.fix_normals()
+        return mesh
+
+
+# local (x, y, z) -> world (y, z, x): a Prism's outline (local x, z) becomes a side
+# profile (world z, y) and its thickness (local y) runs across the shape (world x)
+SIDE_ON = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+
+
+def side_prism(profile, half_x: float, part: str, rounding: float = 0.0, x: float = 0.0) -> Prism:
+    """A convex side profile, corners (z, y) in world units, extruded across ``x +- half_x``.
+
+    A car's raked greenhouse or a light aircraft's cabin: shapes drawn from the side.
+    """
+    return Prism(np.array([x, 0.0, 0.0]), np.asarray(profile, dtype=np.float64), half_x, part, SIDE_ON, rounding)
+
+
+def _counter_clockwise(xz: Array) -> Array:
+    """The polygon's corners in counter-clockwise order (positive area in the (x, z) plane)."""
+    x, z = xz[:, 0], xz[:, 1]
+    area = float(np.sum(x * np.roll(z, -1) - np.roll(x, -1) * z))
+    return xz if area > 0 else xz[::-1]
+
+
+def _inset_polygon(outline, distance: float) -> Array:
+    """A convex polygon with every edge moved ``distance`` inwards (corners re-intersected)."""
+    xz = _counter_clockwise(np.asarray(outline, dtype=np.float64))
+    if distance <= 0.0:
+        return xz
+    edges = np.roll(xz, -1, axis=0) - xz
+    normals = np.column_stack([-edges[:, 1], edges[:, 0]]) / np.linalg.norm(edges, axis=1)[:, None]  # inward
+    offsets = np.einsum("ij,ij->i", normals, xz) + distance
+    prev_n, prev_c = np.roll(normals, 1, axis=0), np.roll(offsets, 1)
+    # corner k joins edge k-1 and edge k: solve both offset lines n . x = c
+    det = prev_n[:, 0] * normals[:, 1] - prev_n[:, 1] * normals[:, 0]
+    x = (prev_c * normals[:, 1] - offsets * prev_n[:, 1]) / det
+    z = (prev_n[:, 0] * offsets - normals[:, 0] * prev_c) / det
+    return np.column_stack([x, z])
+
+
+def _convex_polygon_sdf(verts: Array, q: Array) -> Array:
+    """Exact signed distance in 2D from points ``q`` (N, 2) to a counter-clockwise convex polygon."""
+    d2 = np.full(len(q), np.inf, dtype=np.float32)
+    inside = np.ones(len(q), dtype=bool)
+    for k in range(len(verts)):
+        a, e = verts[k], verts[(k + 1) % len(verts)] - verts[k]
+        w = q - a
+        t = np.clip((w @ e) / np.float32(e @ e), 0.0, 1.0)
+        b = w - t[:, None] * e
+        np.minimum(d2, np.einsum("ij,ij->i", b, b), out=d2)
+        inside &= e[0] * w[:, 1] - e[1] * w[:, 0] >= 0
+    d = np.sqrt(d2)
+    return np.where(inside, -d, d).astype(np.float32)
+
+
 def _sdf_mesh(prim: Primitive) -> trimesh.Trimesh:
     """Mesh a primitive by marching cubes on a small grid around it (round shapes)."""
     from skimage.measure import marching_cubes
@@ -388,4 +516,106 @@ def _extruded_mesh(slab: Slab) -> trimesh.Trimesh:
     faces = np.concatenate([sides[:, ::-1], caps_b[:, ::-1], caps_t[:, ::-1]])
     mesh = trimesh.Trimesh(verts, faces, process=False)
     mesh.fix_normals()
+    return mesh
+
+
+CHAIN_MESH_SECTIONS = 16  # facets around a profiled leg's render mesh
+CHAIN_MESH_MIN_RINGS = 2  # rings along each of its cones, at least
+CHAIN_MESH_MAX_RINGS = 8  # and at most (a cone's side is straight)
+CHAIN_MESH_CAP_RINGS = 5  # rings over each round end
+
+
+@dataclass(frozen=True, eq=False)
+class Chain(Primitive):
+    """A union of primitives that make one part (a turned or curved leg): one primitive."""
+
+    pieces: tuple[Primitive, ...]
+    part: str
+
+    def sdf(self, p):
+        out = self.pieces[0].sdf(p)
+        for piece in self.pieces[1:]:
+            out = np.minimum(out, piece.sdf(p))
+        return out.astype(np.float32)
+
+    def aabb(self):
+        boxes = [piece.aabb() for piece in self.pieces]
+        return np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
+
+    def transformed(self, scale, offset):
+        return replace(self, pieces=tuple(piece.transformed(scale, offset) for piece in self.pieces))
+
+    def key(self):
+        return ("chain", self.part, *(k for piece in self.pieces for k in piece.key()))
+
+    def mesh(self):
+        # the run of round cones is swept as one tube (marching cubes on each small cone
+        # would cost tens of thousands of triangles a leg); other pieces mesh themselves
+        cones = [piece for piece in self.pieces if isinstance(piece, RoundCone)]
+        meshes = [piece.mesh() for piece in self.pieces if not isinstance(piece, RoundCone)]
+        if cones:
+            meshes.append(_cone_run_mesh(cones))
+        return meshes[0] if len(meshes) == 1 else trimesh.util.concatenate(meshes)
+
+
+def _section_radius(cone: RoundCone, x: np.ndarray) -> np.ndarray:
+    """The radius of a round cone's cross-section through points ``x`` (across its axis)."""
+    a, b = np.asarray(cone.a, float), np.asarray(cone.b, float)
+    length = max(float(np.linalg.norm(b - a)), 1e-12)
+    u = (b - a) / length
+    h = (x - a) @ u
+    sin_t = float(np.clip((cone.r1 - cone.r2) / length, -1.0, 1.0))
+    cos_t = np.sqrt(1.0 - sin_t**2)
+    ha, hb = cone.r1 * sin_t, length + cone.r2 * sin_t  # where the cone touches its spheres
+    side = cone.r1 * cos_t + (h - ha) * (cone.r2 - cone.r1) * cos_t / max(hb - ha, 1e-12)
+    sphere_a = np.sqrt(np.maximum(cone.r1**2 - h**2, 0.0))
+    sphere_b = np.sqrt(np.maximum(cone.r2**2 - (h - length) ** 2, 0.0))
+    return np.where(h < ha, sphere_a, np.where(h > hb, sphere_b, side))
+
+
+def _cone_run_mesh(cones: list[RoundCone]) -> trimesh.Trimesh:
+    """A closed tube through a run of round cones joined end to end, round at both ends."""
+    centers, tangents, owner = [], [], []
+    for i, cone in enumerate(cones):
+        a, b = np.asarray(cone.a, float), np.asarray(cone.b, float)
+        length = max(float(np.linalg.norm(b - a)), 1e-12)
+        u = (b - a) / length
+        n = int(np.clip(np.ceil(length / (0.5 * max(cone.r1, cone.r2))), CHAIN_MESH_MIN_RINGS, CHAIN_MESH_MAX_RINGS))
+        hs = np.linspace(0.0, length, n + 1)[(0 if i == 0 else 1) :]
+        cap = np.cos(np.linspace(0.0, np.pi / 2, CHAIN_MESH_CAP_RINGS + 1))[:-1]  # 1 .. near 0
+        if i == 0:
+            hs = np.concatenate([-cone.r1 * cap, hs])
+        if i == len(cones) - 1:
+            hs = np.concatenate([hs, length + cone.r2 * cap[::-1]])
+        centers.append(a + hs[:, None] * u)
+        tangents.append(np.repeat(u[None], len(hs), axis=0))
+        owner.append(np.full(len(hs), i))
+    c, tan, own = np.concatenate(centers), np.concatenate(tangents), np.concatenate(owner)
+    radius = np.zeros(len(c))
+    for j, cone in enumerate(cones):
+        near = np.abs(own - j) <= 1
+        radius[near] = np.maximum(radius[near], _section_radius(cone, c[near]))
+    radius[0] = radius[-1] = 0.0  # the poles close the tube
+    # rings in frames carried along the run (parallel transport), so a curved leg does not twist
+    ref = np.array([1.0, 0.0, 0.0]) if abs(tan[0][0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    normal = np.cross(tan[0], ref)
+    normal /= np.linalg.norm(normal)
+    ang = 2 * np.pi * np.arange(CHAIN_MESH_SECTIONS) / CHAIN_MESH_SECTIONS
+    rings = []
+    for k in range(len(c)):
+        normal = normal - (normal @ tan[k]) * tan[k]
+        normal /= np.linalg.norm(normal)
+        binormal = np.cross(tan[k], normal)
+        rings.append(c[k] + radius[k] * (np.cos(ang)[:, None] * normal + np.sin(ang)[:, None] * binormal))
+    verts = np.concatenate(rings)
+    s = CHAIN_MESH_SECTIONS
+    ring, around = np.meshgrid(np.arange(len(c) - 1), np.arange(s), indexing="ij")
+    v00, v01 = ring * s + around, ring * s + (around + 1) % s
+    v10, v11 = v00 + s, v01 + s
+    faces = np.concatenate([np.stack([v00, v10, v11], -1).reshape(-1, 3), np.stack([v00, v11, v01], -1).reshape(-1, 3)])
+    mesh = trimesh.Trimesh(verts, faces, process=False)
+    mesh.merge_vertices()  # the poles' rings collapse to one point each
+    mesh.update_faces(mesh.nondegenerate_faces())
+    if mesh.volume < 0:
+        mesh.invert()
     return mesh

@@ -22,6 +22,12 @@ from core.errors import ShapeError
 from core.shapes.primitives import Primitive
 
 GENERATOR_VERSION = "1.1.0"  # 1.1: visible drawers, spare wheel on the hood
+# The worlds a record can be drawn from. "1.1.0" is the one the shipped models learned and
+# stays the default until they are retrained; "2.0.0" adds each category's style
+# parameters (leg profiles, backs, bases, bodies, planforms), drawn from their own random
+# stream after the 1.1 draw, so a 2.0 record is its 1.1 twin plus styles.
+STYLED_WORLD = "2.0.0"
+WORLDS = (GENERATOR_VERSION, STYLED_WORLD)
 CATEGORIES = ("chair", "table", "airplane", "car")
 FIT_EXTENT = 0.9  # the envelope's longest side in the unit cube, leaving a margin
 DEFAULT_TRUNCATION = 0.1  # grid SDFs are exact for |d| < this, clipped beyond it
@@ -35,7 +41,8 @@ class Generator:
     ``conflicts`` lists attributes that cannot be on together (a swivel base has no
     rockers); ``parts`` says which part labels an attribute may change, the contract the
     toggle tests check; ``build(params, attributes)`` returns primitives in the
-    generator's own units (metres).
+    generator's own units (metres). ``sample_styles(rng)`` draws the style parameters of
+    the styled world; ``build`` must give the 1.1 shape when a record has none of them.
     """
 
     category: str
@@ -45,6 +52,10 @@ class Generator:
     sample_params: Callable[[np.random.Generator], dict]
     build: Callable[[Mapping, Mapping[str, bool]], list[Primitive]]
     captions: Callable[[Shape, np.random.Generator, int], list[str]]
+    sample_styles: Callable[[np.random.Generator], dict] | None = None
+    # the styled world's categorical style parameters and their options ("leg_profile":
+    # ("straight", "turned", ...)), so tests and contact sheets can visit every style
+    styles: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
 
 
 _REGISTRY: dict[str, Generator] = {}
@@ -141,6 +152,17 @@ def _rng(category: str, seed: int) -> np.random.Generator:
     return np.random.default_rng([CATEGORIES.index(category), int(seed)])
 
 
+def _style_rng(category: str, seed: int) -> np.random.Generator:
+    """The styles' own stream: drawing styles never shifts the 1.1 parameters' draw."""
+    return np.random.default_rng([CATEGORIES.index(category), int(seed), 2])
+
+
+def check_world(world: str) -> str:
+    if world not in WORLDS:
+        raise ShapeError(f"unknown shape world {world!r}: choose one of {', '.join(WORLDS)}")
+    return world
+
+
 def sample_attributes(
     category: str,
     rng: np.random.Generator,
@@ -161,16 +183,20 @@ def sample_attributes(
     return on
 
 
-def generate(category: str, seed: int, attributes: Mapping[str, bool] | None = None) -> Shape:
+def generate(category: str, seed: int, attributes: Mapping[str, bool] | None = None, world: str = GENERATOR_VERSION) -> Shape:
     """The shape of ``category`` drawn with ``seed``: same seed, same shape, bit for bit.
 
     ``attributes`` overrides the drawn ones (a partial mapping is fine); conflicting
-    combinations are refused.
+    combinations are refused. ``world`` picks the world (:data:`WORLDS`): the styled world
+    adds style parameters to the same record.
     """
     gen = generator(category)
+    check_world(world)
     rng = _rng(category, seed)
     params = gen.sample_params(rng)
     attrs = sample_attributes(category, rng)
+    if world != GENERATOR_VERSION and gen.sample_styles is not None:
+        params.update(gen.sample_styles(_style_rng(category, seed)))
     if attributes:
         for a, v in attributes.items():
             _check_attribute(category, a)
@@ -204,6 +230,15 @@ def toggle(shape: Shape, attribute: str) -> Shape:
         for b in gen.conflicts.get(attribute, ()):
             attrs[b] = False
     return Shape(shape.category, shape.seed, shape.params, attrs)
+
+
+def with_style(shape: Shape, **styles: str) -> Shape:
+    """The same record with some style parameters set (``with_style(s, leg_profile="turned")``)."""
+    known = generator(shape.category).styles
+    for name, option in styles.items():
+        if name not in known or option not in known[name]:
+            raise ShapeError(f"unknown {shape.category} style {name}={option!r}")
+    return Shape(shape.category, shape.seed, {**shape.params, **styles}, shape.attributes)
 
 
 def toggled_attributes(a: Shape, b: Shape) -> list[str]:

@@ -1,0 +1,81 @@
+"""The 1.1 world stays bit for bit what the shipped models learned; the styled world adds styles.
+
+``world_1_1_digest.json`` holds, per category, SHA-256 digests of the 1.1 records'
+primitives and SDF grids. Rewrite it (``python tests/shapes/test_world_versions.py``) only
+together with retrained shipped models.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+from core.errors import ShapeError
+from core.shapes import CATEGORIES, GENERATOR_VERSION, STYLED_WORLD, attributes, generate, generator, sdf_grid
+from core.shapes.dataset import build_dataset
+
+DIGEST = Path(__file__).with_name("world_1_1_digest.json")
+SEEDS = range(12)
+GRID_SEEDS = range(3)
+
+
+def _variants(category: str) -> list[dict[str, bool] | None]:
+    names = attributes(category)
+    return [None, {a: False for a in names}, *({a: True} for a in names)]
+
+
+def digests(category: str) -> dict[str, str]:
+    prims, grids = hashlib.sha256(), hashlib.sha256()
+    for seed in SEEDS:
+        for variant in _variants(category):
+            try:
+                shape = generate(category, seed, variant)
+            except ShapeError:
+                continue
+            prims.update(json.dumps([repr(p.key()) for p in shape.primitives]).encode())
+    for seed in GRID_SEEDS:
+        grids.update(sdf_grid(generate(category, seed), 24).tobytes())
+    return {"primitives": prims.hexdigest(), "grids": grids.hexdigest()}
+
+
+@pytest.mark.parametrize("category", CATEGORIES)
+def test_the_default_world_is_the_one_the_shipped_models_learned(category):
+    assert digests(category) == json.loads(DIGEST.read_text())[GENERATOR_VERSION][category]
+
+
+@pytest.mark.parametrize("category", CATEGORIES)
+def test_a_styled_record_is_its_1_1_twin_plus_styles(category):
+    styles = generator(category).styles
+    assert styles, f"the styled world has no {category} styles"
+    for seed in range(6):
+        old, new = generate(category, seed), generate(category, seed, world=STYLED_WORLD)
+        assert new.attributes == old.attributes and new.seed == old.seed
+        assert set(styles) <= set(new.params), "every style parameter is drawn"
+        kept = set(old.params) - set(styles)
+        assert {k: new.params[k] for k in kept} == {k: old.params[k] for k in kept}
+        assert generate(category, seed, world=STYLED_WORLD).to_json() == new.to_json()
+
+
+def test_an_unknown_world_is_refused_with_one_line():
+    with pytest.raises(ShapeError, match="unknown shape world"):
+        generate("chair", 0, world="9.9")
+
+
+def test_datasets_of_the_two_worlds_are_kept_apart(tmp_path):
+    a = build_dataset("chair", 30, cache_dir=tmp_path)
+    b = build_dataset("chair", 30, cache_dir=tmp_path, world=STYLED_WORLD)
+    assert a.path != b.path
+    assert a.manifest["generator_version"] == GENERATOR_VERSION and b.manifest["generator_version"] == STYLED_WORLD
+    again = build_dataset("chair", 30, cache_dir=tmp_path, world=STYLED_WORLD)
+    assert [s.to_json() for s in again.shapes("train")] == [s.to_json() for s in b.shapes("train")]
+
+
+if __name__ == "__main__":  # rewrite the digest file (only with retrained shipped models)
+    data = json.loads(DIGEST.read_text()) if DIGEST.exists() else {}
+    data[GENERATOR_VERSION] = {c: digests(c) for c in CATEGORIES}
+    DIGEST.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
+    sys.exit(0)
