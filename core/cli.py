@@ -90,6 +90,17 @@ def _parser() -> argparse.ArgumentParser:
         help="learn from the training splits of this many datasets (seeds 0, 1, ...; default 1)",
     )
     ss.add_argument(
+        "--hours",
+        type=float,
+        default=None,
+        help="train at most this long in this call, then pause at a checkpoint (the same command resumes)",
+    )
+    ss.add_argument(
+        "--recipe",
+        default="shipped",
+        help="the run's configuration: shipped (the 1.1 world's schedule) or sharp (styled world, 64³ features)",
+    )
+    ss.add_argument(
         "--evaluate-only",
         action="store_true",
         help="only evaluate the built shape space again and write its metrics (no training)",
@@ -283,7 +294,12 @@ def _cmd_build_shape_space(args: argparse.Namespace) -> int:
         eval_shapes=args.eval_shapes,
         threads=args.threads,
         train_sets=args.train_sets,
+        recipe=args.recipe,
+        hours=args.hours,
     )
+    if "paused_at" in manifest:
+        print(f"paused at step {manifest['paused_at']} of {manifest['steps']}: run the same command again to resume")
+        return 0
     print(json.dumps(manifest["metrics"], indent=2))
     return 0
 

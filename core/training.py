@@ -70,6 +70,7 @@ def fit(
     progress: bool = True,
     on_log: Callable[[Entry], None] | None = None,
     until: int | None = None,
+    budget_s: float | None = None,
 ) -> tuple[M, Curve, float]:
     """Train (or resume) in ``workdir``; returns the model in eval mode, the curve and the seconds spent.
 
@@ -78,7 +79,8 @@ def fit(
     gives the loss of a step and its parts (floats), which ``summary`` turns into a point of
     the curve. ``config``, when given, is bound to ``workdir`` (:func:`core.checkpoint.bind_config`):
     a checkpoint made under another is refused. ``until`` stops early at that step, with a
-    checkpoint; a later call resumes the same schedule from there.
+    checkpoint; a later call resumes the same schedule from there. ``budget_s`` does the same
+    once this call has trained that many seconds (a long run spread over several sittings).
     """
     from tqdm import tqdm
 
@@ -98,7 +100,11 @@ def fit(
     start = time.perf_counter() - elapsed
     running: list[Record] = []
     stop = schedule.steps if until is None else min(until, schedule.steps)
+    call_start = time.perf_counter()
     while step < stop:
+        if budget_s is not None and time.perf_counter() - call_start >= budget_s:
+            save_checkpoint(workdir, model, opt, step, curve, time.perf_counter() - start)
+            break
         for group in opt.param_groups:
             group["lr"] = lr_at(step)
         loss, parts = step_loss(model, step)

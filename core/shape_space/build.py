@@ -13,7 +13,7 @@ import torch
 from core.bundle import update_manifest
 from core.shape_space.evaluate import evaluate
 from core.shape_space.space import SHAPE_SPACE_DIR, export_bundle, load_shape_space
-from core.shape_space.train import TrainConfig, train, training_datasets
+from core.shape_space.train import TrainConfig, recipe_config, train, training_datasets
 from core.shapes import GENERATOR_VERSION
 from core.shapes.dataset import build_dataset, cache_root
 
@@ -27,30 +27,45 @@ def build_shape_space(
     progress: bool = True,
     threads: int | None = None,
     train_sets: int | None = None,
+    recipe: str = "shipped",
+    hours: float | None = None,
 ) -> dict:
-    """Train (resuming if a checkpoint exists), evaluate, export; returns the manifest."""
+    """Train (resuming if a checkpoint exists), evaluate, export; returns the manifest.
+
+    ``recipe`` names the run's configuration (:data:`core.shape_space.train.RECIPES`); a
+    recipe other than the shipped one exports beside the shipped bundles (under the cache)
+    unless ``out`` says where. ``hours`` caps this call's training: when the schedule is not
+    done by then, the run pauses at a checkpoint and nothing is exported; the returned
+    ``{"paused_at": step, "steps": total}`` says so, and the same call resumes it."""
     if threads:
         torch.set_num_threads(threads)
-    cfg = TrainConfig(category=category)
+    cfg = recipe_config(recipe, category)
     if steps is not None:
         cfg = replace(cfg, steps=int(steps))
     if eval_shapes is not None:
         cfg = replace(cfg, eval_shapes=int(eval_shapes))
     if train_sets is not None:
         cfg = replace(cfg, train_sets=int(train_sets))
-    workdir = workdir or cache_root() / "train" / f"shape_space-{category}-s{cfg.seed}"
+    suffix = "" if recipe == "shipped" else f"-{recipe}"
+    workdir = workdir or cache_root() / "train" / f"shape_space-{category}-s{cfg.seed}{suffix}"
     workdir.mkdir(parents=True, exist_ok=True)
     (workdir / "config.json").write_text(json.dumps(cfg.to_json(), indent=2))
-    ds = build_dataset(category, cfg.n_shapes, seed=cfg.seed)
+    ds = build_dataset(category, cfg.n_shapes, seed=cfg.seed, world=cfg.world)
     t0 = time.perf_counter()
-    net, curve, seconds = train(cfg, workdir, progress=progress)
-    out = out or SHAPE_SPACE_DIR / category
+    budget = None if hours is None else float(hours) * 3600.0
+    net, curve, seconds = train(cfg, workdir, progress=progress, budget_s=budget)
+    reached = int(json.loads((workdir / "checkpoint.json").read_text())["step"])
+    if reached < cfg.steps:
+        return {"paused_at": reached, "steps": cfg.steps, "workdir": str(workdir), "training_seconds": round(seconds, 1)}
+    beside = cache_root() / "built" / f"shape_space-{recipe}" / category
+    out = out or (SHAPE_SPACE_DIR / category if recipe == "shipped" else beside)
     manifest = {
         "category": category,
         "train": cfg.to_json(),
         "dataset": {k: ds.manifest[k] for k in ("n", "seed", "splits", "records_sha256", "generator_version")},
         "training_data": [{k: d.manifest[k] for k in ("n", "seed", "records_sha256")} for d in training_datasets(cfg)],
-        "generator_version": GENERATOR_VERSION,
+        "generator_version": cfg.world,
+        "recipe": recipe,
         "training_curve": curve,
         "training_seconds": round(seconds, 1),
         "device": str(next(net.parameters()).device) if torch.cuda.is_available() else f"cpu ({torch.get_num_threads()} threads)",
@@ -72,6 +87,7 @@ def evaluate_shape_space(
     folder = Path(folder) if folder is not None else SHAPE_SPACE_DIR / category
     space = load_shape_space(folder)
     cfg = TrainConfig(category=category)
-    ds = build_dataset(category, cfg.n_shapes, seed=cfg.seed)
+    world = space.manifest.get("generator_version", GENERATOR_VERSION)
+    ds = build_dataset(category, cfg.n_shapes, seed=cfg.seed, world=world)
     metrics = evaluate(space, ds.shapes("test")[: eval_shapes or cfg.eval_shapes], progress=progress)
     return update_manifest(folder, metrics=metrics)

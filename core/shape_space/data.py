@@ -8,6 +8,7 @@ the dataset's cache folder (never committed).
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -28,6 +29,9 @@ class PointSampling:
     mid_fraction: float = 0.3  # the rest is uniform in the cube
     near_sigma: float = 0.006
     mid_sigma: float = 0.03
+    # share of the surface samples spread evenly over the shape's primitives instead of by
+    # area, so a thin stretcher or strut gets as many samples as a table top (0: by area only)
+    per_primitive: float = 0.0
 
 
 def _sample_points(shape: Shape, sampling: PointSampling, seed: int) -> np.ndarray:
@@ -39,16 +43,28 @@ def _sample_points(shape: Shape, sampling: PointSampling, seed: int) -> np.ndarr
     mesh = primitive_mesh(shape)
     # exact surface samples of the union would need a boolean; primitives' surfaces that
     # fall inside another primitive just give extra inside points
-    areas = mesh.area_faces
-    face = rng.choice(len(areas), size=n_near + n_mid, p=areas / areas.sum())
-    r1, r2 = rng.random(len(face)), rng.random(len(face))
-    flip = r1 + r2 > 1
-    r1[flip], r2[flip] = 1 - r1[flip], 1 - r2[flip]
-    tri = mesh.triangles[face]
-    surf = tri[:, 0] + r1[:, None] * (tri[:, 1] - tri[:, 0]) + r2[:, None] * (tri[:, 2] - tri[:, 0])
+    n_even = int((n_near + n_mid) * sampling.per_primitive)
+    surf = _surface_samples(mesh.triangles, mesh.area_faces, n_near + n_mid - n_even, rng)
+    if n_even:
+        prims = shape.primitives
+        counts = np.bincount(rng.integers(0, len(prims), n_even), minlength=len(prims))
+        meshes = [(p.mesh(), int(k)) for p, k in zip(prims, counts, strict=True) if k]
+        even = [_surface_samples(m.triangles, m.area_faces, k, rng) for m, k in meshes]
+        # interleaved by a shuffle, so near and mid jitter both reach every primitive
+        surf = np.concatenate([surf, *even])[rng.permutation(n_near + n_mid)]
     sigma = np.concatenate([np.full(n_near, sampling.near_sigma), np.full(n_mid, sampling.mid_sigma)])
     pts = np.concatenate([surf + rng.normal(size=surf.shape) * sigma[:, None], rng.uniform(-0.5, 0.5, (n_uni, 3))])
     return np.clip(pts, -0.5, 0.5).astype(np.float32)
+
+
+def _surface_samples(triangles: np.ndarray, areas: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` points uniform by area on a triangle soup."""
+    face = rng.choice(len(areas), size=n, p=areas / areas.sum())
+    r1, r2 = rng.random(n), rng.random(n)
+    flip = r1 + r2 > 1
+    r1[flip], r2[flip] = 1 - r1[flip], 1 - r2[flip]
+    tri = triangles[face]
+    return tri[:, 0] + r1[:, None] * (tri[:, 1] - tri[:, 0]) + r2[:, None] * (tri[:, 2] - tri[:, 0])
 
 
 def _job(args) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -79,11 +95,13 @@ def make_samples(
     resolution: int,
     sampling: PointSampling = PointSampling(),
     seed: int = 0,
-    workers: int = 2,
+    workers: int | None = None,
     cache: Path | None = None,
     progress: bool = False,
 ) -> ShapeSamples:
-    """Training samples of ``shapes``, cached in ``cache`` (an .npz path) when given."""
+    """Training samples of ``shapes``, cached in ``cache`` (an .npz path) when given; computed
+    by ``workers`` processes (default: one per core)."""
+    workers = workers or os.cpu_count() or 1
     if cache is not None and cache.exists():
         with np.load(cache, allow_pickle=False) as data:
             if len(data["grids"]) == len(shapes) and data["points"].shape[1] == sampling.points_per_shape:

@@ -21,6 +21,7 @@ import torch.nn.functional as F
 from core.checkpoint import Curve
 from core.shape_space.data import PointSampling, ShapeSamples, make_samples
 from core.shape_space.model import ShapeSpace, ShapeSpaceConfig
+from core.shapes import GENERATOR_VERSION, STYLED_WORLD
 from core.training import Entry, Record, fit
 
 KIND = "shape_space"
@@ -32,6 +33,7 @@ class TrainConfig:
     """A training run: data, schedule and loss weights."""
 
     category: str = "chair"
+    world: str = GENERATOR_VERSION  # the shape world the datasets are drawn from (core.shapes.WORLDS)
     n_shapes: int = 5000  # split 80/10/10; E_S/D_S see the training split only
     # training splits of this many datasets (seeds seed, seed + 1, ...): more shapes for the
     # same steps. Held-out shapes stay those of the first dataset's test split; seeds of
@@ -64,6 +66,30 @@ class TrainConfig:
         return d
 
 
+# Named runs. "shipped": the schedule the shipped 1.1 shape spaces were built with (the CLI
+# passes their steps and train_sets). "sharp": the styled world on a 64³ feature volume, a
+# share of the surface samples spread evenly over the primitives (thin parts), and a long
+# schedule (about 4 hours a category on 2 CPU cores; minutes on a GPU).
+SHARP_MODEL = ShapeSpaceConfig(volume_channels=(128, 64, 32, 16), feature_channels=8, last_kernel=2)
+RECIPES: dict[str, dict[str, Any]] = {
+    "shipped": {},
+    "sharp": {
+        "world": STYLED_WORLD,
+        "train_sets": 2,
+        "steps": 20000,
+        "model": SHARP_MODEL,
+        "sampling": PointSampling(per_primitive=0.35),
+    },
+}
+
+
+def recipe_config(recipe: str, category: str) -> TrainConfig:
+    """The :class:`TrainConfig` of a named run (:data:`RECIPES`) for ``category``."""
+    if recipe not in RECIPES:
+        raise ValueError(f"unknown shape-space recipe {recipe!r}: choose one of {', '.join(RECIPES)}")
+    return TrainConfig(category=category, **RECIPES[recipe])
+
+
 def device() -> torch.device:
     return torch.device("cuda" if torch.cuda.is_available() else "cpu")
 
@@ -85,7 +111,7 @@ def training_datasets(cfg: TrainConfig) -> list:
     """The datasets whose training splits E_S and D_S learn from (``cfg.train_sets`` of them)."""
     from core.shapes.dataset import build_dataset
 
-    return [build_dataset(cfg.category, cfg.n_shapes, seed=cfg.seed + k) for k in range(cfg.train_sets)]
+    return [build_dataset(cfg.category, cfg.n_shapes, seed=cfg.seed + k, world=cfg.world) for k in range(cfg.train_sets)]
 
 
 def training_shapes(cfg: TrainConfig) -> list:
@@ -133,11 +159,13 @@ def train(
     progress: bool = True,
     on_log: Callable[[Entry], None] | None = None,
     until: int | None = None,
+    budget_s: float | None = None,
 ) -> tuple[ShapeSpace, Curve, float]:
     """Train (or resume) in ``workdir``; returns the model, the loss curve and seconds spent.
 
     ``until`` stops early at that step (with a checkpoint), as an interruption would; a
-    later call resumes the same schedule from there.
+    later call resumes the same schedule from there. ``budget_s`` stops once this call has
+    trained that long, the same way.
     """
     dev = device()
     if samples is None:
@@ -165,5 +193,6 @@ def train(
         progress=progress,
         on_log=on_log,
         until=until,
+        budget_s=budget_s,
     )
     return model.cpu(), curve, seconds

@@ -46,6 +46,20 @@ def test_resumed_training_matches_an_uninterrupted_run(tiny_samples, tmp_path):
         assert torch.equal(a, b), k
 
 
+def test_a_time_budget_pauses_at_a_checkpoint_and_the_run_resumes_the_same(tiny_samples, tmp_path):
+    import json
+
+    straight, _, _ = train(_tiny_cfg(20), tmp_path / "a", samples=tiny_samples, progress=False)
+    train(_tiny_cfg(20), tmp_path / "b", samples=tiny_samples, progress=False, budget_s=0.0)
+    assert json.loads((tmp_path / "b" / "checkpoint.json").read_text())["step"] == 0
+    train(_tiny_cfg(20), tmp_path / "b", samples=tiny_samples, progress=False, until=9)
+    train(_tiny_cfg(20), tmp_path / "b", samples=tiny_samples, progress=False, budget_s=0.0)
+    assert json.loads((tmp_path / "b" / "checkpoint.json").read_text())["step"] == 9
+    resumed, _, _ = train(_tiny_cfg(20), tmp_path / "b", samples=tiny_samples, progress=False)
+    for (k, a), (_, b) in zip(straight.state_dict().items(), resumed.state_dict().items(), strict=True):
+        assert torch.equal(a, b), k
+
+
 def test_bf16_steps_compute_the_same_loss_as_float32_where_the_hardware_has_bf16(tiny_samples):
     from dataclasses import replace
 
@@ -204,3 +218,44 @@ def test_more_training_sets_add_shapes_and_never_touch_the_held_out_split():
     assert len(both) == 2 * len(first) and [s.seed for s in both[: len(first)]] == [s.seed for s in first]
     held_out = {s.seed for s in build_dataset("chair", 40, seed=0).shapes("test")}
     assert len({s.seed for s in both}) == len(both) and not held_out & {s.seed for s in both}
+
+
+def test_samples_spread_over_primitives_reach_thin_parts():
+    from core.shape_space.data import _sample_points
+
+    shape = generate("table", 3, {"stretchers": True})
+    bars = [p for p in shape.primitives if p.part == "stretcher"]
+
+    def near_bars(sampling):
+        pts = _sample_points(shape, sampling, seed=5)
+        d = np.min([p.sdf(pts) for p in bars], axis=0)
+        return float(np.mean(np.abs(d) < 0.01))
+
+    by_area, even = near_bars(PointSampling()), near_bars(PointSampling(per_primitive=0.35))
+    assert even > 1.3 * by_area, (by_area, even)
+
+
+def test_recipes_name_their_world_and_model():
+    from core.shape_space.train import RECIPES, recipe_config
+    from core.shapes import GENERATOR_VERSION, STYLED_WORLD
+
+    assert recipe_config("shipped", "car") == TrainConfig(category="car")
+    sharp = recipe_config("sharp", "table")
+    assert sharp.world == STYLED_WORLD != GENERATOR_VERSION
+    assert sharp.model.volume_resolution == 64 and sharp.sampling.per_primitive > 0
+    assert set(RECIPES) >= {"shipped", "sharp"}
+    with pytest.raises(ValueError, match="unknown shape-space recipe"):
+        recipe_config("blurry", "table")
+
+
+def test_the_inference_volume_of_a_64_cube_decoder_equals_its_layers():
+    from core.shape_space.model import ShapeDecoder, ShapeSpaceConfig
+
+    torch.manual_seed(0)
+    decoder = ShapeDecoder(ShapeSpaceConfig(volume_channels=(128, 64, 32, 16), feature_channels=8, last_kernel=2))
+    z = torch.randn(2, 256)
+    with torch.no_grad():
+        layers = decoder.up(decoder.fc(z).view(-1, 128, 4, 4, 4))
+        fast = decoder.volume(z)
+    assert fast.shape == (2, 8, 64, 64, 64)
+    assert torch.allclose(fast, layers, atol=1e-6)
