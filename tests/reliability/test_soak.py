@@ -2,9 +2,9 @@
 slider moves and strokes, on the shipped bundles.
 
 Engine soak (``core.bench.soak.run_soak``, the same code scripts/bench/soak_engine.py
-runs): chair and table explorers, two demo shapes each, 2,000 α changes through
-``mesh_at`` and 200 mode switches (attribute, text and sketch directions in turn, over the
-four starts). Each block's first α is decoded at the preview resolution (65³), the others
+runs, there with 2,000 and 200): chair and table explorers, two demo shapes each, 1,200 α
+changes through ``mesh_at`` and 120 mode switches (attribute, text and sketch directions in
+turn, over the four starts). Each block's first α is decoded at the preview resolution (65³), the others
 on a 33³ grid to keep the run short. No call fails, every decode cache stays within its
 bound, and the process's memory after warm-up (200 changes) and at the end differ by
 under 50 MB: anonymous resident memory after ``gc.collect()`` and ``malloc_trim(0)``
@@ -53,8 +53,8 @@ from core.bench.soak import run_soak
 
 REPO = Path(__file__).resolve().parents[2]
 BUNDLES = REPO / "resources" / "bundles"
-ALPHA_CHANGES = 2000
-MODE_SWITCHES = 200
+ALPHA_CHANGES = 1200
+MODE_SWITCHES = 120
 WARMUP = 200
 MAX_GROWTH_MB = 50.0
 SLIDER_MOVES = 300

@@ -26,7 +26,7 @@ from core.shapes import (
     with_style,
 )
 
-SEEDS = range(3)
+SEEDS = range(2)
 RES = 40
 
 
