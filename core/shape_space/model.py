@@ -98,12 +98,7 @@ class ShapeDecoder(nn.Module):
     def volume(self, z: torch.Tensor) -> torch.Tensor:
         """(B, code_dim) -> (B, C, V, V, V) feature volume over the unit cube, indexed [x, y, z]."""
         c0 = self.cfg.volume_channels[0]
-        x = self.fc(z).view(-1, c0, 4, 4, 4)
-        if torch.is_grad_enabled():
-            return self.up(x)
-        for layer in self.up:  # inference: a 2-kernel, 2-stride layer is one matrix product
-            x = _blocks(layer, x) if isinstance(layer, nn.ConvTranspose3d) and _is_block_layer(layer) else layer(x)
-        return x
+        return self.up(self.fc(z).view(-1, c0, 4, 4, 4))
 
     def query(self, volume: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
         """SDF at (B, N, 3) points in [-0.5, 0.5]^3 -> (B, N)."""
@@ -117,28 +112,6 @@ class ShapeDecoder(nn.Module):
 
     def forward(self, z: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
         return self.query(self.volume(z), points)
-
-
-def _is_block_layer(layer: nn.ConvTranspose3d) -> bool:
-    return (
-        layer.kernel_size == (2, 2, 2)
-        and layer.stride == (2, 2, 2)
-        and layer.padding == (0, 0, 0)
-        and layer.groups == 1
-        and layer.dilation == (1, 1, 1)
-        and layer.output_padding == (0, 0, 0)
-    )
-
-
-def _blocks(layer: nn.ConvTranspose3d, x: torch.Tensor) -> torch.Tensor:
-    """``layer(x)`` for a 2-kernel, 2-stride transposed convolution: each input node writes
-    its own 2³ block, so the layer is one (nodes, C_in) @ (C_in, C_out · 8) product and a
-    reshuffle, several times faster on a CPU than the general transposed convolution."""
-    b, c, d, h, w = x.shape
-    c_out = layer.out_channels
-    y = x.reshape(b, c, -1).transpose(1, 2) @ layer.weight.reshape(c, -1)  # (B, DHW, C_out·8)
-    y = y.reshape(b, d, h, w, c_out, 2, 2, 2).permute(0, 4, 1, 5, 2, 6, 3, 7).reshape(b, c_out, 2 * d, 2 * h, 2 * w)
-    return y + layer.bias.view(1, -1, 1, 1, 1) if layer.bias is not None else y
 
 
 class ShapeSpace(nn.Module):

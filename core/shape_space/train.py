@@ -67,17 +67,18 @@ class TrainConfig:
 
 
 # Named runs. "shipped": the schedule the shipped 1.1 shape spaces were built with (the CLI
-# passes their steps and train_sets). "sharp": the styled world on a 64³ feature volume, a
-# share of the surface samples spread evenly over the primitives (thin parts), and a long
-# schedule (about 4 hours a category on 2 CPU cores; minutes on a GPU).
-SHARP_MODEL = ShapeSpaceConfig(volume_channels=(128, 64, 32, 16), feature_channels=8, last_kernel=2)
+# passes their steps and train_sets). "sharp": the styled world, a third of the surface
+# samples spread evenly over the primitives (thin parts), and a schedule about 2.5 times
+# the shipped one (about 4 hours a category on 2 CPU cores, checkpointed; minutes on a
+# GPU). A 64³ feature volume (a fourth, 2-kernel up layer) was tried for it and lost: on
+# 800 tables after 500 steps, held-out IoU 0.418 against 0.503 for the 32³ one.
 RECIPES: dict[str, dict[str, Any]] = {
     "shipped": {},
     "sharp": {
         "world": STYLED_WORLD,
         "train_sets": 2,
-        "steps": 20000,
-        "model": SHARP_MODEL,
+        "steps": 24000,
+        "warmup": 300,
         "sampling": PointSampling(per_primitive=0.35),
     },
 }

@@ -242,20 +242,7 @@ def test_recipes_name_their_world_and_model():
     assert recipe_config("shipped", "car") == TrainConfig(category="car")
     sharp = recipe_config("sharp", "table")
     assert sharp.world == STYLED_WORLD != GENERATOR_VERSION
-    assert sharp.model.volume_resolution == 64 and sharp.sampling.per_primitive > 0
+    assert sharp.steps > TrainConfig().steps and sharp.sampling.per_primitive > 0
     assert set(RECIPES) >= {"shipped", "sharp"}
     with pytest.raises(ValueError, match="unknown shape-space recipe"):
         recipe_config("blurry", "table")
-
-
-def test_the_inference_volume_of_a_64_cube_decoder_equals_its_layers():
-    from core.shape_space.model import ShapeDecoder, ShapeSpaceConfig
-
-    torch.manual_seed(0)
-    decoder = ShapeDecoder(ShapeSpaceConfig(volume_channels=(128, 64, 32, 16), feature_channels=8, last_kernel=2))
-    z = torch.randn(2, 256)
-    with torch.no_grad():
-        layers = decoder.up(decoder.fc(z).view(-1, 128, 4, 4, 4))
-        fast = decoder.volume(z)
-    assert fast.shape == (2, 8, 64, 64, 64)
-    assert torch.allclose(fast, layers, atol=1e-6)
