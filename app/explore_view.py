@@ -20,6 +20,7 @@ from app import jobs
 from app.errors import UserError
 from app.state import RECONSTRUCTION_CAPTION
 from core.explore.contract import DirectionSpec
+from core.explore.text_checks import prompt_warnings
 
 if TYPE_CHECKING:
     from app.main_window import MainWindow
@@ -62,7 +63,11 @@ class ExploreView:
                 UserError("type what the shape should become, e.g. 'a chair with armrests'"), "Nothing to explore", dialog=False
             )
             return
+        started = self.state.started
+        notes = prompt_warnings(started.category, target, started.start.present) if started is not None else []
         self.request_direction(self.w.modes.spec(), explicit=True)
+        if notes:  # it still explores: the notes say why the result may disappoint
+            self.w.statusBar().showMessage("  ".join(notes), 2 * self.w.config.status_ms)
 
     def live_sketch(self, _sketch: np.ndarray) -> None:
         if self.w.modes.mode() == "sketch" and self.w.modes.live():

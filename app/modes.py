@@ -146,7 +146,9 @@ class ModePanel(QWidget):
         form = QFormLayout(page)
         self.source_edit = QLineEdit()
         self.source_edit.setObjectName("textSource")
-        self.source_edit.setToolTip("What the input looks like (T); edit it if it is wrong")
+        self.source_edit.setToolTip(
+            "What the shape is now (T). A plain “a chair” works best: every part named here is pushed away too"
+        )
         self.target_edit = QLineEdit()
         self.target_edit.setObjectName("textTarget")
         self.target_edit.setPlaceholderText("e.g. a chair with armrests")
@@ -160,10 +162,14 @@ class ModePanel(QWidget):
         self.text_button.clicked.connect(self._request_text)
         form.addRow(
             _help(
-                "Say what the shape should become. “Input is” is the app's description of the input: correct it if it is wrong."
+                "Say what the shape should become. “From” starts as the plain name of the category: every part named there "
+                "is pushed away too, so name a part in it only to take that part off (“a chair with armrests” → “a chair”)."
             )
         )
-        form.addRow("Input is", self.source_edit)
+        self.description_label = _help("")
+        self.description_label.setObjectName("textDescription")
+        form.addRow("From", self.source_edit)
+        form.addRow(self.description_label)
         form.addRow("Make it", self.target_edit)
         form.addRow("Suggestions", self.suggestions)
         form.addRow(self.text_button)
@@ -272,9 +278,11 @@ class ModePanel(QWidget):
 
     # --- text ----------------------------------------------------------------------------
 
-    def set_description(self, description: str) -> None:
-        self.source_edit.setText(description)
-        self.source_edit.setCursorPosition(0)  # show the start of a long description
+    def set_description(self, source: str, description: str) -> None:
+        """The text source T (the category's neutral phrase) and what the app reads the shape as."""
+        self.source_edit.setText(source)
+        self.source_edit.setCursorPosition(0)
+        self.description_label.setText(f"The app reads this shape as: {description}" if description else "")
 
     def text_pair(self) -> tuple[str, str]:
         return self.target_edit.text().strip(), self.source_edit.text().strip()

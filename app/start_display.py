@@ -19,6 +19,7 @@ from app import jobs
 from app.memory import freeze_long_lived
 from app.state import RECONSTRUCTION_CAPTION
 from app.workers import Failure
+from core.explore.text_checks import default_source
 from core.shapes import Shape
 
 if TYPE_CHECKING:
@@ -87,7 +88,7 @@ class StartDisplay:
         start, w = started.start, self.w
         w.canvas.set_sketch(start.sketch)
         w.modes.set_attributes(started.category, started.info.attributes, dict(start.present))
-        w.modes.set_description(start.description)
+        w.modes.set_description(default_source(started.category), start.description)
         w.explore.apply_mode_range(w.modes.mode(), reset_alpha=True)
 
     def _input(self, started: jobs.Started) -> None:

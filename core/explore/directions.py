@@ -26,9 +26,9 @@ from core.explore.bundle import BundleManifest
 from core.explore.config import ExploreConfig
 from core.explore.contract import Direction, DirectionSpec, StartResult, check_mode
 from core.explore.local import edit_region, region_weights
+from core.explore.text_checks import default_source
 from core.sketch.views import canonical_view
 from core.vl.base import VLBackend, check_sketches, clean_text
-from core.vl.prompts import category_prompt
 
 Basis = tuple[np.ndarray, np.ndarray]  # unit directions (k, m) and class gaps (k,), one row per attribute
 
@@ -143,9 +143,10 @@ class Directions:
     # --- texts -------------------------------------------------------------------------------
     def text_direction(self, target: str, source: str | None = None, start: StartResult | None = None) -> Direction:
         """E_T(T') − E_T(T) within the sketch codes' top ``text_axes`` principal axes, rescaled to the
-        bundle's median class gap; T defaults to ``start``'s description."""
+        bundle's median class gap; T defaults to the category's neutral phrase ("a chair"): a
+        longer one pushes every part it names away too (core.explore.text_checks)."""
         if source is None:
-            source = start.description if start is not None else category_prompt(self.category)
+            source = default_source(self.category)
         if not isinstance(target, str) or not isinstance(source, str):
             raise ExploreError("the descriptions must be text")
         t_src, t_dst = clean_text(source), clean_text(target)

@@ -154,7 +154,6 @@ class FakeExplorer:
         self._inside = threading.Lock()
         self._cache: dict[tuple[bytes, Resolution], trimesh.Trimesh] = {}
         self._projection = np.stack([_seeded_unit("sketch-proj", i, dim=64) for i in range(CODE_DIM)])
-        self._last_description = f"a {category}"
 
     # --- bookkeeping -------------------------------------------------------------------------
 
@@ -241,7 +240,6 @@ class FakeExplorer:
             if self.start_delay:
                 time.sleep(self.start_delay / (steps + 1))
         code = _seeded_unit("clip", key)
-        self._last_description = description
         return FakeStartResult(
             source=obj,
             sketch=sketch,
@@ -291,7 +289,7 @@ class FakeExplorer:
     @_guarded("text_direction")
     def text_direction(self, target: str, source: str | None = None, start: StartResult | None = None) -> Direction:
         if source is None:
-            source = start.description if start is not None else self._last_description
+            source = f"a {self.category}"  # the engine's default: the neutral phrase
         t, s = " ".join(target.lower().split()), " ".join(source.lower().split())
         if not t:
             raise FakeExploreError("the target text is empty: say what the shape should become")

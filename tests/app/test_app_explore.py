@@ -32,7 +32,8 @@ def test_a_demo_shape_starts_and_shows_input_beside_reconstruction(qtbot, make_w
     assert w.viewport.mesh("input") is started.start.input_mesh
     assert w.viewport.mesh("result") is started.start.reconstruction
     assert not_blank(w.viewport.screenshot())
-    assert w.modes.source_edit.text() == started.start.description
+    assert w.modes.source_edit.text() == f"a {started.category}"  # the neutral source, not the description
+    assert started.start.description in w.modes.description_label.text()
     assert w.modes.attribute_names() == ex.attributes
     # the engine only ever ran on the worker thread
     assert threading.main_thread().name not in ex.threads()

@@ -112,7 +112,7 @@ def test_a_demo_chair_is_co_optimized_and_shown_in_steps(qtbot, real_window):
     assert w.viewport.mesh("result") is start.reconstruction
     assert len(start.reconstruction.faces) > 100
     assert w.modes.attribute_names() == w.state.started.info.attributes == explorer(w).attributes
-    assert w.modes.source_edit.text() == start.description
+    assert w.modes.source_edit.text() == "a chair" and start.description in w.modes.description_label.text()
     assert not w.progress.isVisible() and w.modes.isEnabled()
     assert not_blank(w.viewport.screenshot())
     assert explorer(w).count("start") == 1

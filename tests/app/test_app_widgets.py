@@ -211,6 +211,22 @@ def test_a_target_equal_to_the_description_is_explained(qtbot, make_window):
 
 
 @needs_display
+def test_the_text_source_starts_neutral_and_a_part_the_shape_has_is_noted(qtbot, make_window):
+    from core.vl.prompts import phrases
+
+    w = make_window()
+    started = start_demo(qtbot, w)
+    w.modes.tabs.setCurrentIndex(1)
+    assert w.modes.source_edit.text() == f"a {started.category}"
+    assert started.start.description in w.modes.description_label.text()
+    had = next(a for a, on in started.start.present.items() if on)
+    w.modes.target_edit.setText(f"a {started.category} with {phrases(started.category)[had][0][0]}")
+    w.modes.text_button.click()
+    qtbot.waitUntil(lambda: explorer(w).count("text_direction") == 1, timeout=SIGNAL_TIMEOUT_MS)
+    assert "already has" in w.statusBar().currentMessage()  # noted, and explored all the same
+
+
+@needs_display
 def test_using_an_empty_sketch_is_explained(qtbot, make_window):
     w = make_window()
     start_demo(qtbot, w)

@@ -127,6 +127,7 @@ def test_attribute_directions_are_the_toggle_pairs_with_the_svm_kept_beside(chai
 def test_text_mode(chair, started):
     d = chair.text_direction("a chair with armrests", start=started)
     assert d.mode == "text" and d.norm == pytest.approx(chair.text_scale, rel=1e-4)
+    assert d.label == "“a chair” → “a chair with armrests”"  # the neutral source, not the description
     assert len(chair.mesh_at(started, d, 1.0).faces) > 100
 
 
