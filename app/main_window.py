@@ -58,6 +58,7 @@ from core.explore.contract import DirectionSpec
 from core.shapes import CATEGORIES, Shape
 from core.shapes.facing import turned_mesh
 from core.shapes.mesh import MESH_FORMATS
+from core.vl.prompts import category_prompt
 
 __all__ = ["APP_NAME", "AppConfig", "MainWindow", "engine_factory", "engine_threads"]
 
@@ -277,9 +278,16 @@ class MainWindow(QMainWindow, actions.WindowActions):
         self.demosShown.emit(demos.category)
 
     def _category_changed(self, category: str) -> None:
-        self.load_demos(category)
         current = self.state.input
-        if current is not None and current.source.get("kind") == "mesh" and current.category != category:
+        refit = current is not None and current.source.get("kind") == "mesh" and current.category != category
+        if refit and current is not None:
+            name = Path(str(current.source.get("path", "the mesh"))).name
+            question = f"Explore {name} as {category_prompt(category)}? Its fit starts again and this exploration is replaced."
+            if not self.confirm("Change the category", question):
+                self.browser.set_category(current.category)  # as it was, asking nothing more
+                return
+        self.load_demos(category)
+        if refit and current is not None:
             self._begin_input(category, current.obj, current.source)  # a mesh can be explored as any category
 
     # --- inputs --------------------------------------------------------------------------
@@ -355,6 +363,11 @@ class MainWindow(QMainWindow, actions.WindowActions):
         if isinstance(obj, trimesh.Trimesh) and not obj.metadata.get("facing_fixed"):
             self._other_facing = (obj, int(doubt)) if doubt is not None else None
         self.other_facing_action.setEnabled(self._other_facing is not None and isinstance(obj, trimesh.Trimesh))
+
+    def confirm(self, title: str, question: str) -> bool:
+        """Ask a yes-or-no question (tests replace this with an answer)."""
+        answer = QMessageBox.question(self, title, question, QMessageBox.StandardButton.Yes | QMessageBox.StandardButton.Cancel)
+        return answer == QMessageBox.StandardButton.Yes
 
     def cancel_start(self) -> None:
         """Stop the running start (the Cancel button)."""

@@ -57,11 +57,20 @@ class StartDisplay:
         self.w.cancel_button.setVisible(False)
 
     def failed(self, failure: Failure | None) -> None:
-        """The start failed (the controller reports why), or was cancelled (None)."""
+        """The start failed (the controller reports why), or was cancelled (None). When a shape
+        was explored before it, the window is back on that shape, controls and all."""
+        w = self.w
         self._end_progress()
+        started = w.state.started
+        if started is not None:  # the state went back to the last good one
+            if w.browser.category() != started.category:
+                w.browser.set_category(started.category)
+                w.load_demos(started.category)
+            w.set_explore_enabled(True)
         if failure is None:
-            self.w.statusBar().showMessage("Cancelled.", self.w.config.status_ms)
-        self.w.startFailed.emit(failure)
+            back = " Back to the shape you had." if started is not None else ""
+            w.statusBar().showMessage(f"Cancelled.{back}", w.config.status_ms)
+        w.startFailed.emit(failure)
 
     # --- once it is done -------------------------------------------------------------------
 

@@ -67,6 +67,8 @@ class ExplorationState:
         self.picked: int | None = None
         self.restore: Any = None  # an app.session.SessionState to apply once the start is shown
         self.restore_pick: int | None = None  # the restored session's candidate, once they come
+        # what was on screen when a new input began: a cancelled or failed start goes back to it
+        self._last_good: tuple[Any, ...] | None = None
 
     # --- versions -------------------------------------------------------------------------
 
@@ -104,7 +106,10 @@ class ExplorationState:
     # --- changes ----------------------------------------------------------------------------
 
     def begin(self, category: str, obj: Any, source: dict[str, Any], restore: Any = None) -> int:
-        """A new input: everything about the old one is out of date. The new version."""
+        """A new input: everything about the old one is out of date (kept aside, for a start that
+        is cancelled or fails). The new version."""
+        if self.started is not None:
+            self._last_good = (self.input, self.started, self.spec, self.direction, self.mesh, self.alpha, self.resolution)
         self.input = Input(category, obj, dict(source))
         self.started = None
         self.starting = True
@@ -114,9 +119,18 @@ class ExplorationState:
         self.restore, self.restore_pick = restore, None
         return self._bump()
 
-    def start_failed(self) -> None:
+    def start_failed(self) -> bool:
+        """The new input's start was cancelled or failed: back to what was on screen before it,
+        if anything was (True; a new version), else nothing started (False)."""
         self.starting = False
         self.restore = None
+        good, self._last_good = self._last_good, None
+        if good is None:
+            return False
+        self.input, self.started, self.spec, self.direction, self.mesh, self.alpha, self.resolution = good
+        self.candidates, self.picked = [], None  # the strip was cleared when the new input began
+        self._bump()
+        return True
 
     def ask(self, spec: DirectionSpec | None, force: bool = False) -> bool:
         """The user asks for ``spec`` (None: no direction). False when there is nothing to do:

@@ -18,11 +18,12 @@ from app_harness import (  # noqa: F401
     start_demo,
     wait_demos,
 )
-from fake_engine import FakeExplorer
+from fake_engine import FakeExplorer, fake_factory
 from PySide6.QtCore import QMimeData, QPointF, Qt, QUrl
 from PySide6.QtGui import QDropEvent, QGuiApplication
 from PySide6.QtWidgets import QMessageBox
 
+from core.explore.contract import DirectionSpec
 from core.shapes import generate, primitive_mesh
 
 pytestmark = needs_display
@@ -168,9 +169,51 @@ def test_changing_the_category_re_explores_an_opened_mesh(qtbot, make_window, ta
     wait_demos(qtbot, w)
     with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS):
         w.open_mesh(table_obj, up="z")
+    asked: list[str] = []
+    w.confirm = lambda _title, question: asked.append(question) or True
     other = "car" if w.browser.category() != "car" else "chair"
     with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS) as blocker:
         w.browser.category_box.setCurrentIndex(w.browser.category_box.findData(other))
+    assert len(asked) == 1 and table_obj.name in asked[0]  # it asked first
     assert blocker.args[0].category == other
     assert w.modes.attribute_names() == explorer(w, other).attributes
     assert w.session_state().category == other
+
+
+def test_declining_a_category_change_keeps_the_opened_mesh_and_its_exploration(qtbot, make_window, table_obj):
+    w = make_window()
+    wait_demos(qtbot, w)
+    with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS):
+        w.open_mesh(table_obj, up="z")
+    started, category = w.state.started, w.browser.category()
+    w.confirm = lambda _title, _question: False
+    other = "car" if category != "car" else "chair"
+    w.browser.category_box.setCurrentIndex(w.browser.category_box.findData(other))
+    settle(qtbot, w)
+    assert w.browser.category() == category and w.state.started is started
+    assert w.modes.isEnabled() and w.slider.isEnabled()
+    assert explorer(w, category).count("start") == 1 and other not in w.factory.made
+
+
+def test_cancelling_the_new_fit_goes_back_to_the_shape_explored_before(qtbot, make_window, table_obj):
+    w = make_window(factory=fake_factory(start_delay=2.0, iterations=2000))
+    wait_demos(qtbot, w)
+    with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS):
+        w.open_mesh(table_obj, up="z")
+    started, category = w.state.started, w.browser.category()
+    result = w.viewport.mesh("result")
+    w.confirm = lambda _title, _question: True
+    other = "car" if category != "car" else "chair"
+    w.browser.category_box.setCurrentIndex(w.browser.category_box.findData(other))
+    qtbot.waitUntil(lambda: w.cancel_button.isVisible() and w.progress.maximum() > 0, timeout=SIGNAL_TIMEOUT_MS)
+    assert not w.modes.isEnabled()  # while it fits
+    with qtbot.waitSignal(w.startFailed, timeout=SIGNAL_TIMEOUT_MS):
+        qtbot.mouseClick(w.cancel_button, Qt.MouseButton.LeftButton)
+    settle(qtbot, w)
+    # a usable window on the last good state: the shape, its category, its controls
+    assert w.state.started is started and w.state.category == category == w.browser.category()
+    assert w.modes.isEnabled() and w.slider.isEnabled() and w.canvas.isEnabled()
+    assert w.viewport.mesh("result") is result
+    assert "Back to the shape you had" in w.statusBar().currentMessage()
+    with qtbot.waitSignal(w.directionShown, timeout=SIGNAL_TIMEOUT_MS):
+        w.request_direction(DirectionSpec("attribute", weights={explorer(w, category).attributes[0]: 1.0}))
