@@ -10,6 +10,7 @@ exploration moves on (a new :class:`app.state.ExplorationState` version).
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -32,11 +33,22 @@ INPUT_CAPTION = "Input"
 StartStep = Callable[[jobs.Started], None]
 
 
+def fitting_message(done: int, total: int, elapsed_s: float) -> str:
+    """The start's progress in plain words, with the time left at the pace so far."""
+    share = min(max(done / total, 0.0), 1.0) if total > 0 else 0.0
+    text = f"Fitting the model to your shape… {100 * share:.0f} %"
+    if 0.0 < share < 1.0 and elapsed_s > 0.0:
+        left = elapsed_s * (1.0 - share) / share
+        text += " (about a second left)" if left < 1.5 else f" (about {left:.0f} s left)"
+    return text
+
+
 class StartDisplay:
     """The start's progress and its staged display, for :class:`app.main_window.MainWindow`."""
 
     def __init__(self, window: MainWindow) -> None:
         self.w = window
+        self._since = time.monotonic()  # when the running start began, for the time left
 
     # --- while it runs ---------------------------------------------------------------------
 
@@ -45,12 +57,13 @@ class StartDisplay:
         w.progress.setRange(0, 0)
         w.progress.setVisible(True)
         w.cancel_button.setVisible(True)
-        w.statusBar().showMessage("Fitting the sketch's CLIP code to the shape…")
+        self._since = time.monotonic()
+        w.statusBar().showMessage("Fitting the model to your shape…")
 
-    def progressed(self, i: int, total: int, loss: float) -> None:
+    def progressed(self, i: int, total: int, _loss: float) -> None:
         self.w.progress.setRange(0, max(total, 1))
         self.w.progress.setValue(min(i, total))
-        self.w.statusBar().showMessage(f"Fitting the sketch's CLIP code to the shape… step {i} of {total}, loss {loss:.4f}")
+        self.w.statusBar().showMessage(fitting_message(i, total, time.monotonic() - self._since))
 
     def _end_progress(self) -> None:
         self.w.progress.setVisible(False)

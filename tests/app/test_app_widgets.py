@@ -250,3 +250,23 @@ def test_the_window_remembers_the_category_and_its_layout(qtbot, make_window, tm
     w2 = make_window()
     assert w2.browser.category() == "airplane"
     assert (w2.width(), w2.height()) == (1000, 650)
+
+
+def test_fitting_progress_is_in_plain_words_with_the_time_left():
+    from app.start_display import fitting_message
+
+    assert fitting_message(0, 100, 0.0) == "Fitting the model to your shape… 0 %"
+    assert fitting_message(25, 100, 3.0) == "Fitting the model to your shape… 25 % (about 9 s left)"
+    assert fitting_message(90, 100, 9.0).endswith("(about a second left)")
+    assert fitting_message(100, 100, 9.0) == "Fitting the model to your shape… 100 %"
+    assert fitting_message(5, 0, 1.0) == "Fitting the model to your shape… 0 %"
+
+
+@needs_display
+def test_strokes_drawn_in_the_attribute_mode_are_said_to_wait_for_the_sketch_mode(qtbot, make_window):
+    w = make_window()
+    start_demo(qtbot, w)
+    w.modes.tabs.setCurrentIndex(0)
+    draw_stroke(qtbot, w.canvas, [(60, 60), (120, 110), (150, 180)])
+    assert "Sketch tab" in w.statusBar().currentMessage()
+    assert explorer(w).count("sketch_direction") == 0  # kept, not explored
