@@ -33,6 +33,7 @@ class WindowActions:
 
     open_mesh_action: QAction
     open_session_action: QAction
+    restore_last_action: QAction
     save_session_action: QAction
     save_session_as_action: QAction
     export_action: QAction
@@ -81,6 +82,10 @@ def build_actions(w: MainWindow) -> None:
         w, "Open mesh…", w.open_mesh_dialog, K(K.StandardKey.Open), "Open an OBJ, PLY, STL, OFF or GLB file"
     )
     w.open_session_action = _action(w, "Open session…", w.files.open_session_dialog, K("Ctrl+Shift+O"))
+    w.restore_last_action = _action(
+        w, "Restore last session", w.files.restore_last_session, tip="What you were exploring when the app last closed"
+    )
+    w.restore_last_action.setEnabled(w.files.last_session is not None)
     w.save_session_action = _action(w, "Save session", w.save_session, K(K.StandardKey.Save))
     w.save_session_as_action = _action(w, "Save session as…", w.files.save_session_as, K("Ctrl+Shift+S"))
     w.export_action = _action(
@@ -155,6 +160,7 @@ def build_menus(w: MainWindow) -> None:
             w.open_mesh_action,
             None,
             w.open_session_action,
+            w.restore_last_action,
             w.save_session_action,
             w.save_session_as_action,
             None,

@@ -147,6 +147,8 @@ class MainWindow(QMainWindow, actions.WindowActions):
         self.load_demos(self.browser.category())
         if self.files.marker.previous_run_crashed:
             QTimer.singleShot(0, self.files.offer_restore)
+        elif self.files.last_session is not None:
+            self.statusBar().showMessage("Your last session is kept: File ▸ Restore last session brings it back.")
 
     # --- layout --------------------------------------------------------------------------
 

@@ -6,7 +6,9 @@ alpha and the picked candidate. It never stores engine internals (codes, meshes)
 are recomputed from the input, so a session file stays small and survives engine updates.
 
 Autosave writes ``autosave.clipx`` in the app's data folder every few seconds when
-something changed. A ``running`` marker beside it is created at start and removed at a
+something changed, and at close. At launch the previous run's autosave is kept as
+``last-session.clipx`` (:func:`keep_last_session`) before this run's first write, for
+File ▸ Restore Last Session. A ``running`` marker beside it is created at start and removed at a
 clean exit; finding it at start means the last run crashed, and the window offers to
 restore the autosave.
 """
@@ -38,6 +40,7 @@ SESSION_FORMAT = "clipxplore-session"
 SESSION_VERSION = 1
 SESSION_SUFFIX = ".clipx"
 AUTOSAVE_NAME = "autosave" + SESSION_SUFFIX
+LAST_SESSION_NAME = "last-session" + SESSION_SUFFIX  # the previous run's autosave, kept at launch
 RUNNING_MARKER = "running"
 MAX_SESSION_BYTES = 32 * 1024 * 1024
 
@@ -239,6 +242,20 @@ def load_session(path: str | os.PathLike) -> SessionState:
     except (ValueError, RecursionError):  # JSONDecodeError, too many digits, nested too deep
         raise SessionError(f"{path.name} is not a CLIPXPlore session file (it is not JSON)") from None
     return SessionState.from_json(data, name=path.name)
+
+
+def keep_last_session(data_dir: Path) -> Path | None:
+    """Keep the previous run's autosave as ``last-session.clipx`` (before this run overwrites
+    it); the kept file, or None when there was none. A damaged one is kept too: opening it
+    says why it cannot be restored."""
+    autosave = Path(data_dir) / AUTOSAVE_NAME
+    kept = Path(data_dir) / LAST_SESSION_NAME
+    try:
+        data = autosave.read_bytes()
+    except OSError:
+        return kept if kept.is_file() else None
+    atomic_write_bytes(kept, data)
+    return kept
 
 
 def default_data_dir() -> Path:

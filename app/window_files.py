@@ -19,7 +19,15 @@ from PySide6.QtWidgets import QFileDialog, QMessageBox
 
 from app.errors import UserError
 from app.export import MESH_EXPORT_FILTER, SKETCH_EXPORT_FILTER, export_shape, export_sketch, with_suffix_from_filter
-from app.session import SESSION_SUFFIX, Autosaver, RunMarker, SessionState, load_session, save_session
+from app.session import (
+    SESSION_SUFFIX,
+    Autosaver,
+    RunMarker,
+    SessionState,
+    keep_last_session,
+    load_session,
+    save_session,
+)
 from core.explore.contract import DirectionSpec
 from core.shapes import CATEGORIES, Shape
 
@@ -38,6 +46,10 @@ class WindowFiles:
         self.restore_prompt: QMessageBox | None = None
         self.marker = RunMarker(window.data_dir)
         self.marker.mark_running()
+        try:  # before this run's first autosave replaces it
+            self.last_session = keep_last_session(window.data_dir)
+        except OSError:
+            self.last_session = None
         self.autosaver = Autosaver(window.data_dir, self.session_state, window.config.autosave_ms, window)
         self.autosaver.failed.connect(lambda exc: window.reporter.report(exc, "Could not autosave", dialog=False))
         self.autosaver.start()
@@ -101,6 +113,19 @@ class WindowFiles:
         )
         if path:
             self.open_session(path)
+
+    def restore_last_session(self) -> bool:
+        """File ▸ Restore Last Session: what the previous run was exploring when it closed."""
+        if self.last_session is None or not self.last_session.is_file():
+            self.w.reporter.report(UserError("there is no earlier session to restore"), "Nothing to restore", dialog=False)
+            return False
+        try:
+            state = load_session(self.last_session)
+        except UserError as exc:
+            self.w.reporter.report(exc, "Could not restore the last session")
+            return False
+        self.restore_session(state)
+        return True
 
     def open_session(self, path: str | Path) -> bool:
         path = Path(path)

@@ -13,6 +13,7 @@ from app_harness import (  # noqa: F401
     needs_display,
     settle,
     start_demo,
+    wait_demos,
 )
 from PySide6.QtWidgets import QMessageBox
 
@@ -182,3 +183,37 @@ def test_a_session_sketch_with_a_transparent_background_reads_as_strokes_on_whit
     image = decode_png(base64.b64encode(buf.tobytes()).decode("ascii"))
     assert image.shape == (64, 64) and image[0, 0] == 255 and image[32, 32] == 0
     assert (image < 128).mean() == pytest.approx(4 * 48 / 64**2)
+
+
+def test_after_a_clean_exit_the_last_session_can_be_restored(qtbot, make_window, tmp_path):
+    data_dir = tmp_path / "data"
+    w = make_window(data_dir=data_dir)
+    assert not w.restore_last_action.isEnabled()  # a first launch has nothing to restore
+    weights = _explore_a_bit(qtbot, w)
+    shape, alpha = w.state.started.obj, w.slider.alpha()
+    w.close()  # the autosave is written at close
+
+    w2 = make_window(data_dir=data_dir, settings_file=tmp_path / "s2.ini")
+    assert w2.restore_prompt is None  # a clean exit asks nothing ...
+    assert w2.restore_last_action.isEnabled()  # ... but keeps the last session
+    assert "Restore last session" in w2.statusBar().currentMessage()
+    wait_demos(qtbot, w2)
+    w2.explore_shape(w2.browser.shapes()[3])  # this run's first autosave must not replace it
+    settle(qtbot, w2)
+    assert w2.autosave_now()
+    with qtbot.waitSignal(w2.directionShown, timeout=SIGNAL_TIMEOUT_MS):
+        w2.restore_last_action.trigger()
+    settle(qtbot, w2)
+    assert w2.state.started.obj == shape and w2.modes.weights() == weights
+    assert abs(w2.slider.alpha() - alpha) < 2e-3
+
+
+def test_a_damaged_last_session_is_explained_in_one_line(qtbot, make_window, tmp_path):
+    data_dir = tmp_path / "data"
+    data_dir.mkdir()
+    (data_dir / AUTOSAVE_NAME).write_text("{ not json")
+    w = make_window(data_dir=data_dir)
+    assert w.restore_last_action.isEnabled()
+    w.restore_last_action.trigger()
+    assert w.reporter.dialog is not None and "not a CLIPXPlore session" in w.reporter.dialog.text()
+    assert w.state.input is None
