@@ -297,7 +297,19 @@ class MainWindow(QMainWindow, actions.WindowActions):
 
     def explore_shape(self, shape: Shape, restore: SessionState | None = None) -> None:
         """Explore a procedural shape (a demo, or a restored session's)."""
+        if restore is None and not self.may_replace_work():
+            return
         self._begin_input(shape.category, shape, {"kind": "shape", "shape": shape.to_json()}, restore)
+
+    def may_replace_work(self) -> bool:
+        """Whether a new input may replace what is explored now: yes when nothing unsaved would
+        be lost (an edited sketch or a picked candidate since the last save), else the user says."""
+        if not self.files.has_unsaved_work():
+            return True
+        return self.confirm(
+            "Replace your work?",
+            "Your edited sketch or picked candidate is not saved in a session. Replace it? (File ▸ Save session keeps it.)",
+        )
 
     def open_mesh_dialog(self) -> None:
         path, _filter = QFileDialog.getOpenFileName(self, "Open mesh", self.settings.folder("mesh"), mesh_file_filter())
@@ -313,6 +325,8 @@ class MainWindow(QMainWindow, actions.WindowActions):
         to apply once the mesh is fitted.
         """
         path = Path(path)
+        if restore is None and not self.may_replace_work():
+            return 0
         self.settings.set_folder("mesh", path)
         self.statusBar().showMessage(f"Opening {path.name}…")
         return self.controller.load_mesh(path, up or self.browser.up_axis(), self.browser.category(), category, restore)

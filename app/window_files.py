@@ -43,6 +43,7 @@ class WindowFiles:
     def __init__(self, window: MainWindow) -> None:
         self.w = window
         self.session_path: Path | None = None
+        self._clean: dict | None = None  # the session as last saved or restored (JSON)
         self.restore_prompt: QMessageBox | None = None
         self.marker = RunMarker(window.data_dir)
         self.marker.mark_running()
@@ -85,6 +86,14 @@ class WindowFiles:
             sketch=w.canvas.sketch() if state.started is not None and w.canvas.is_edited() else None,
         )
 
+    def has_unsaved_work(self) -> bool:
+        """An edited sketch or a picked candidate that no session file holds yet."""
+        w = self.w
+        if w.state.started is None or not (w.canvas.is_edited() or w.state.picked is not None):
+            return False
+        state = self.session_state()
+        return state is not None and state.to_json() != self._clean
+
     def save_session(self, path: str | Path | None = None) -> int | None:
         state = self.session_state()
         if state is None:
@@ -101,6 +110,7 @@ class WindowFiles:
             target = target.with_suffix(SESSION_SUFFIX)
         self.session_path = target
         self.w.settings.set_folder("session", target)
+        self._clean = state.to_json()
         return self.w.controller.write("save-session", lambda: save_session(target, state), "Could not save the session")
 
     def save_session_as(self) -> int | None:
@@ -173,6 +183,7 @@ class WindowFiles:
             spec = w.modes.spec()
         w.state.restore_pick = state.picked_candidate if spec is not None else None
         w.explore.request_direction(spec, explicit=False)
+        self._clean = state.to_json()  # what a session file already holds is no unsaved work
 
     def offer_restore(self) -> None:
         """The last run crashed: offer its autosave back (a non-modal question)."""

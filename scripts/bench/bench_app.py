@@ -72,6 +72,7 @@ def _child(mode: str, t0: float, steps: int) -> dict:
         w = MainWindow(
             timings.wrap(real), settings=settings, data_dir=Path(tmp) / "data", config=AppConfig(window_size=(1280, 800))
         )
+        w.confirm = lambda _title, _question: True  # a benchmark answers its own questions
         thumbs_done: list[float] = []
         progressive = hasattr(w, "thumbnailsShown")  # older windows drew every thumbnail before listing the demos
         if progressive:

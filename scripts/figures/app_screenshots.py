@@ -82,6 +82,7 @@ def open_window(app: QApplication, folder: Path):
     window = MainWindow(
         engine_factory(AppSettings(settings)), settings=settings, data_dir=folder / "data", config=AppConfig(window_size=WINDOW)
     )
+    window.confirm = lambda _title, _question: True  # a scripted tour answers its own questions
     window.resize(*WINDOW)
     window.show()
     wait_until(app, lambda: window.browser.list.count() > 0, what="the demo shapes")

@@ -102,6 +102,7 @@ def make_window(qtbot, tmp_path):
         settings = QSettings(str(settings_file or tmp_path / "settings.ini"), QSettings.Format.IniFormat)
         window = MainWindow(factory, settings=settings, data_dir=data_dir or tmp_path / "data", config=config)
         window.factory = factory
+        window.confirm = lambda _title, _question: True  # no modal question in a test, unless it asks for one
         windows.append(window)
         qtbot.addWidget(window)
         window.show()

@@ -217,3 +217,20 @@ def test_a_damaged_last_session_is_explained_in_one_line(qtbot, make_window, tmp
     w.restore_last_action.trigger()
     assert w.reporter.dialog is not None and "not a CLIPXPlore session" in w.reporter.dialog.text()
     assert w.state.input is None
+
+
+def test_replacing_an_edited_sketch_asks_first_and_a_saved_one_does_not(qtbot, make_window, tmp_path):
+    w = make_window()
+    _explore_a_bit(qtbot, w)  # the sketch is edited
+    started = w.state.started
+    asked: list[str] = []
+    w.confirm = lambda _title, question: asked.append(question) is not None  # answers No
+    w.explore_shape(w.browser.shapes()[0])
+    settle(qtbot, w)
+    assert len(asked) == 1 and "not saved" in asked[0]
+    assert w.state.started is started and w.canvas.is_edited()  # declined: nothing replaced
+    with qtbot.waitSignal(w.fileWritten, timeout=SIGNAL_TIMEOUT_MS):
+        w.save_session(tmp_path / "mine.clipx")
+    with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS):
+        w.explore_shape(w.browser.shapes()[0])  # saved: replaced without a question
+    assert len(asked) == 1 and w.state.started is not started
