@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import os
+import re
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -51,3 +54,30 @@ def export_sketch(sketch: np.ndarray, path: str | os.PathLike) -> Path:
     if not ok:
         raise UserError("the sketch could not be encoded as PNG")
     return atomic_write_bytes(path, buf.tobytes())
+
+
+NAME_WORDS = 6  # at most this many words of a text prompt in a suggested file name
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-")
+
+
+def suggested_name(category: str, source: Mapping[str, Any], spec: Any, alpha: float, suffix: str = "obj") -> str:
+    """A file name that says what is exported: the input, the edit and its α
+    ("chair-seed7-armrests-a1.25.obj", "ivar_0668-a-tall-back-a0.80.obj", "car-seed3.obj")."""
+    if source.get("kind") == "mesh":
+        base = _slug(Path(str(source.get("path", category))).stem) or category
+    else:
+        seed = (source.get("shape") or {}).get("seed")
+        base = f"{category}-seed{seed}" if seed is not None else category
+    edit = ""
+    if spec is not None:
+        if spec.mode == "attribute":
+            edit = "-".join(_slug(a) for a, w in spec.weights.items() if w)
+        elif spec.mode == "text":
+            edit = "-".join(_slug(spec.target).split("-")[:NAME_WORDS])
+        else:
+            edit = "sketch"
+    parts = [base] + ([edit, f"a{alpha:.2f}"] if edit else [])
+    return "-".join(p for p in parts if p) + f".{suffix}"

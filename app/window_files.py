@@ -18,7 +18,14 @@ from PySide6.QtGui import QGuiApplication, QImage
 from PySide6.QtWidgets import QFileDialog, QMessageBox
 
 from app.errors import UserError
-from app.export import MESH_EXPORT_FILTER, SKETCH_EXPORT_FILTER, export_shape, export_sketch, with_suffix_from_filter
+from app.export import (
+    MESH_EXPORT_FILTER,
+    SKETCH_EXPORT_FILTER,
+    export_shape,
+    export_sketch,
+    suggested_name,
+    with_suffix_from_filter,
+)
 from app.session import (
     SESSION_SUFFIX,
     Autosaver,
@@ -218,8 +225,16 @@ class WindowFiles:
 
     # --- exports -------------------------------------------------------------------------
 
+    def suggested_export(self, suffix: str) -> str:
+        """The export dialog's proposal: the export folder and a name from the shape and the edit."""
+        state = self.w.state
+        if state.input is None:
+            return self.w.settings.folder("export")
+        name = suggested_name(state.input.category, state.input.source, state.spec, self.w.slider.alpha(), suffix)
+        return str(Path(self.w.settings.folder("export")) / name)
+
     def export_shape_dialog(self) -> None:
-        path, selected = QFileDialog.getSaveFileName(self.w, "Export shape", self.w.settings.folder("export"), MESH_EXPORT_FILTER)
+        path, selected = QFileDialog.getSaveFileName(self.w, "Export shape", self.suggested_export("obj"), MESH_EXPORT_FILTER)
         if path:
             self.export_shape(with_suffix_from_filter(path, selected, "obj"))
 
@@ -232,8 +247,8 @@ class WindowFiles:
         return self.w.controller.write("export", lambda: export_shape(mesh, target), f"Could not export {target.name}")
 
     def export_sketch_dialog(self) -> None:
-        folder = self.w.settings.folder("export")
-        path, selected = QFileDialog.getSaveFileName(self.w, "Export sketch", folder, SKETCH_EXPORT_FILTER)
+        proposal = self.suggested_export("png")
+        path, selected = QFileDialog.getSaveFileName(self.w, "Export sketch", proposal, SKETCH_EXPORT_FILTER)
         if path:
             self.export_sketch(with_suffix_from_filter(path, selected, "png"))
 

@@ -86,7 +86,7 @@ class DirectionSpec:
     mode: Mode
     weights: Mapping[str, float] = field(default_factory=dict)  # attribute mode
     target: str = ""  # text mode
-    source: str = ""  # text mode; empty: the start's description
+    source: str = ""  # text mode; empty: the category's neutral phrase ("a chair")
     sketch: np.ndarray | None = field(default=None, repr=False, compare=False)  # sketch mode: I'
 
 

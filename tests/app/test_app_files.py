@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import stat
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -217,3 +218,27 @@ def test_cancelling_the_new_fit_goes_back_to_the_shape_explored_before(qtbot, ma
     assert "Back to the shape you had" in w.statusBar().currentMessage()
     with qtbot.waitSignal(w.directionShown, timeout=SIGNAL_TIMEOUT_MS):
         w.request_direction(DirectionSpec("attribute", weights={explorer(w, category).attributes[0]: 1.0}))
+
+
+def test_an_export_name_says_the_shape_the_edit_and_its_alpha():
+    from app.export import suggested_name
+
+    shape = {"kind": "shape", "shape": {"seed": 7}}
+    armrests = DirectionSpec("attribute", weights={"armrests": 1.0, "cushion": 0.0})
+    assert suggested_name("chair", shape, armrests, 1.25) == "chair-seed7-armrests-a1.25.obj"
+    tall = DirectionSpec("text", target="A chair with a TALL back, please, and a few more words")
+    mesh = {"kind": "mesh", "path": "/home/me/ivar_0668.obj"}
+    assert suggested_name("chair", mesh, tall, 0.8, "png") == "ivar-0668-a-chair-with-a-tall-back-a0.80.png"
+    assert suggested_name("car", {"kind": "shape", "shape": {"seed": 3}}, None, 0.0) == "car-seed3.obj"
+    assert suggested_name("table", mesh, DirectionSpec("sketch"), 2.0, "ply") == "ivar-0668-sketch-a2.00.ply"
+
+
+def test_the_export_dialog_proposes_that_name_in_the_export_folder(qtbot, make_window):
+    w = make_window()
+    started = start_demo(qtbot, w)
+    attribute = w.modes.attribute_names()[0]
+    w.modes.checkbox(attribute).click()
+    settle(qtbot, w)
+    proposal = Path(w.files.suggested_export("obj"))
+    assert proposal.name.startswith(f"{started.category}-seed{started.obj.seed}-{attribute.replace('_', '-')}-a")
+    assert proposal.suffix == ".obj" and str(proposal.parent) == w.settings.folder("export")
