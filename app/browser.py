@@ -120,7 +120,8 @@ class ShapeBrowser(QWidget):
             self.up_box.addItem(UP_AXIS_NAMES.get(axis, axis), axis)
         self.up_box.setToolTip(
             "Which axis of the file points up. Auto guesses it from where the shape stands "
-            "(legs, a base or wheels on the floor, seats and tops up); pick the axis if it guesses wrong."
+            "(legs, a base or wheels on the floor, seats and tops up); pick the axis if it guesses wrong: "
+            "the open file loads again that way and keeps the choice, the next file is guessed afresh."
         )
         mesh_form.addRow("Up axis", self.up_box)
         layout.addWidget(self.open_button)
@@ -151,10 +152,14 @@ class ShapeBrowser(QWidget):
     def up_axis(self) -> str:
         return str(self.up_box.currentData())
 
-    def set_up_axis(self, axis: str) -> None:
+    def set_up_axis(self, axis: str, notify: bool = True) -> None:
         index = self.up_box.findData(axis)
         if index >= 0:
-            self.up_box.setCurrentIndex(index)
+            self.up_box.blockSignals(not notify)
+            try:
+                self.up_box.setCurrentIndex(index)
+            finally:
+                self.up_box.blockSignals(False)
 
     # --- demo shapes ---------------------------------------------------------------------
 

@@ -49,7 +49,7 @@ from app.jobs import ExplorerFactory
 from app.memory import freeze_long_lived, release_frozen
 from app.modes import ModeConfig, ModePanel
 from app.session import SESSION_SUFFIX, SessionState, default_data_dir
-from app.settings import AppSettings
+from app.settings import DEFAULT_UP_AXIS, AppSettings
 from app.slider import AlphaSlider, SliderConfig
 from app.start_display import StartDisplay
 from app.viewport import Viewport, ViewportConfig
@@ -125,6 +125,7 @@ class MainWindow(QMainWindow, actions.WindowActions):
         self.cache, self.queue, self.io = self.controller.cache, self.controller.queue, self.controller.io
         self.help_dialog: QMessageBox | None = None
         self._other_facing: tuple[trimesh.Trimesh, int] | None = None  # the loaded mesh and the turn to offer
+        self._pending_up: str | None = None  # an up axis picked with no mesh open: the next file's
         self.start_display = StartDisplay(self)
         self.explore = ExploreView(self)
         self._closed = False
@@ -143,7 +144,6 @@ class MainWindow(QMainWindow, actions.WindowActions):
 
         last = self.settings.last_category
         self.browser.set_category(last if last in CATEGORIES else "chair")
-        self.browser.set_up_axis(self.settings.up_axis)
         self.load_demos(self.browser.category())
         if self.files.marker.previous_run_crashed:
             QTimer.singleShot(0, self.files.offer_restore)
@@ -214,7 +214,7 @@ class MainWindow(QMainWindow, actions.WindowActions):
         self.browser.categoryChanged.connect(self._category_changed)
         self.browser.shapeChosen.connect(self.explore_shape)
         self.browser.openMeshRequested.connect(self.open_mesh_dialog)
-        self.browser.up_box.currentIndexChanged.connect(lambda _i: setattr(self.settings, "up_axis", self.browser.up_axis()))
+        self.browser.up_box.currentIndexChanged.connect(lambda _i: self._up_axis_chosen(self.browser.up_axis()))
         x = self.explore
         self.modes.modeChanged.connect(x.mode_changed)
         self.modes.attributesChanged.connect(lambda _w: x.inputs_changed(explicit=True))
@@ -327,9 +327,30 @@ class MainWindow(QMainWindow, actions.WindowActions):
         path = Path(path)
         if restore is None and not self.may_replace_work():
             return 0
+        # per file: the axis asked for, else the one chosen for this file before, else one picked
+        # in the box with no mesh open, else the guess; never the last file's
+        pending, self._pending_up = self._pending_up, None
+        chosen = self.settings.up_axis_for(path)
+        if up is None and chosen is None and pending is not None:
+            self.settings.set_up_axis_for(path, pending)  # the user's choice for this file
+        up = up or chosen or pending or DEFAULT_UP_AXIS
+        self.browser.set_up_axis(up, notify=False)
         self.settings.set_folder("mesh", path)
         self.statusBar().showMessage(f"Opening {path.name}…")
-        return self.controller.load_mesh(path, up or self.browser.up_axis(), self.browser.category(), category, restore)
+        return self.controller.load_mesh(path, up, self.browser.category(), category, restore)
+
+    def _up_axis_chosen(self, axis: str) -> None:
+        """The up box changed: for the open mesh, remember it for that file and open it again so;
+        with none open, it is the next file's."""
+        current = self.state.input
+        if current is None or current.source.get("kind") != "mesh":
+            self._pending_up = axis
+            return
+        path = Path(str(current.source["path"]))
+        self.settings.set_up_axis_for(path, axis)
+        if axis != DEFAULT_UP_AXIS and axis == current.source.get("up"):
+            return  # already loaded that way
+        self.open_mesh(path, up=axis, category=current.category)
 
     def _on_mesh_loaded(self, loaded: jobs.LoadedMesh, restore: SessionState | None) -> None:
         if loaded.category != self.browser.category():

@@ -1,7 +1,10 @@
-"""What the app remembers between runs (QSettings): last category, folders, window layout, VL backend."""
+"""What the app remembers between runs (QSettings): last category, folders, window layout, VL
+backend, and the up axis chosen for each mesh file."""
 
 from __future__ import annotations
 
+import hashlib
+import os
 from pathlib import Path
 
 from PySide6.QtCore import QByteArray, QSettings
@@ -37,13 +40,18 @@ class AppSettings:
     def last_category(self, value: str) -> None:
         self.store.setValue("browser/category", value)
 
-    @property
-    def up_axis(self) -> str:
-        return self._str("browser/up_axis", DEFAULT_UP_AXIS)
+    def up_axis_for(self, path: str | os.PathLike) -> str | None:
+        """The up axis the user chose for this mesh file, if they chose one (else it is guessed)."""
+        value = self.store.value(_file_key("up_axes", path))
+        return str(value) if value is not None else None
 
-    @up_axis.setter
-    def up_axis(self, value: str) -> None:
-        self.store.setValue("browser/up_axis", value)
+    def set_up_axis_for(self, path: str | os.PathLike, axis: str) -> None:
+        """Remember ``axis`` for this file only ("auto" forgets the choice)."""
+        key = _file_key("up_axes", path)
+        if axis == DEFAULT_UP_AXIS:
+            self.store.remove(key)
+        else:
+            self.store.setValue(key, axis)
 
     @property
     def vl_backend(self) -> str:
@@ -79,3 +87,9 @@ class AppSettings:
 
     def sync(self) -> None:
         self.store.sync()
+
+
+def _file_key(group: str, path: str | os.PathLike) -> str:
+    """A settings key per file (a digest of its absolute path: QSettings keys cannot hold every path)."""
+    digest = hashlib.sha1(str(Path(path).resolve()).encode("utf-8")).hexdigest()[:16]
+    return f"{group}/{digest}"

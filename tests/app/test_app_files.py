@@ -242,3 +242,37 @@ def test_the_export_dialog_proposes_that_name_in_the_export_folder(qtbot, make_w
     proposal = Path(w.files.suggested_export("obj"))
     assert proposal.name.startswith(f"{started.category}-seed{started.obj.seed}-{attribute.replace('_', '-')}-a")
     assert proposal.suffix == ".obj" and str(proposal.parent) == w.settings.folder("export")
+
+
+@pytest.fixture
+def chair_obj(tmp_path):
+    path = tmp_path / "my chair.obj"
+    primitive_mesh(generate("chair", 4)).export(path)  # y up, as generated
+    return path
+
+
+def test_an_up_axis_is_chosen_per_file_and_never_sticks_to_the_next(qtbot, make_window, table_obj, chair_obj, tmp_path):
+    settings_file = tmp_path / "settings.ini"
+    w = make_window(settings_file=settings_file)
+    wait_demos(qtbot, w)
+    w.browser.set_up_axis("z")  # picked with no mesh open: the next file's
+    with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS):
+        w.open_mesh(table_obj)
+    assert w.session_state().source["up"] == "z" and w.browser.up_axis() == "z"
+    with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS):
+        w.open_mesh(chair_obj)  # another file: guessed, not the table's z
+    assert w.browser.up_axis() == "auto" and w.session_state().source["up"] == "y"
+    # chosen with a mesh open: that file opens again that way, and keeps the choice
+    with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS) as blocker:
+        w.browser.set_up_axis("x")
+    assert blocker.args[0].obj.metadata["up"] == "x" and w.session_state().source["up"] == "x"
+    w.close()
+    w2 = make_window(settings_file=settings_file)  # the next launch starts on the guess
+    wait_demos(qtbot, w2)
+    assert w2.browser.up_axis() == "auto"
+    with qtbot.waitSignal(w2.startFinished, timeout=SIGNAL_TIMEOUT_MS):
+        w2.open_mesh(chair_obj)
+    assert w2.browser.up_axis() == "x" and w2.session_state().source["up"] == "x"  # the file's own choice
+    with qtbot.waitSignal(w2.startFinished, timeout=SIGNAL_TIMEOUT_MS):
+        w2.open_mesh(table_obj)
+    assert w2.browser.up_axis() == "z"
