@@ -27,7 +27,9 @@ if TYPE_CHECKING:
 
     from app.jobs import Started
 
-RECONSTRUCTION_CAPTION = "Your shape (α = 0)"
+# the result before any direction: the input itself. No α in it: the slider already shows the
+# mode's default α, which means nothing until a direction is chosen (issue 26)
+RECONSTRUCTION_CAPTION = "Your shape (no edit yet)"
 
 
 def same_spec(a: DirectionSpec | None, b: DirectionSpec | None) -> bool:

@@ -147,6 +147,7 @@ def test_the_caption_names_the_direction(spec, label, caption):
     assert state.caption(0.5, "preview") == caption
     assert state.caption(1.0, "final").endswith("α = 1.00")
     assert RECONSTRUCTION_CAPTION.startswith("Your shape")  # at α = 0 the result is the input itself
+    assert "α" not in RECONSTRUCTION_CAPTION  # the slider shows the default α before any direction
 
 
 def test_a_failed_start_forgets_the_session_to_restore():
