@@ -8,6 +8,7 @@ themselves, so they never drift apart.
 
 from __future__ import annotations
 
+import html
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -26,6 +27,28 @@ ABOUT_TEXT = (
     "CLIPXPlore explores a space of 3D shapes through a sketch, a sentence or a part, "
     "by coupling a vision-language space with a 3D shape space."
 )
+PAPER = "CLIPXPlore: Coupled CLIP and Shape Spaces for 3D Shape Exploration"
+
+
+def about_html() -> str:
+    """The About box: what the app is, its version, the method, what runs where, the licences."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        ours = version("clipxplore")
+    except PackageNotFoundError:  # a checkout that was never installed
+        ours = "(not installed)"
+    import torch
+
+    rows = [
+        ("Version", ours),
+        ("Method", f"after “{PAPER}”"),
+        ("Models", "shape spaces, mappers and a sketch–text model for chairs, tables, airplanes and cars, shipped with the app"),
+        ("Runs", f"offline, on the CPU (PyTorch {torch.__version__.split('+')[0]}); no file leaves this computer"),
+        ("Built with", "PySide6 (Qt), PyVista and VTK, scikit-image, trimesh, OpenCV"),
+    ]
+    table = "".join(f"<tr><td><b>{k}</b>&nbsp;&nbsp;</td><td>{v}</td></tr>" for k, v in rows)
+    return f"<p>{ABOUT_TEXT}</p><table>{table}</table>"
 
 
 class WindowActions:
@@ -137,7 +160,7 @@ def build_actions(w: MainWindow) -> None:
         w, "Try the other facing", w.try_other_facing, K("Ctrl+Shift+F"), "Start again with the mesh turned the other likely way"
     )
     w.other_facing_action.setEnabled(False)
-    w.about_action = _action(w, "About CLIPXPlore", lambda: show_help(w, "About CLIPXPlore", ABOUT_TEXT))
+    w.about_action = _action(w, "About CLIPXPlore", lambda: show_help(w, "About CLIPXPlore", about_html()))
     w.shortcuts_action = _action(
         w, "Keyboard shortcuts", lambda: show_help(w, "Keyboard shortcuts", shortcut_text(w)), K(K.StandardKey.HelpContents)
     )
@@ -193,16 +216,24 @@ def build_menus(w: MainWindow) -> None:
     _fill(w.canvas_tools, tools)
 
 
-def shortcut_text(w: QWidget) -> str:
-    """One line per shortcut of the window's actions, then the mouse and keys that are no action."""
+def shortcut_rows(w: QWidget) -> list[tuple[str, str]]:
+    """(keys, what they do) per shortcut of the window's actions, then the mouse and keys that are no action."""
     rows = []
     for a in w.actions():
         keys = ", ".join(k.toString(QKeySequence.SequenceFormat.NativeText) for k in a.shortcuts())
         if keys:
-            rows.append(f"{keys}\t{a.text().replace('&', '')}")
-    rows.append("Arrow keys (slider focused)\tstep α")
-    rows.append("Right mouse button (sketch)\terase")
-    return "\n".join(rows)
+            rows.append((keys, a.text().replace("&", "").rstrip("…")))
+    rows.append(("Arrow keys (slider focused)", "step α"))
+    rows.append(("Right mouse button (sketch)", "erase"))
+    return rows
+
+
+def shortcut_text(w: QWidget) -> str:
+    """The shortcuts as a two-column table (a tab-separated list does not line up in a message box)."""
+    cells = "".join(
+        f"<tr><td><b>{html.escape(k)}</b>&nbsp;&nbsp;&nbsp;</td><td>{html.escape(t)}</td></tr>" for k, t in shortcut_rows(w)
+    )
+    return f"<table>{cells}</table>"
 
 
 def show_help(w: MainWindow, title: str, text: str) -> None:
@@ -210,6 +241,7 @@ def show_help(w: MainWindow, title: str, text: str) -> None:
     if w.help_dialog is not None:
         w.help_dialog.close()
     box = QMessageBox(QMessageBox.Icon.Information, title, text, QMessageBox.StandardButton.Close, w)
+    box.setTextFormat(Qt.TextFormat.RichText if text.lstrip().startswith("<") else Qt.TextFormat.PlainText)
     box.setWindowModality(Qt.WindowModality.NonModal)
     box.setAttribute(Qt.WidgetAttribute.WA_DeleteOnClose, True)
     box.finished.connect(lambda _r: setattr(w, "help_dialog", None))

@@ -270,3 +270,19 @@ def test_strokes_drawn_in_the_attribute_mode_are_said_to_wait_for_the_sketch_mod
     draw_stroke(qtbot, w.canvas, [(60, 60), (120, 110), (150, 180)])
     assert "Sketch tab" in w.statusBar().currentMessage()
     assert explorer(w).count("sketch_direction") == 0  # kept, not explored
+
+
+@needs_display
+def test_the_help_boxes_are_tables_with_a_version(qtbot, make_window):
+    from app.actions import shortcut_rows
+
+    w = make_window()
+    w.shortcuts_action.trigger()
+    box = w.help_dialog
+    assert box is not None and box.textFormat() == Qt.TextFormat.RichText
+    rows = shortcut_rows(w)
+    assert ("Ctrl+S", "Save session") in rows and box.text().count("<tr>") == len(rows)
+    w.about_action.trigger()
+    about = w.help_dialog
+    assert about is not box and "Version" in about.text() and "offline" in about.text()
+    about.close()
