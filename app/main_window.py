@@ -31,6 +31,7 @@ from PySide6.QtWidgets import (
     QProgressBar,
     QPushButton,
     QSplitter,
+    QStackedWidget,
     QToolBar,
     QVBoxLayout,
     QWidget,
@@ -53,6 +54,7 @@ from app.settings import DEFAULT_UP_AXIS, AppSettings
 from app.slider import AlphaSlider, SliderConfig
 from app.start_display import StartDisplay
 from app.viewport import Viewport, ViewportConfig
+from app.welcome import WelcomePanel
 from app.window_files import WindowFiles
 from core.explore.contract import DirectionSpec
 from core.shapes import CATEGORIES, Shape
@@ -149,6 +151,7 @@ class MainWindow(QMainWindow, actions.WindowActions):
             QTimer.singleShot(0, self.files.offer_restore)
         elif self.files.last_session is not None:
             self.statusBar().showMessage("Your last session is kept: File ▸ Restore last session brings it back.")
+        self.welcome.set_restore_enabled(self.files.last_session is not None)
 
     # --- layout --------------------------------------------------------------------------
 
@@ -178,8 +181,12 @@ class MainWindow(QMainWindow, actions.WindowActions):
 
         self.viewport = Viewport(cfg.viewport)
         self.viewport.plotter.setAcceptDrops(False)  # drops go to the window, not pyvistaqt's loader
+        self.welcome = WelcomePanel()
+        self.sketch_side = QStackedWidget()  # the welcome until a shape is explored, then the sketch
+        self.sketch_side.addWidget(self.welcome)
+        self.sketch_side.addWidget(sketch_box)
         self.splitter = QSplitter(Qt.Orientation.Horizontal)
-        self.splitter.addWidget(sketch_box)
+        self.splitter.addWidget(self.sketch_side)
         self.splitter.addWidget(self.viewport)
         self.splitter.setStretchFactor(0, 2)
         self.splitter.setStretchFactor(1, 3)
@@ -212,6 +219,9 @@ class MainWindow(QMainWindow, actions.WindowActions):
 
     def _connect(self) -> None:
         self.browser.categoryChanged.connect(self._category_changed)
+        self.welcome.demoRequested.connect(self.explore_first_demo)
+        self.welcome.openRequested.connect(self.open_mesh_dialog)
+        self.welcome.restoreRequested.connect(self.files.restore_last_session)
         self.browser.shapeChosen.connect(self.explore_shape)
         self.browser.openMeshRequested.connect(self.open_mesh_dialog)
         self.browser.up_box.currentIndexChanged.connect(lambda _i: self._up_axis_chosen(self.browser.up_axis()))
@@ -277,6 +287,7 @@ class MainWindow(QMainWindow, actions.WindowActions):
     def _on_demos(self, demos: jobs.Demos) -> None:
         freeze_long_lived()  # the engine is loaded by now
         self.browser.set_shapes(demos.shapes, demos.thumbnails)
+        self.welcome.set_demo_category(demos.category)
         self.settings.last_category = demos.category
         self.demosShown.emit(demos.category)
 
@@ -300,6 +311,18 @@ class MainWindow(QMainWindow, actions.WindowActions):
         if restore is None and not self.may_replace_work():
             return
         self._begin_input(shape.category, shape, {"kind": "shape", "shape": shape.to_json()}, restore)
+
+    def show_welcome(self, on: bool) -> None:
+        """The welcome's three buttons where the sketch goes (before any shape), or the sketch."""
+        self.sketch_side.setCurrentIndex(0 if on else 1)
+
+    def explore_first_demo(self) -> None:
+        """The welcome's "Explore a demo": the browser's first shape, once the demos are listed."""
+        shapes = self.browser.shapes()
+        if not shapes:
+            self.statusBar().showMessage("The demo shapes are still loading: a moment.", self.config.status_ms)
+            return
+        self.explore_shape(shapes[0])
 
     def may_replace_work(self) -> bool:
         """Whether a new input may replace what is explored now: yes when nothing unsaved would
@@ -374,6 +397,7 @@ class MainWindow(QMainWindow, actions.WindowActions):
     def _begin_input(
         self, category: str, obj: Shape | trimesh.Trimesh, source: dict[str, Any], restore: SessionState | None = None
     ) -> None:
+        self.sketch_side.setCurrentIndex(1)  # the welcome gives way to the sketch
         self.strip.clear()
         self.set_explore_enabled(False)
         self.reporter.clear()

@@ -80,6 +80,8 @@ class StartDisplay:
                 w.browser.set_category(started.category)
                 w.load_demos(started.category)
             w.set_explore_enabled(True)
+        else:
+            w.show_welcome(True)  # nothing explored yet: what to do first, again
         if failure is None:
             back = " Back to the shape you had." if started is not None else ""
             w.statusBar().showMessage(f"Cancelled.{back}", w.config.status_ms)

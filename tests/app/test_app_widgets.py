@@ -15,6 +15,7 @@ from app_harness import (  # noqa: F401
     needs_display,
     settle,
     start_demo,
+    wait_demos,
 )
 from PySide6.QtCore import QSettings, Qt
 
@@ -286,3 +287,30 @@ def test_the_help_boxes_are_tables_with_a_version(qtbot, make_window):
     about = w.help_dialog
     assert about is not box and "Version" in about.text() and "offline" in about.text()
     about.close()
+
+
+@needs_display
+def test_a_new_window_says_what_to_do_first_and_its_demo_button_explores(qtbot, make_window):
+    w = make_window()
+    assert w.sketch_side.currentWidget() is w.welcome and w.welcome.isVisible()
+    assert not w.welcome.restore_button.isEnabled()  # a first launch has nothing to restore
+    wait_demos(qtbot, w)
+    assert w.welcome.demo_button.text() == f"Explore a demo {w.browser.category()}"
+    with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS) as blocker:
+        qtbot.mouseClick(w.welcome.demo_button, Qt.MouseButton.LeftButton)
+    assert blocker.args[0].obj == w.browser.shapes()[0]
+    assert w.sketch_side.currentWidget() is not w.welcome and w.canvas.isVisible()
+
+
+@needs_display
+def test_a_cancelled_first_start_goes_back_to_the_welcome(qtbot, make_window):
+    from fake_engine import fake_factory
+
+    w = make_window(factory=fake_factory(start_delay=2.0, iterations=2000))
+    wait_demos(qtbot, w)
+    w.welcome.demo_button.click()
+    qtbot.waitUntil(lambda: w.cancel_button.isVisible() and w.progress.maximum() > 0, timeout=SIGNAL_TIMEOUT_MS)
+    assert w.canvas.isVisible()
+    with qtbot.waitSignal(w.startFailed, timeout=SIGNAL_TIMEOUT_MS):
+        w.cancel_button.click()
+    assert w.sketch_side.currentWidget() is w.welcome
