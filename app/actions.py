@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 from PySide6.QtCore import Qt
 from PySide6.QtGui import QAction, QKeySequence
-from PySide6.QtWidgets import QInputDialog, QMenu, QMessageBox, QToolBar, QWidget
+from PySide6.QtWidgets import QFileDialog, QInputDialog, QMenu, QMessageBox, QToolBar, QWidget
 
 from app.errors import UserError
 from app.settings import valid_vl_backend
@@ -249,15 +249,37 @@ def show_help(w: MainWindow, title: str, text: str) -> None:
     box.show()
 
 
+VL_CHOICES = ("The shipped model (embedded)", "OpenAI CLIP ViT-B/32 from a folder…")
+
+
+def vl_spec(choice: int, folder: str = "") -> str | None:
+    """The backend spec of a choice in the model dialog (None: a CLIP folder was not picked)."""
+    if choice == 0:
+        return "embedded"
+    return f"openai-clip:{folder}" if folder else None
+
+
 def choose_vl_backend(w: MainWindow) -> None:
-    """Ask which vision-language model to use from the next shape on."""
-    spec, ok = QInputDialog.getText(
+    """Ask which vision-language model to use from the next shape on: the shipped one, or a local
+    CLIP folder picked in a folder dialog (no text to type)."""
+    current = w.settings.vl_backend
+    item, ok = QInputDialog.getItem(
         w,
         "Vision-language model",
-        "'embedded' (shipped), or 'openai-clip:PATH' for a local CLIP ViT-B/32 folder:",
-        text=w.settings.vl_backend,
+        "Read sketches and sentences with:",
+        list(VL_CHOICES),
+        0 if current == "embedded" else 1,
+        False,
     )
-    if ok:
+    if not ok:
+        return
+    choice = VL_CHOICES.index(item)
+    folder = ""
+    if choice == 1:
+        start = current.split(":", 1)[1] if current.startswith("openai-clip:") else ""
+        folder = QFileDialog.getExistingDirectory(w, "The CLIP ViT-B/32 folder", start)
+    spec = vl_spec(choice, folder)
+    if spec is not None:
         set_vl_backend(w, spec)
 
 

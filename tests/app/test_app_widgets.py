@@ -314,3 +314,14 @@ def test_a_cancelled_first_start_goes_back_to_the_welcome(qtbot, make_window):
     with qtbot.waitSignal(w.startFailed, timeout=SIGNAL_TIMEOUT_MS):
         w.cancel_button.click()
     assert w.sketch_side.currentWidget() is w.welcome
+
+
+def test_the_model_dialog_turns_a_choice_into_a_backend_without_typing():
+    from app.actions import VL_CHOICES, vl_spec
+    from app.settings import valid_vl_backend
+
+    assert len(VL_CHOICES) == 2
+    assert vl_spec(0) == "embedded"
+    assert vl_spec(1, "/models/clip-vit-b32") == "openai-clip:/models/clip-vit-b32"
+    assert vl_spec(1, "") is None  # the folder dialog was cancelled: nothing changes
+    assert all(valid_vl_backend(s) for s in (vl_spec(0), vl_spec(1, "/models/clip")))
