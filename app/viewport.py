@@ -137,6 +137,7 @@ class Viewport(QWidget):
                 s.data.copy_from(pv.PolyData())
                 s.visible = False
         self._place()
+        self.request_render()  # else the speck's frame stays on screen: a stray dot in the empty view
 
     # --- content -------------------------------------------------------------------------
 

@@ -325,3 +325,14 @@ def test_the_model_dialog_turns_a_choice_into_a_backend_without_typing():
     assert vl_spec(1, "/models/clip-vit-b32") == "openai-clip:/models/clip-vit-b32"
     assert vl_spec(1, "") is None  # the folder dialog was cancelled: nothing changes
     assert all(valid_vl_backend(s) for s in (vl_spec(0), vl_spec(1, "/models/clip")))
+
+
+@needs_display
+def test_the_empty_3d_view_is_blank_after_its_warm_up(qtbot, make_window):
+    w = make_window()
+    qtbot.waitUntil(lambda: w.viewport.warmed_up, timeout=SIGNAL_TIMEOUT_MS)
+    settle(qtbot, w)
+    qtbot.wait(100)
+    image = w.viewport.screenshot().astype(int)
+    background = np.median(image.reshape(-1, 3), axis=0)
+    assert int((np.abs(image - background).sum(-1) > 30).sum()) == 0  # no speck left of the warm-up
