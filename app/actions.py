@@ -10,14 +10,16 @@ from __future__ import annotations
 
 import html
 from collections.abc import Callable
+from functools import partial
 from typing import TYPE_CHECKING
 
 from PySide6.QtCore import Qt
-from PySide6.QtGui import QAction, QKeySequence
+from PySide6.QtGui import QAction, QActionGroup, QKeySequence
 from PySide6.QtWidgets import QFileDialog, QInputDialog, QMenu, QMessageBox, QToolBar, QWidget
 
 from app.errors import UserError
 from app.settings import valid_vl_backend
+from app.viewport import SHADINGS
 
 if TYPE_CHECKING:
     from app.main_window import MainWindow
@@ -72,6 +74,8 @@ class WindowActions:
     eraser_action: QAction
     overlay_action: QAction
     frame_action: QAction
+    view_actions: dict[str, QAction]
+    shading_actions: dict[str, QAction]
     side_action: QAction
     candidates_action: QAction
     whole_shape_action: QAction
@@ -143,6 +147,16 @@ def build_actions(w: MainWindow) -> None:
 
     viewport = w.viewport
     w.frame_action = _action(w, "Frame shapes", viewport.reset_camera, K("F"), "Reset the 3D camera")
+    w.view_actions = {
+        name: _action(w, f"{name.capitalize()} view", partial(viewport.set_view, name), K(key))
+        for name, key in (("front", "1"), ("side", "3"), ("top", "7"), ("three-quarter", "0"))
+    }
+    shading = QActionGroup(w)  # one shading at a time
+    w.shading_actions = {}
+    for mode in SHADINGS:
+        action = _checkable(_action(w, f"{mode.capitalize()} shading", partial(viewport.set_shading, mode)), mode == "smooth")
+        shading.addAction(action)
+        w.shading_actions[mode] = action
     w.side_action = _checkable(
         _action(w, "Side by side", lambda: viewport.set_side_by_side(w.side_action.isChecked()), K("Ctrl+T")), True
     )
@@ -202,6 +216,10 @@ def build_menus(w: MainWindow) -> None:
         bar.addMenu("&View"),
         (
             w.frame_action,
+            *w.view_actions.values(),
+            None,
+            *w.shading_actions.values(),
+            None,
             w.side_action,
             w.overlay_action,
             None,

@@ -22,6 +22,14 @@ from pyvistaqt import QtInteractor
 from vtkmodules.vtkFiltersHybrid import vtkPolyDataSilhouette
 
 SLOTS = ("input", "result")
+# standard views: (eye offset from the focus, view up); None: the config's three-quarter view
+STANDARD_VIEWS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]] | None] = {
+    "three-quarter": None,
+    "front": ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0)),
+    "side": ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
+    "top": ((0.0, 1.0, 0.0), (0.0, 0.0, -1.0)),
+}
+SHADINGS = ("smooth", "flat", "wireframe")
 
 
 @dataclass(frozen=True)
@@ -95,6 +103,8 @@ class Viewport(QWidget):
         self._shown_labels: tuple[str, str] | None = None
         self._reserved: set[str] = set()  # slots framed for a mesh that is about to be shown
         self._outline_result = True  # whether the result is drawn with its outline (not for previews)
+        self.view = "three-quarter"  # the standard view the camera frames from (STANDARD_VIEWS)
+        self.shading = "smooth"  # SHADINGS
         self._warmed = False
         self._render_queued = False
         self._render_held = False
@@ -182,7 +192,7 @@ class Viewport(QWidget):
             s.data, color=colour, specular=self.config.specular, reset_camera=False, name=f"{slot}-surface", render=False
         )
         # Gouraud: smooth where the data has normals (results); VTK falls back to facet normals where not
-        s.surface.GetProperty().SetInterpolationToGouraud()
+        self._shade(s)
         silhouette = vtkPolyDataSilhouette()
         silhouette.SetInputData(s.data)
         silhouette.SetCamera(self.plotter.renderer.camera)
@@ -293,22 +303,52 @@ class Viewport(QWidget):
         bounds = self.shown_bounds(coming)
         self._reserved |= {name for name, mesh in (coming or {}).items() if mesh is not None and len(mesh.faces)}
         self._place()
-        direction = np.asarray(self.config.camera_direction, float)
+        preset = STANDARD_VIEWS[self.view]
+        direction = np.asarray(self.config.camera_direction if preset is None else preset[0], float)
+        up = (0.0, 1.0, 0.0) if preset is None else preset[1]
         renderer = self.plotter.renderer
         if bounds is None:
-            self.plotter.camera_position = [tuple(direction * 3.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0)]
+            self.plotter.camera_position = [tuple(direction * 3.0), (0.0, 0.0, 0.0), up]
             self.plotter.reset_camera(render=False)
         else:
             centre = bounds.mean(axis=0)
             camera = renderer.GetActiveCamera()
             camera.SetFocalPoint(*centre)
             camera.SetPosition(*(centre + direction * 3.0))
-            camera.SetViewUp(0.0, 1.0, 0.0)
+            camera.SetViewUp(*up)
             vtk_bounds = [float(v) for pair in zip(bounds[0], bounds[1], strict=True) for v in pair]
             renderer.ResetCamera(vtk_bounds)
             renderer.ResetCameraClippingRange(vtk_bounds)
             renderer.camera_set = True
         self.request_render()
+
+    def set_view(self, name: str) -> None:
+        """Frame both shapes from a standard view: front, side, top or three-quarter."""
+        if name not in STANDARD_VIEWS:
+            raise ValueError(f"unknown view {name!r}: choose one of {', '.join(STANDARD_VIEWS)}")
+        self.view = name
+        self.reset_camera()
+
+    def set_shading(self, mode: str) -> None:
+        """Smooth (vertex normals where the mesh has them), flat (one normal a face) or wireframe."""
+        if mode not in SHADINGS:
+            raise ValueError(f"unknown shading {mode!r}: choose one of {', '.join(SHADINGS)}")
+        self.shading = mode
+        for s in self._slots.values():
+            if s.surface is not None:
+                self._shade(s)
+        self.request_render()
+
+    def _shade(self, s: _Slot) -> None:
+        prop = s.surface.GetProperty()
+        if self.shading == "wireframe":
+            prop.SetRepresentationToWireframe()
+        else:
+            prop.SetRepresentationToSurface()
+        if self.shading == "flat":
+            prop.SetInterpolationToFlat()
+        else:
+            prop.SetInterpolationToGouraud()
 
     def render_now(self) -> None:
         """Draw at once (a step of a staged update that wants its own event-loop turn)."""

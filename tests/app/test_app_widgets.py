@@ -336,3 +336,43 @@ def test_the_empty_3d_view_is_blank_after_its_warm_up(qtbot, make_window):
     image = w.viewport.screenshot().astype(int)
     background = np.median(image.reshape(-1, 3), axis=0)
     assert int((np.abs(image - background).sum(-1) > 30).sum()) == 0  # no speck left of the warm-up
+
+
+@needs_display
+def test_standard_views_and_shadings_of_the_3d_view(qtbot, make_window):
+    w = make_window()
+    start_demo(qtbot, w)
+    camera = w.viewport.plotter.renderer.GetActiveCamera()
+
+    def eye():
+        offset = np.subtract(camera.GetPosition(), camera.GetFocalPoint())
+        return offset / np.linalg.norm(offset)
+
+    w.view_actions["top"].trigger()
+    assert np.allclose(eye(), [0, 1, 0], atol=1e-6) and np.allclose(camera.GetViewUp(), [0, 0, -1], atol=1e-6)
+    w.view_actions["front"].trigger()
+    assert np.allclose(eye(), [0, 0, 1], atol=1e-6)
+    w.view_actions["side"].trigger()
+    assert np.allclose(eye(), [1, 0, 0], atol=1e-6)
+    w.frame_action.trigger()  # framing again keeps the chosen view
+    assert np.allclose(eye(), [1, 0, 0], atol=1e-6)
+    w.view_actions["three-quarter"].trigger()
+    direction = np.asarray(w.viewport.config.camera_direction)
+    assert np.allclose(eye(), direction / np.linalg.norm(direction), atol=1e-6)
+    surface = w.viewport._slots["result"].surface.GetProperty()
+    w.shading_actions["wireframe"].trigger()
+    assert surface.GetRepresentation() == 1 and not w.shading_actions["smooth"].isChecked()  # VTK_WIREFRAME
+    w.shading_actions["flat"].trigger()
+    assert surface.GetRepresentation() == 2 and surface.GetInterpolation() == 0  # surface, VTK_FLAT
+    w.shading_actions["smooth"].trigger()
+    assert surface.GetInterpolation() == 1  # VTK_GOURAUD
+
+
+@needs_display
+def test_typing_digits_in_a_field_is_no_view_shortcut(qtbot, make_window):
+    w = make_window()
+    start_demo(qtbot, w)
+    w.modes.tabs.setCurrentIndex(1)
+    w.modes.target_edit.setFocus()
+    qtbot.keyClicks(w.modes.target_edit, "a chair 137")
+    assert w.modes.target_edit.text() == "a chair 137" and w.viewport.view == "three-quarter"
