@@ -77,6 +77,7 @@ class WindowActions:
     view_actions: dict[str, QAction]
     shading_actions: dict[str, QAction]
     side_action: QAction
+    ghost_action: QAction
     candidates_action: QAction
     whole_shape_action: QAction
     other_facing_action: QAction
@@ -160,6 +161,15 @@ def build_actions(w: MainWindow) -> None:
     w.side_action = _checkable(
         _action(w, "Side by side", lambda: viewport.set_side_by_side(w.side_action.isChecked()), K("Ctrl+T")), True
     )
+    w.ghost_action = _checkable(
+        _action(
+            w,
+            "Ghost of the input",
+            lambda: viewport.set_ghost(w.ghost_action.isChecked()),
+            K("G"),
+            "Not side by side: the input drawn faintly where the result is",
+        )
+    )
     w.candidates_action = _action(w, "Show candidates", lambda: w.request_candidates(w.strip.count()), K("C"))
     w.whole_shape_action = _checkable(
         _action(
@@ -221,6 +231,7 @@ def build_menus(w: MainWindow) -> None:
             *w.shading_actions.values(),
             None,
             w.side_action,
+            w.ghost_action,
             w.overlay_action,
             None,
             w.candidates_action,

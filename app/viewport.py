@@ -52,6 +52,7 @@ class ViewportConfig:
     # the time (a chair beside its input: 14.6 -> 8.0 ms)
     cull_closed: bool = True
     parallel_projection: bool = True  # side by side, perspective would draw the nearer shape larger
+    ghost_opacity: float = 0.25  # the input's, drawn under the result (View ▸ Ghost of the input)
 
 
 class _Slot:
@@ -104,6 +105,7 @@ class Viewport(QWidget):
         self._reserved: set[str] = set()  # slots framed for a mesh that is about to be shown
         self._outline_result = True  # whether the result is drawn with its outline (not for previews)
         self.view = "three-quarter"  # the standard view the camera frames from (STANDARD_VIEWS)
+        self.ghost = False  # the input drawn faintly under the result when they are not side by side
         self.shading = "smooth"  # SHADINGS
         self._warmed = False
         self._render_queued = False
@@ -243,17 +245,27 @@ class Viewport(QWidget):
         self._place()
         self.reset_camera()
 
+    def set_ghost(self, on: bool) -> None:
+        """With the shapes not side by side: the input drawn faintly where the result is (True)."""
+        self.ghost = bool(on)
+        self._place()
+        self.request_render()
+
     def _place(self) -> None:
         outline_result = self._outline_result  # previews go without their outline (cheaper)
         on_stage = {name for name, s in self._slots.items() if s.visible} | self._reserved
         both = self._side_by_side and on_stage >= {"input", "result"}
+        result_shown = self._slots["result"].visible
+        ghosted = not self._side_by_side and self.ghost and result_shown
         offsets = {"input": -self.config.gap / 2 if both else 0.0, "result": self.config.gap / 2 if both else 0.0}
         for name, s in self._slots.items():
             if s.surface is None:
                 continue
-            shown = s.visible and (name == "result" or self._side_by_side or not self._slots["result"].visible)
+            shown = s.visible and (name == "result" or self._side_by_side or ghosted or not result_shown)
             s.surface.SetVisibility(shown)
-            s.outline.SetVisibility(shown and (outline_result or name == "input"))
+            s.outline.SetVisibility(shown and (outline_result or name == "input") and not (ghosted and name == "input"))
+            if name == "input":
+                s.surface.GetProperty().SetOpacity(self.config.ghost_opacity if ghosted else 1.0)
             for actor in (s.surface, s.outline):
                 actor.SetPosition(offsets[name], 0.0, 0.0)
         self._update_labels(both)

@@ -376,3 +376,19 @@ def test_typing_digits_in_a_field_is_no_view_shortcut(qtbot, make_window):
     w.modes.target_edit.setFocus()
     qtbot.keyClicks(w.modes.target_edit, "a chair 137")
     assert w.modes.target_edit.text() == "a chair 137" and w.viewport.view == "three-quarter"
+
+
+@needs_display
+def test_the_input_can_be_a_ghost_under_the_result(qtbot, make_window):
+    w = make_window()
+    start_demo(qtbot, w)
+    slots = w.viewport._slots
+    w.side_action.trigger()  # not side by side: the result alone
+    assert not w.side_action.isChecked() and not slots["input"].surface.GetVisibility()
+    w.ghost_action.trigger()
+    ghost = slots["input"].surface
+    assert ghost.GetVisibility() and ghost.GetProperty().GetOpacity() < 0.5
+    assert ghost.GetPosition() == slots["result"].surface.GetPosition()  # in the same place
+    assert not slots["input"].outline.GetVisibility()
+    w.side_action.trigger()  # side by side again: the input is solid beside the result
+    assert ghost.GetProperty().GetOpacity() == 1.0 and ghost.GetPosition() != slots["result"].surface.GetPosition()
