@@ -62,6 +62,7 @@ class WindowActions:
     save_session_action: QAction
     save_session_as_action: QAction
     export_action: QAction
+    file_units_action: QAction
     export_sketch_action: QAction
     copy_view_action: QAction
     vl_action: QAction
@@ -115,6 +116,16 @@ def build_actions(w: MainWindow) -> None:
     )
     w.restore_last_action.setEnabled(w.files.last_session is not None)
     w.save_session_action = _action(w, "Save session", w.save_session, K(K.StandardKey.Save))
+    w.file_units_action = _checkable(
+        _action(
+            w,
+            "Export in the file's own units",
+            lambda: None,
+            None,
+            "A shape explored from a mesh file is exported in that file's axes, position and size (else the unit cube)",
+        ),
+        True,
+    )
     w.save_session_as_action = _action(w, "Save session as…", w.files.save_session_as, K("Ctrl+Shift+S"))
     w.export_action = _action(
         w, "Export shape…", w.files.export_shape_dialog, K("Ctrl+E"), "Save the shape as OBJ, PLY, STL or GLB"
@@ -212,6 +223,7 @@ def build_menus(w: MainWindow) -> None:
             w.save_session_as_action,
             None,
             w.export_action,
+            w.file_units_action,
             w.export_sketch_action,
             w.copy_view_action,
             None,

@@ -37,6 +37,7 @@ from app.session import (
 )
 from core.explore.contract import DirectionSpec
 from core.shapes import CATEGORIES, Shape
+from core.shapes.mesh import file_transform
 
 if TYPE_CHECKING:
     from app.main_window import MainWindow
@@ -243,6 +244,11 @@ class WindowFiles:
         if mesh is None:
             self.w.reporter.report(UserError("there is no shape to export yet: explore a shape first"), "Nothing to export")
             return None
+        started = self.w.state.started
+        to_file = file_transform(started.start.input_mesh) if started is not None else None
+        if to_file is not None and self.w.file_units_action.isChecked():  # the input file's axes and units
+            mesh = mesh.copy()
+            mesh.apply_transform(to_file)
         self.w.settings.set_folder("export", target)
         return self.w.controller.write("export", lambda: export_shape(mesh, target), f"Could not export {target.name}")
 

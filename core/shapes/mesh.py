@@ -167,7 +167,27 @@ def normalise_mesh(mesh: trimesh.Trimesh, up: str = "y", max_faces: int = MAX_FA
     out = trimesh.Trimesh(verts.astype(np.float64), faces, process=False)
     out.remove_unreferenced_vertices()
     out.metadata["up"] = up  # the file's up axis, as given or as guessed
+    # back to the file's own frame and units: v_file = (v / scale + c2) @ rot + c1
+    c1, c2 = (used.min(axis=0) / 2 + used.max(axis=0) / 2), (lo / 2 + hi / 2)
+    to_file = np.eye(4)
+    to_file[:3, :3] = rot.T / scale
+    to_file[:3, 3] = c2 @ rot + c1
+    out.metadata["to_file"] = to_file.tolist()
     return out
+
+
+def file_transform(mesh: trimesh.Trimesh) -> np.ndarray | None:
+    """The 4×4 transform from the frame a loaded mesh is explored in (normalised by
+    :func:`normalise_mesh`, turned by :func:`core.shapes.facing.turned_mesh`) back to its
+    file's own axes and units; None for a mesh that came from no file."""
+    to_file = mesh.metadata.get("to_file")
+    if to_file is None:
+        return None
+    k = int(mesh.metadata.get("turns", 0)) % 4
+    c, s_ = [(1, 0), (0, 1), (-1, 0), (0, -1)][k]
+    unturn = np.eye(4)
+    unturn[:3, :3] = np.array([[c, 0, s_], [0, 1, 0], [-s_, 0, c]], np.float64).T  # the turn undone
+    return np.asarray(to_file, np.float64) @ unturn
 
 
 @dataclass(frozen=True)

@@ -276,3 +276,31 @@ def test_an_up_axis_is_chosen_per_file_and_never_sticks_to_the_next(qtbot, make_
     with qtbot.waitSignal(w2.startFinished, timeout=SIGNAL_TIMEOUT_MS):
         w2.open_mesh(table_obj)
     assert w2.browser.up_axis() == "z"
+
+
+def test_a_mesh_explored_from_a_file_exports_in_that_files_frame_and_units(qtbot, make_window, table_obj, tmp_path):
+    from core.shapes.mesh import file_transform
+
+    w = make_window()
+    wait_demos(qtbot, w)
+    with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS) as blocker:
+        w.open_mesh(table_obj, up="z")
+    start = blocker.args[0].start
+    to_file = file_transform(start.input_mesh)
+    assert to_file is not None
+    # the input, mapped back, is the file's own geometry: its frame, position and size
+    file_mesh = trimesh.load(table_obj, force="mesh")
+    back = trimesh.transform_points(start.input_mesh.vertices, to_file)
+    np.testing.assert_allclose([back.min(0), back.max(0)], file_mesh.bounds, atol=1e-5)
+    shown = w.state.mesh
+    assert w.file_units_action.isChecked()  # on by default
+    with qtbot.waitSignal(w.fileWritten, timeout=SIGNAL_TIMEOUT_MS):
+        w.export_shape(tmp_path / "in file units.obj")
+    exported = trimesh.load(tmp_path / "in file units.obj", force="mesh")
+    expected = trimesh.transform_points(shown.vertices, to_file)
+    np.testing.assert_allclose(exported.bounds, [expected.min(0), expected.max(0)], atol=1e-4)
+    w.file_units_action.trigger()  # off: the unit cube the model works in
+    with qtbot.waitSignal(w.fileWritten, timeout=SIGNAL_TIMEOUT_MS):
+        w.export_shape(tmp_path / "unit cube.obj")
+    cube = trimesh.load(tmp_path / "unit cube.obj", force="mesh")
+    np.testing.assert_allclose(cube.bounds, shown.bounds, atol=1e-4)

@@ -246,3 +246,21 @@ def test_129_grid_of_real_meshes(realshapes, rel):
     assert np.mean((coarse < 0) == (grid[::2, ::2, ::2] < 0)) > 0.998
     assert np.all(grid[0] > 0) and np.all(grid[-1] > 0) and np.all(grid[:, 0] > 0) and np.all(grid[:, :, -1] > 0)
     assert 0.005 < (grid < 0).mean() < 0.5
+
+
+@pytest.mark.parametrize("up", ["y", "z", "-x"])
+def test_a_loaded_mesh_maps_back_to_its_files_own_frame_and_units(up):
+    from core.shapes.facing import turned_mesh
+    from core.shapes.mesh import file_transform, normalise_mesh
+
+    rng = np.random.default_rng(3)
+    verts = rng.normal(size=(60, 3)) * [3.0, 1.0, 2.0] + [10.0, -4.0, 7.0]  # metres, far from the origin
+    faces = np.array([[i, i + 1, i + 2] for i in range(58)])
+    original = trimesh.Trimesh(verts, faces, process=False)
+    loaded = normalise_mesh(original, up=up)
+    assert np.abs(loaded.vertices).max() <= 0.5
+    for k in range(4):  # and turned to face the front, as a start does
+        explored = turned_mesh(loaded, k)
+        back = trimesh.transform_points(explored.vertices, file_transform(explored))
+        np.testing.assert_allclose(back, verts, atol=1e-9)
+    assert file_transform(trimesh.creation.box()) is None  # no file behind it
