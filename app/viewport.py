@@ -43,7 +43,7 @@ class ViewportConfig:
     outline_width: float = 1.5
     text_colour: tuple[int, int, int] = (70, 70, 78)
     specular: float = 0.15
-    gap: float = 1.1  # distance between the two shapes' centres (unit-cube units)
+    gap: float = 0.1  # the least space between the two shapes on screen (unit-cube units)
     camera_direction: tuple[float, float, float] = (0.55, 0.45, 1.0)  # eye offset from the focus, y up
     multi_samples: int = 0
     smooth_result: bool = True  # decoded shapes are iso-surfaces: shade them with vertex normals
@@ -245,6 +245,20 @@ class Viewport(QWidget):
         self._place()
         self.reset_camera()
 
+    def _offsets(self, both: bool) -> dict[str, np.ndarray]:
+        """Where the two shapes sit side by side: apart along the screen's horizontal axis for the
+        view chosen, by as much as two unit cubes take there, so no shape of the cube overlaps
+        the other on screen, however long or wide (a car seen three-quarter used to)."""
+        if not both:
+            return {name: np.zeros(3) for name in SLOTS}
+        preset = STANDARD_VIEWS[self.view]
+        eye = np.asarray(self.config.camera_direction if preset is None else preset[0], float)
+        up = np.asarray((0.0, 1.0, 0.0) if preset is None else preset[1], float)
+        right = np.cross(up, eye)
+        right /= np.linalg.norm(right)
+        gap = float(np.abs(right).sum()) + self.config.gap  # the cube's width across the screen, and a margin
+        return {"input": -gap / 2 * right, "result": gap / 2 * right}
+
     def set_ghost(self, on: bool) -> None:
         """With the shapes not side by side: the input drawn faintly where the result is (True)."""
         self.ghost = bool(on)
@@ -257,7 +271,7 @@ class Viewport(QWidget):
         both = self._side_by_side and on_stage >= {"input", "result"}
         result_shown = self._slots["result"].visible
         ghosted = not self._side_by_side and self.ghost and result_shown
-        offsets = {"input": -self.config.gap / 2 if both else 0.0, "result": self.config.gap / 2 if both else 0.0}
+        offsets = self._offsets(both)
         for name, s in self._slots.items():
             if s.surface is None:
                 continue
@@ -267,7 +281,7 @@ class Viewport(QWidget):
             if name == "input":
                 s.surface.GetProperty().SetOpacity(self.config.ghost_opacity if ghosted else 1.0)
             for actor in (s.surface, s.outline):
-                actor.SetPosition(offsets[name], 0.0, 0.0)
+                actor.SetPosition(*offsets[name])
         self._update_labels(both)
 
     def _update_labels(self, both: bool) -> None:
@@ -297,8 +311,7 @@ class Viewport(QWidget):
         for name, box in slots.items():
             if name == "input" and not (self._side_by_side or "result" not in slots):
                 continue
-            offset = (-self.config.gap / 2 if name == "input" else self.config.gap / 2) if both else 0.0
-            boxes.append(np.asarray(box, float) + np.array([offset, 0.0, 0.0]))
+            boxes.append(np.asarray(box, float) + self._offsets(both)[name])
         if not boxes:
             return None
         return np.stack([np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)])
