@@ -59,6 +59,7 @@ class WindowActions:
     open_mesh_action: QAction
     open_session_action: QAction
     restore_last_action: QAction
+    recent_menu: QMenu
     save_session_action: QAction
     save_session_as_action: QAction
     export_action: QAction
@@ -212,12 +213,16 @@ def _fill(target: QMenu | QToolBar, actions: tuple[QAction | None, ...]) -> None
 def build_menus(w: MainWindow) -> None:
     """The menu bar (File, Edit, View, Help) and the sketch toolbar."""
     bar = w.menuBar()
+    w.recent_menu = QMenu("Recent sessions", w)
+    w.recent_menu.aboutToShow.connect(lambda: w.files.fill_recent_menu(w.recent_menu))
+    w.files.fill_recent_menu(w.recent_menu)
     _fill(
         bar.addMenu("&File"),
         (
             w.open_mesh_action,
             None,
             w.open_session_action,
+            w.recent_menu.menuAction(),
             w.restore_last_action,
             w.save_session_action,
             w.save_session_as_action,

@@ -4,6 +4,7 @@ backend, and the up axis chosen for each mesh file."""
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 from pathlib import Path
 
@@ -13,6 +14,7 @@ ORGANIZATION = "CLIPXPlore"
 APPLICATION = "CLIPXPlore"
 DEFAULT_CATEGORY = "chair"
 DEFAULT_VL_BACKEND = "embedded"  # or "openai-clip:PATH" (a local CLIP ViT-B/32 folder)
+RECENT_SESSIONS = 8  # how many File ▸ Recent sessions lists
 DEFAULT_UP_AXIS = "auto"  # guess it (core.shapes.mesh.guess_up_axis)
 
 
@@ -63,6 +65,19 @@ class AppSettings:
         if not valid_vl_backend(value):
             raise ValueError(f"the vision-language backend must be 'embedded' or 'openai-clip:PATH', got {value!r}")
         self.store.setValue("engine/vl_backend", value.strip())
+
+    def recent_sessions(self) -> list[Path]:
+        """Session files saved or opened lately, newest first, those still there."""
+        try:
+            paths = json.loads(self._str("sessions/recent", "[]"))
+        except ValueError:
+            return []
+        return [Path(p) for p in paths if isinstance(p, str) and Path(p).is_file()][:RECENT_SESSIONS]
+
+    def add_recent_session(self, path: str | os.PathLike) -> None:
+        path = str(Path(path).resolve())
+        kept = [str(p) for p in self.recent_sessions() if str(p) != path]
+        self.store.setValue("sessions/recent", json.dumps([path, *kept][:RECENT_SESSIONS]))
 
     def folder(self, purpose: str) -> str:
         """Last folder used for ``purpose`` ("mesh", "export", "session"); home by default."""

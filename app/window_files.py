@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from PySide6.QtCore import Qt
 from PySide6.QtGui import QGuiApplication, QImage
-from PySide6.QtWidgets import QFileDialog, QMessageBox
+from PySide6.QtWidgets import QFileDialog, QMenu, QMessageBox
 
 from app.errors import UserError
 from app.export import (
@@ -119,6 +119,7 @@ class WindowFiles:
         self.session_path = target
         self.w.settings.set_folder("session", target)
         self._clean = state.to_json()
+        self.w.settings.add_recent_session(target)
         return self.w.controller.write("save-session", lambda: save_session(target, state), "Could not save the session")
 
     def save_session_as(self) -> int | None:
@@ -154,8 +155,20 @@ class WindowFiles:
             return False
         self.session_path = path
         self.w.settings.set_folder("session", path)
+        self.w.settings.add_recent_session(path)
         self.restore_session(state)
         return True
+
+    def fill_recent_menu(self, menu: QMenu) -> None:
+        """File ▸ Recent sessions: the files saved or opened lately, newest first."""
+        menu.clear()
+        recent = self.w.settings.recent_sessions()
+        for path in recent:
+            action = menu.addAction(path.name)
+            action.setToolTip(str(path))
+            action.triggered.connect(lambda _checked=False, p=path: self.open_session(p))
+        if not recent:
+            menu.addAction("(none yet)").setEnabled(False)
 
     # --- restore -------------------------------------------------------------------------
 

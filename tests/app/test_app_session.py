@@ -234,3 +234,27 @@ def test_replacing_an_edited_sketch_asks_first_and_a_saved_one_does_not(qtbot, m
     with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS):
         w.explore_shape(w.browser.shapes()[0])  # saved: replaced without a question
     assert len(asked) == 1 and w.state.started is not started
+
+
+def test_recent_sessions_list_the_files_saved_and_opened_newest_first(qtbot, make_window, tmp_path):
+    settings_file = tmp_path / "settings.ini"
+    w = make_window(settings_file=settings_file)
+    w.files.fill_recent_menu(w.recent_menu)
+    assert [a.text() for a in w.recent_menu.actions()] == ["(none yet)"]
+    weights = _explore_a_bit(qtbot, w)
+    for name in ("first.clipx", "second.clipx"):
+        with qtbot.waitSignal(w.fileWritten, timeout=SIGNAL_TIMEOUT_MS):
+            w.save_session(tmp_path / name)
+    w.files.fill_recent_menu(w.recent_menu)
+    assert [a.text() for a in w.recent_menu.actions()] == ["second.clipx", "first.clipx"]
+    w.close()
+    w2 = make_window(settings_file=settings_file, data_dir=tmp_path / "data2")  # the next launch keeps them
+    w2.files.fill_recent_menu(w2.recent_menu)
+    first = next(a for a in w2.recent_menu.actions() if a.text() == "first.clipx")
+    with qtbot.waitSignal(w2.directionShown, timeout=SIGNAL_TIMEOUT_MS):
+        first.trigger()
+    settle(qtbot, w2)
+    assert w2.modes.weights() == weights
+    assert [p.name for p in w2.settings.recent_sessions()] == ["first.clipx", "second.clipx"]  # opened: newest
+    (tmp_path / "second.clipx").unlink()
+    assert [p.name for p in w2.settings.recent_sessions()] == ["first.clipx"]  # a file gone is not listed
