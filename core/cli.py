@@ -147,6 +147,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     ex.add_argument("--auto-alpha", action="store_true", help="pick α by the paper's sketch similarity (sketch mode)")
     ex.add_argument(
+        "--file-units",
+        action="store_true",
+        help="a mesh file's meshes are written in that file's own axes, position and size (default: the unit cube)",
+    )
+    ex.add_argument(
         "--whole-shape",
         action="store_true",
         help="regenerate the whole shape, D_S(F(c̃ + αΔ)) (the paper's), instead of the input with the change",
@@ -237,6 +242,7 @@ def _cmd_explore(args: argparse.Namespace) -> int:
         up=args.up,
         force=args.force,
         whole_shape=args.whole_shape,
+        file_units=args.file_units,
     )
     if args.json:
         print(json.dumps(summary, indent=2))

@@ -26,7 +26,7 @@ from core.explore.config import DEFAULT_CONFIG
 from core.explore.contract import DirectionSpec, Mode, StartResult
 from core.explore.output import OutputFolder, check_out, write_file
 from core.shapes import CATEGORIES, Shape, generate
-from core.shapes.mesh import UP_CHOICES, load_mesh
+from core.shapes.mesh import UP_CHOICES, file_transform, load_mesh
 from core.sketch.image_io import read_sketch_file
 from core.vl.base import clean_text
 
@@ -170,6 +170,7 @@ class _Writer:
     def __init__(self, folder: Path) -> None:
         self.folder = folder
         self.files: list[str] = []
+        self.to_file: np.ndarray | None = None  # meshes go back to the input file's frame and units
 
     def put(self, name: str, data: bytes) -> None:
         path = self.folder / name
@@ -178,6 +179,9 @@ class _Writer:
         self.files.append(name)
 
     def mesh(self, mesh: trimesh.Trimesh, stem: str, exts: tuple[str, ...] = ("obj", "glb")) -> None:
+        if self.to_file is not None:
+            mesh = mesh.copy()
+            mesh.apply_transform(self.to_file)
         for ext in exts:
             self.put(f"{stem}.{ext}", _mesh_bytes(mesh, ext))
 
@@ -201,8 +205,12 @@ def run_explore(
     resolution: str = "final",
     force: bool = False,
     whole_shape: bool = False,
+    file_units: bool = False,
 ) -> dict[str, Any]:
-    """Check the request, load the shape and sketches, then explore into a partial folder moved into place at the end."""
+    """Check the request, load the shape and sketches, then explore into a partial folder moved into place at the end.
+
+    ``file_units``: a mesh file's meshes are written in that file's own axes, position and size
+    (:func:`core.shapes.mesh.file_transform`), not in the model's unit cube."""
     out = Path(out)
     req = check_request(
         category,
@@ -228,7 +236,8 @@ def run_explore(
         ex = load_explorer(category, vl)
         ex.whole_shape = whole_shape
         timings = {"load_s": time.perf_counter() - t0}
-        summary = _explore(ex, obj, req, sketches, _Writer(folder), timings, resolution, category, shape, up)
+        writer = _Writer(folder)
+        summary = _explore(ex, obj, req, sketches, writer, timings, resolution, category, shape, up, file_units)
         written = [*summary["files"], "summary.json"]
         summary["files"] = written
         write_file(folder / "summary.json", json.dumps(summary, indent=2).encode())
@@ -247,10 +256,12 @@ def _explore(
     category: str,
     shape: str,
     up: str,
+    file_units: bool = False,
 ) -> dict[str, Any]:
     mode, args, alpha, candidates = req.mode, req.args, req.alpha, req.candidates
     start = ex.start(obj)
     timings["start_s"] = start.seconds
+    w.to_file = file_transform(start.input_mesh) if file_units else None
     w.mesh(start.input_mesh, "input")
     w.mesh(ex.decode(start.clip_code_opt, resolution), "reconstruction")
     w.png(start.sketch, "sketch.png")
@@ -337,6 +348,7 @@ def _explore(
         "changed_share": result.metadata.get("changed"),
         "pieces_dropped": result.metadata.get("pieces_dropped"),
     }
+    summary["units"] = "file" if w.to_file is not None else "unit cube"  # of every mesh written
     summary.update({"alpha": alpha, "timings": {k: round(v, 4) for k, v in timings.items()}, "files": w.files})
     return summary
 

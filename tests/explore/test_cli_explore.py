@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import cv2
+import numpy as np
 import pytest
 import trimesh
 
@@ -143,3 +144,26 @@ def test_broken_mesh_file_is_a_clear_error(tmp_path, capsys):
     rc = main(["explore", "--category", "chair", "--shape", str(bad), "--attribute", "armrests", "--out", str(tmp_path / "x")])
     assert rc == 2
     assert "Traceback" not in capsys.readouterr().err
+
+
+def test_file_units_write_a_mesh_files_shapes_in_its_own_frame(tmp_path, capsys):
+    from core.shapes.mesh import export_mesh, shape_mesh
+
+    mesh = shape_mesh(generate("chair", 5), 48)
+    mesh.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))  # z up, as CAD files are
+    mesh.apply_scale(40.0)
+    mesh.apply_translation([300.0, -20.0, 5.0])  # centimetres, away from the origin
+    mesh_file = tmp_path / "chair_cm.obj"
+    export_mesh(mesh, mesh_file)
+    out = tmp_path / "cm"
+    args = ["explore", "--category", "chair", "--shape", str(mesh_file), "--up", "z", "--attribute", "armrests"]
+    assert main([*args, "--file-units", "--out", str(out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["units"] == "file"
+    written = trimesh.load(out / "input.obj", force="mesh")
+    np.testing.assert_allclose(written.bounds, mesh.bounds, atol=1e-3 * 40)
+    result = trimesh.load(out / "result.obj", force="mesh")
+    assert np.all(result.bounds[0] > mesh.bounds[0] - 0.2 * 40) and np.all(result.bounds[1] < mesh.bounds[1] + 0.2 * 40)
+    assert main([*args, "--out", str(tmp_path / "cube"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["units"] == "unit cube"
+    assert np.abs(trimesh.load(tmp_path / "cube" / "result.obj", force="mesh").vertices).max() <= 0.5
