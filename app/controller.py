@@ -260,7 +260,7 @@ class Controller(QObject):
         return True
 
     def _on_started(self, started: jobs.Started) -> None:
-        self.state.started = started
+        self.state.start_done(started)
         self.started.emit(started)
 
     def set_whole_shape(self, on: bool) -> None:

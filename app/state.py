@@ -121,6 +121,11 @@ class ExplorationState:
         self.restore, self.restore_pick = restore, None
         return self._bump()
 
+    def start_done(self, started: Any) -> None:
+        """The new input's start came back: it is what is explored; the one before is let go."""
+        self.started = started
+        self._last_good = None
+
     def start_failed(self) -> bool:
         """The new input's start was cancelled or failed: back to what was on screen before it,
         if anything was (True; a new version), else nothing started (False)."""

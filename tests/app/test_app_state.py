@@ -157,3 +157,21 @@ def test_a_failed_start_forgets_the_session_to_restore():
     assert state.restore is restore
     state.start_failed()
     assert not state.starting and state.restore is None
+
+
+def test_a_failed_start_goes_back_to_the_last_good_state_and_a_finished_one_lets_it_go():
+    state = ExplorationState()
+    state.begin("chair", "first", {"kind": "shape"})
+    assert state.start_failed() is False and state.started is None  # nothing before it
+    state.begin("chair", "first", {"kind": "shape"})
+    state.start_done("started-first")
+    spec = DirectionSpec("attribute", weights={"armrests": 1.0})
+    state.ask(spec)
+    state.alpha = 0.7
+    version = state.begin("table", "second", {"kind": "mesh"})
+    assert state.started is None and state.spec is None
+    assert state.start_failed() is True and state.version > version
+    assert state.started == "started-first" and state.spec == spec and state.alpha == 0.7 and state.category == "chair"
+    state.begin("table", "third", {"kind": "mesh"})
+    state.start_done("started-third")
+    assert state.start_failed() is False and state.started == "started-third"  # the older one was let go
