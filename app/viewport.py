@@ -245,15 +245,19 @@ class Viewport(QWidget):
         self._place()
         self.reset_camera()
 
+    def _view_axes(self) -> tuple[np.ndarray, np.ndarray]:
+        """The chosen standard view's eye offset from the focus and its view-up."""
+        preset = STANDARD_VIEWS[self.view]
+        eye, up = (self.config.camera_direction, (0.0, 1.0, 0.0)) if preset is None else preset
+        return np.asarray(eye, float), np.asarray(up, float)
+
     def _offsets(self, both: bool) -> dict[str, np.ndarray]:
         """Where the two shapes sit side by side: apart along the screen's horizontal axis for the
         view chosen, by as much as two unit cubes take there, so no shape of the cube overlaps
         the other on screen, however long or wide (a car seen three-quarter used to)."""
         if not both:
             return {name: np.zeros(3) for name in SLOTS}
-        preset = STANDARD_VIEWS[self.view]
-        eye = np.asarray(self.config.camera_direction if preset is None else preset[0], float)
-        up = np.asarray((0.0, 1.0, 0.0) if preset is None else preset[1], float)
+        eye, up = self._view_axes()
         right = np.cross(up, eye)
         right /= np.linalg.norm(right)
         gap = float(np.abs(right).sum()) + self.config.gap  # the cube's width across the screen, and a margin
@@ -328,12 +332,10 @@ class Viewport(QWidget):
         bounds = self.shown_bounds(coming)
         self._reserved |= {name for name, mesh in (coming or {}).items() if mesh is not None and len(mesh.faces)}
         self._place()
-        preset = STANDARD_VIEWS[self.view]
-        direction = np.asarray(self.config.camera_direction if preset is None else preset[0], float)
-        up = (0.0, 1.0, 0.0) if preset is None else preset[1]
+        direction, up = self._view_axes()
         renderer = self.plotter.renderer
         if bounds is None:
-            self.plotter.camera_position = [tuple(direction * 3.0), (0.0, 0.0, 0.0), up]
+            self.plotter.camera_position = [tuple(direction * 3.0), (0.0, 0.0, 0.0), tuple(up)]
             self.plotter.reset_camera(render=False)
         else:
             centre = bounds.mean(axis=0)

@@ -254,12 +254,16 @@ def choose_turn(
     return best, (near[0] if near else None)
 
 
+def quarter_turn(k: int) -> np.ndarray:
+    """The 3×3 rotation by ``k`` quarter turns about +y (counter-clockwise seen from above)."""
+    c, s = [(1, 0), (0, 1), (-1, 0), (0, -1)][k % 4]
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]], np.float64)
+
+
 def turned_mesh(mesh: trimesh.Trimesh, k: int) -> trimesh.Trimesh:
     """A copy of ``mesh`` turned by ``k`` quarter turns about +y (as :func:`turned` turns a grid),
     its metadata kept, with ``turns`` set to k."""
-    c, s = [(1, 0), (0, 1), (-1, 0), (0, -1)][k % 4]
-    turn = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]], np.float64)  # k · 90° about +y
-    out = trimesh.Trimesh(np.asarray(mesh.vertices) @ turn.T, np.asarray(mesh.faces), process=False)
+    out = trimesh.Trimesh(np.asarray(mesh.vertices) @ quarter_turn(k).T, np.asarray(mesh.faces), process=False)
     out.metadata.update(mesh.metadata)
     out.metadata["turns"] = k % 4
     return out

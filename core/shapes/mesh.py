@@ -16,6 +16,7 @@ import numpy as np
 import trimesh
 
 from core.errors import MeshLoadError
+from core.shapes.facing import quarter_turn
 from core.shapes.mesh_budget import check_declared_sizes
 from core.shapes.world import FIT_EXTENT, Shape, sdf_grid
 
@@ -183,10 +184,8 @@ def file_transform(mesh: trimesh.Trimesh) -> np.ndarray | None:
     to_file = mesh.metadata.get("to_file")
     if to_file is None:
         return None
-    k = int(mesh.metadata.get("turns", 0)) % 4
-    c, s_ = [(1, 0), (0, 1), (-1, 0), (0, -1)][k]
     unturn = np.eye(4)
-    unturn[:3, :3] = np.array([[c, 0, s_], [0, 1, 0], [-s_, 0, c]], np.float64).T  # the turn undone
+    unturn[:3, :3] = quarter_turn(int(mesh.metadata.get("turns", 0))).T  # the turn undone
     return np.asarray(to_file, np.float64) @ unturn
 
 
