@@ -52,6 +52,7 @@ class WindowFiles:
         self.w = window
         self.session_path: Path | None = None
         self._clean: dict | None = None  # the session as last saved or restored (JSON)
+        self._saving: dict[Path, dict] = {}  # session files being written: what each will hold
         self.restore_prompt: QMessageBox | None = None
         self.marker = RunMarker(window.data_dir)
         self.marker.mark_running()
@@ -118,8 +119,7 @@ class WindowFiles:
             target = target.with_suffix(SESSION_SUFFIX)
         self.session_path = target
         self.w.settings.set_folder("session", target)
-        self._clean = state.to_json()
-        self.w.settings.add_recent_session(target)
+        self._saving[target] = state.to_json()  # clean, and recent, once it is on disk (written)
         return self.w.controller.write("save-session", lambda: save_session(target, state), "Could not save the session")
 
     def save_session_as(self) -> int | None:
@@ -277,6 +277,10 @@ class WindowFiles:
         return self.w.controller.write("export-sketch", lambda: export_sketch(sketch, target), f"Could not save {target.name}")
 
     def written(self, path: Path) -> None:
+        saved = self._saving.pop(Path(path), None)
+        if saved is not None:  # a session file: what it holds is no unsaved work any more
+            self._clean = saved
+            self.w.settings.add_recent_session(path)
         self.w.statusBar().showMessage(f"Saved {path}", self.w.config.status_ms)
         self.w.fileWritten.emit(str(path))
 
