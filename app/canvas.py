@@ -25,6 +25,7 @@ from PySide6.QtGui import (
 )
 from PySide6.QtWidgets import QSizePolicy, QWidget
 
+from app.sketch_edits import Edit, Replace, Stroke
 from core.sketch.style import DEFAULT_STYLE, SketchStyle, pen_width_px
 
 TOOLS = ("pen", "eraser")
@@ -64,9 +65,11 @@ def to_array(image: QImage) -> np.ndarray:
 
 
 class _ImageEdit(QUndoCommand):
-    """One stroke (or a reset): the sketch before and after."""
+    """One stroke (or a reset): the sketch, and the list of edits since the rendered sketch, before and after."""
 
-    def __init__(self, canvas: SketchCanvas, before: QImage, after: QImage, text: str) -> None:
+    def __init__(
+        self, canvas: SketchCanvas, before: tuple[QImage, tuple[Edit, ...]], after: tuple[QImage, tuple[Edit, ...]], text: str
+    ) -> None:
         super().__init__(text)
         self._canvas, self._before, self._after = canvas, before, after
         self._applied = True  # the stroke is already on the canvas when pushed
@@ -75,10 +78,10 @@ class _ImageEdit(QUndoCommand):
         if self._applied:
             self._applied = False
             return
-        self._canvas._replace_image(self._after)
+        self._canvas._replace_image(*self._after)
 
     def undo(self) -> None:
-        self._canvas._replace_image(self._before)
+        self._canvas._replace_image(*self._before)
 
 
 class SketchCanvas(QWidget):
@@ -109,6 +112,8 @@ class SketchCanvas(QWidget):
         self._overlay = False
         self._tool = "pen"
         self._stroke_before: QImage | None = None
+        self._stroke_points: list[tuple[float, float]] = []
+        self._edits: tuple[Edit, ...] = ()  # since the rendered sketch: what export replays at print size
         self._last_point: QPointF | None = None
         self._erasing = False
         self._live_timer = QTimer(self)
@@ -150,16 +155,22 @@ class SketchCanvas(QWidget):
         self._overlay_image = self._make_overlay(sketch)
         self.undo_stack.clear()
         self._image = to_qimage(sketch)
+        self._edits = ()
         self._live_timer.stop()
         self.update()
 
     def set_edited(self, sketch: np.ndarray) -> None:
         """Replace the edited sketch (a restored session) as one undoable step."""
-        self._apply(to_qimage(self._fit(sketch)), "Restore sketch")
+        fitted = self._fit(sketch)
+        self._apply(to_qimage(fitted), "Restore sketch", Replace(fitted))
 
     def sketch(self) -> np.ndarray:
         """The edited sketch I', (H, W) uint8, paper 255, ink 0."""
         return to_array(self._image)
+
+    def edits(self) -> tuple[Edit, ...]:
+        """The strokes and replacements that turn the rendered sketch into :meth:`sketch`."""
+        return self._edits
 
     def original(self) -> np.ndarray:
         """The rendered sketch I of the input."""
@@ -174,13 +185,13 @@ class SketchCanvas(QWidget):
     def reset(self) -> None:
         """Back to the rendered sketch (undoable)."""
         if self.is_edited():
-            self._apply(to_qimage(self._original), "Reset sketch")
+            self._apply(to_qimage(self._original), "Reset sketch", Replace(None))
 
     def clear(self) -> None:
         """An empty page (undoable), to draw from scratch."""
         blank = np.full_like(self._original, self.sketch_style.paper)
         if not np.array_equal(self.sketch(), blank):
-            self._apply(to_qimage(blank), "Clear sketch")
+            self._apply(to_qimage(blank), "Clear sketch", Replace(blank))
 
     @property
     def overlay(self) -> bool:
@@ -209,14 +220,14 @@ class SketchCanvas(QWidget):
         rgba[..., 3] = np.where(sketch < 128, int(255 * self.config.overlay_opacity), 0)
         return QImage(rgba.data, w, h, 4 * w, QImage.Format.Format_RGBA8888).copy()
 
-    def _apply(self, after: QImage, text: str) -> None:
-        before = self._image.copy()
-        self._image = after
-        self.undo_stack.push(_ImageEdit(self, before, after.copy(), text))
+    def _apply(self, after: QImage, text: str, edit: Edit) -> None:
+        before = (self._image.copy(), self._edits)
+        self._image, self._edits = after, (*self._edits, edit)
+        self.undo_stack.push(_ImageEdit(self, before, (after.copy(), self._edits), text))
         self._changed()
 
-    def _replace_image(self, image: QImage) -> None:  # from undo/redo
-        self._image = image.copy()
+    def _replace_image(self, image: QImage, edits: tuple[Edit, ...]) -> None:  # from undo/redo
+        self._image, self._edits = image.copy(), edits
         self._changed()
 
     def _changed(self) -> None:
@@ -271,6 +282,7 @@ class SketchCanvas(QWidget):
         self._erasing = self._tool == "eraser" or event.button() == Qt.MouseButton.RightButton
         self._stroke_before = self._image.copy()
         self._last_point = self.to_sketch(event.position())
+        self._stroke_points = [(self._last_point.x(), self._last_point.y())]
         self._draw(self._last_point, self._last_point)
         event.accept()
 
@@ -280,6 +292,7 @@ class SketchCanvas(QWidget):
         point = self.to_sketch(event.position())
         self._draw(self._last_point, point)
         self._last_point = point
+        self._stroke_points.append((point.x(), point.y()))
         event.accept()
 
     def mouseReleaseEvent(self, event: QMouseEvent) -> None:
@@ -287,10 +300,14 @@ class SketchCanvas(QWidget):
             return super().mouseReleaseEvent(event)
         point = self.to_sketch(event.position())
         self._draw(self._last_point, point)
+        self._stroke_points.append((point.x(), point.y()))
         before, self._stroke_before, self._last_point = self._stroke_before, None, None
         if self._image != before:
             text = "Erase" if self._erasing else "Stroke"
-            self.undo_stack.push(_ImageEdit(self, before, self._image.copy(), text))
+            width = self.eraser_width() if self._erasing else self.pen_width()
+            edits = (before, self._edits)
+            self._edits = (*self._edits, Stroke(self._erasing, width, tuple(self._stroke_points)))
+            self.undo_stack.push(_ImageEdit(self, edits, (self._image.copy(), self._edits), text))
             self._changed()
         event.accept()
 

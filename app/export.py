@@ -1,4 +1,4 @@
-"""Exports: the current shape as OBJ/PLY/STL/GLB and the edited sketch as PNG, written atomically."""
+"""Exports: the current shape as OBJ/PLY/STL/GLB and the edited sketch as PNG or SVG, written atomically."""
 
 from __future__ import annotations
 
@@ -14,11 +14,14 @@ import numpy as np
 from app.errors import UserError
 from app.files import atomic_target, atomic_write_bytes
 from core.shapes.mesh import export_mesh
+from core.sketch.vector import sketch_svg
 
 MESH_EXPORT_FORMATS = ("obj", "ply", "stl", "glb")
 MESH_EXPORT_NAMES = ("Wavefront OBJ", "Stanford PLY", "STL", "glTF binary")
 MESH_EXPORT_FILTER = ";;".join(f"{name} (*.{ext})" for ext, name in zip(MESH_EXPORT_FORMATS, MESH_EXPORT_NAMES, strict=True))
-SKETCH_EXPORT_FILTER = "PNG image (*.png)"
+SKETCH_EXPORT_FORMATS = ("png", "svg")
+SKETCH_EXPORT_FILTER = "PNG image (*.png);;SVG drawing (*.svg)"
+SKETCH_EXPORT_PX = 1024  # an exported sketch's side: the input rendered again at this size, the strokes replayed
 
 
 def with_suffix_from_filter(path: str, selected_filter: str, default: str) -> Path:
@@ -45,11 +48,19 @@ def export_shape(mesh, path: str | os.PathLike) -> Path:
     return path
 
 
-def export_sketch(sketch: np.ndarray, path: str | os.PathLike) -> Path:
-    """Write a grey sketch as a PNG file."""
+def check_sketch_path(path: str | os.PathLike) -> Path:
+    """The sketch export's file name, refused at once when its format is not one the export writes."""
     path = Path(path)
-    if path.suffix.lower() != ".png":
-        raise UserError(f"cannot save the sketch as {path.name}: choose a .png file name")
+    if path.suffix.lower().lstrip(".") not in SKETCH_EXPORT_FORMATS:
+        raise UserError(f"cannot save the sketch as {path.name}: choose a .png or .svg file name")
+    return path
+
+
+def export_sketch(sketch: np.ndarray, path: str | os.PathLike) -> Path:
+    """Write a grey sketch as a PNG image or an SVG drawing (its ink traced), from the extension."""
+    path = check_sketch_path(path)
+    if path.suffix.lower() == ".svg":
+        return atomic_write_bytes(path, sketch_svg(np.asarray(sketch, dtype=np.uint8)).encode("utf-8"))
     ok, buf = cv2.imencode(".png", np.ascontiguousarray(sketch, dtype=np.uint8))
     if not ok:
         raise UserError("the sketch could not be encoded as PNG")

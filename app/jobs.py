@@ -73,6 +73,24 @@ def sketch_thumbnail(shape: Shape, size: int) -> np.ndarray:
     return render_sketch(shape, size=size)
 
 
+def print_sketch(started: Started | None, edits: tuple, sketch: np.ndarray, size: int) -> np.ndarray:
+    """The edited sketch at ``size`` px for export: the input rendered again at that size with the
+    canvas's edits replayed on it (:func:`app.canvas.replay`); without a started input, ``sketch``
+    scaled up."""
+    import cv2
+
+    from app.sketch_edits import replay
+    from core.shapes import Shape
+    from core.sketch import render_sketch
+
+    if started is None:
+        up = cv2.resize(sketch, (size, size), interpolation=cv2.INTER_LINEAR)
+        return np.where(up < 128, 0, 255).astype(np.uint8)
+    shown = started.obj if isinstance(started.obj, Shape) else started.start.input_mesh
+    rendered = render_sketch(shown, size=size, category=started.category)
+    return replay(edits, rendered, sketch.shape[0])
+
+
 def display_ready(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     """Compute a decoded mesh's vertex normals here, on the worker (trimesh caches them on
     the mesh), so that the viewport's smooth shading costs the GUI thread nothing."""

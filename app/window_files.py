@@ -21,11 +21,14 @@ from app.errors import UserError
 from app.export import (
     MESH_EXPORT_FILTER,
     SKETCH_EXPORT_FILTER,
+    SKETCH_EXPORT_PX,
+    check_sketch_path,
     export_shape,
     export_sketch,
     suggested_name,
     with_suffix_from_filter,
 )
+from app.jobs import print_sketch
 from app.session import (
     SESSION_SUFFIX,
     Autosaver,
@@ -272,9 +275,20 @@ class WindowFiles:
             self.export_sketch(with_suffix_from_filter(path, selected, "png"))
 
     def export_sketch(self, path: str | Path) -> int | None:
-        sketch, target = self.w.canvas.sketch(), Path(path)
+        """Write the edited sketch at :data:`SKETCH_EXPORT_PX` px, as PNG or SVG (from the extension)."""
+        try:
+            target = check_sketch_path(path)
+        except UserError as exc:
+            self.w.reporter.report(exc, "Could not save the sketch")
+            return None
+        canvas, started = self.w.canvas, self.w.state.started
+        sketch, edits = canvas.sketch(), canvas.edits()
         self.w.settings.set_folder("export", target)
-        return self.w.controller.write("export-sketch", lambda: export_sketch(sketch, target), f"Could not save {target.name}")
+
+        def job() -> Path:
+            return export_sketch(print_sketch(started, edits, sketch, SKETCH_EXPORT_PX), target)
+
+        return self.w.controller.write("export-sketch", job, f"Could not save {target.name}")
 
     def written(self, path: Path) -> None:
         saved = self._saving.pop(Path(path), None)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import stat
 from pathlib import Path
+from xml.etree import ElementTree
 
 import cv2
 import numpy as np
@@ -12,6 +13,7 @@ import pytest
 import trimesh
 from app_harness import (  # noqa: F401
     SIGNAL_TIMEOUT_MS,
+    draw_stroke,
     explorer,
     make_window,
     needs_display,
@@ -126,13 +128,80 @@ def test_exporting_the_shape_and_reading_it_back(qtbot, make_window, tmp_path, e
     assert [p.name for p in path.parent.iterdir()] == [path.name]  # no temporary file left behind
 
 
-def test_exporting_the_edited_sketch_as_png(qtbot, make_window, tmp_path):
+def _ink_iou(a: np.ndarray, b: np.ndarray) -> float:
+    ia, ib = a < 128, b < 128
+    return float((ia & ib).sum() / max((ia | ib).sum(), 1))
+
+
+def _at(sketch: np.ndarray, size: int) -> np.ndarray:
+    return np.where(cv2.resize(sketch, (size, size), interpolation=cv2.INTER_AREA) < 160, 0, 255).astype(np.uint8)
+
+
+def test_the_edited_sketch_exports_at_1024_px_with_the_strokes_replayed(qtbot, make_window, tmp_path):
+    """The PNG is the input rendered again at 1024 px with the strokes drawn again over it: at
+    the canvas's size it shows what the canvas shows, and it is sharper than the canvas scaled up."""
     w = make_window()
     start_demo(qtbot, w)
+    draw_stroke(qtbot, w.canvas, [(40, 230), (128, 200), (216, 230)])
+    draw_stroke(qtbot, w.canvas, [(60, 60), (80, 90)], button=Qt.MouseButton.RightButton)  # an erasure
+    assert [type(e).__name__ for e in w.canvas.edits()] == ["Stroke", "Stroke"]
     path = tmp_path / "sketch.png"
     with qtbot.waitSignal(w.fileWritten, timeout=SIGNAL_TIMEOUT_MS):
         w.export_sketch(path)
-    assert np.array_equal(cv2.imread(str(path), cv2.IMREAD_GRAYSCALE), w.canvas.sketch())
+    big = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    assert big.shape == (1024, 1024)
+    small = w.canvas.sketch()
+    assert _ink_iou(_at(big, 256), small) > 0.6
+    stroke_band = np.zeros((256, 256), bool)
+    stroke_band[195:236, 36:221] = True  # the new stroke is there in the export
+    assert (big < 128)[np.repeat(np.repeat(stroke_band, 4, 0), 4, 1)].mean() > 0.05
+    # fine lines: the 1024 px export has thinner strokes than the 256 px canvas scaled ×4
+    upscaled = cv2.resize(small, (1024, 1024), interpolation=cv2.INTER_NEAREST)
+    assert (big < 128).mean() < (upscaled < 128).mean()
+
+
+def test_undo_takes_a_stroke_out_of_the_export_too(qtbot, make_window):
+    w = make_window()
+    start_demo(qtbot, w)
+    draw_stroke(qtbot, w.canvas, [(40, 230), (216, 230)])
+    assert len(w.canvas.edits()) == 1
+    w.canvas.undo_stack.undo()
+    assert w.canvas.edits() == ()
+    w.canvas.undo_stack.redo()
+    assert len(w.canvas.edits()) == 1
+    w.canvas.reset()
+    assert type(w.canvas.edits()[-1]).__name__ == "Replace"
+
+
+def test_the_sketch_exports_as_an_svg_drawing_of_the_same_ink(qtbot, make_window, tmp_path):
+    w = make_window()
+    start_demo(qtbot, w)
+    draw_stroke(qtbot, w.canvas, [(40, 230), (216, 230)])
+    png, svg = tmp_path / "sketch.png", tmp_path / "sketch.svg"
+    for path in (png, svg):
+        with qtbot.waitSignal(w.fileWritten, timeout=SIGNAL_TIMEOUT_MS):
+            w.export_sketch(path)
+    root = ElementTree.parse(svg).getroot()
+    assert root.tag.endswith("svg") and root.get("viewBox") == "0 0 1024 1024"
+    d = next(el for el in root.iter() if el.tag.endswith("path")).get("d")
+    page = np.full((1024, 1024), 255, np.uint8)
+    polys = []
+    for sub in filter(None, (part.strip().lstrip("M") for part in d.split("Z"))):
+        corners = np.array([[float(v) for v in pair.split(",")] for pair in sub.split()])
+        polys.append(np.round(corners * 16).astype(np.int32))
+    cv2.fillPoly(page, polys, 0, cv2.LINE_8, 4)  # even-odd: holes in the ink stay paper
+    assert _ink_iou(page, cv2.imread(str(png), cv2.IMREAD_GRAYSCALE)) > 0.9
+
+
+def test_a_sketch_export_to_an_unknown_format_is_refused_at_once(qtbot, make_window, tmp_path):
+    w = make_window()
+    start_demo(qtbot, w)
+    out = tmp_path / "out"
+    out.mkdir()
+    assert w.export_sketch(out / "sketch.jpg") is None
+    assert ".png or .svg" in w.reporter.last.text
+    w.reporter.close_dialog()
+    assert list(out.iterdir()) == []
 
 
 @pytest.mark.parametrize("umask", [0o022, 0o027, 0o077])
