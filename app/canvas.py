@@ -93,10 +93,13 @@ class SketchCanvas(QWidget):
         After every stroke, undo, redo and reset: the edited sketch, (H, W) uint8.
     liveSketch(np.ndarray)
         The same, ``live_delay_ms`` after the last change (debounced), for live updates.
+    strokeDrawn()
+        After a pen or eraser stroke by the user (not an undo, reset or restore).
     """
 
     sketchEdited = Signal(object)
     liveSketch = Signal(object)
+    strokeDrawn = Signal()
 
     def __init__(
         self, config: CanvasConfig | None = None, style: SketchStyle | None = None, parent: QWidget | None = None
@@ -309,6 +312,7 @@ class SketchCanvas(QWidget):
             self._edits = (*self._edits, Stroke(self._erasing, width, tuple(self._stroke_points)))
             self.undo_stack.push(_ImageEdit(self, edits, (self._image.copy(), self._edits), text))
             self._changed()
+            self.strokeDrawn.emit()
         event.accept()
 
     def paintEvent(self, event: QPaintEvent) -> None:

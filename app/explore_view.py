@@ -69,12 +69,12 @@ class ExploreView:
         if notes:  # it still explores: the notes say why the result may disappoint
             self.w.statusBar().showMessage("  ".join(notes), 2 * self.w.config.status_ms)
 
-    def sketch_edited(self, _sketch: np.ndarray) -> None:
-        """Strokes drawn in another mode are kept for the sketch mode: say so, rather than seem ignored."""
-        if self.state.started is not None and self.w.modes.mode() != "sketch" and self.w.canvas.is_edited():
-            self.w.statusBar().showMessage(
-                "Your strokes are kept in the sketch: open the Sketch tab to explore them.", self.w.config.status_ms
-            )
+    def stroke_drawn(self) -> None:
+        """A stroke drawn in another mode is a sketch edit: switch to the sketch mode (which explores
+        it when live) and say so, rather than seem to ignore it. The other modes' choices are kept."""
+        if self.state.started is not None and self.w.modes.mode() != "sketch":
+            self.w.modes.set_mode("sketch", notify=True)
+            self.w.statusBar().showMessage("Switched to the Sketch mode: your strokes are the edit now.", self.w.config.status_ms)
 
     def live_sketch(self, _sketch: np.ndarray) -> None:
         if self.w.modes.mode() == "sketch" and self.w.modes.live():

@@ -232,7 +232,7 @@ class MainWindow(QMainWindow, actions.WindowActions):
         self.modes.sketchRequested.connect(lambda: x.request_sketch(explicit=True))
         self.modes.autoAlphaRequested.connect(x.request_auto_alpha)
         self.canvas.liveSketch.connect(x.live_sketch)
-        self.canvas.sketchEdited.connect(x.sketch_edited)
+        self.canvas.strokeDrawn.connect(x.stroke_drawn)
         self.slider.previewRequested.connect(lambda a: x.slider_moved(a, "preview"))
         self.slider.finalRequested.connect(lambda a: x.slider_moved(a, "final"))
         self.strip.requested.connect(x.request_candidates)

@@ -264,13 +264,26 @@ def test_fitting_progress_is_in_plain_words_with_the_time_left():
 
 
 @needs_display
-def test_strokes_drawn_in_the_attribute_mode_are_said_to_wait_for_the_sketch_mode(qtbot, make_window):
+@pytest.mark.parametrize("mode", [0, 1])  # attribute, text
+def test_a_stroke_drawn_in_another_mode_switches_to_the_sketch_mode(qtbot, make_window, mode):
     w = make_window()
     start_demo(qtbot, w)
-    w.modes.tabs.setCurrentIndex(0)
+    w.modes.tabs.setCurrentIndex(mode)
+    settle(qtbot, w)
     draw_stroke(qtbot, w.canvas, [(60, 60), (120, 110), (150, 180)])
-    assert "Sketch tab" in w.statusBar().currentMessage()
-    assert explorer(w).count("sketch_direction") == 0  # kept, not explored
+    assert w.modes.mode() == "sketch"
+    assert "Sketch mode" in w.statusBar().currentMessage()
+    qtbot.waitUntil(lambda: explorer(w).count("sketch_direction") == 1, timeout=SIGNAL_TIMEOUT_MS)  # live: explored
+
+
+@needs_display
+def test_undo_in_another_mode_does_not_switch_modes(qtbot, make_window):
+    w = make_window()
+    start_demo(qtbot, w)
+    draw_stroke(qtbot, w.canvas, [(60, 60), (150, 180)])
+    w.modes.tabs.setCurrentIndex(0)
+    w.canvas.undo_stack.undo()
+    assert w.modes.mode() == "attribute"
 
 
 @needs_display
