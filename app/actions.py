@@ -80,6 +80,8 @@ class WindowActions:
     shading_actions: dict[str, QAction]
     side_action: QAction
     ghost_action: QAction
+    linked_action: QAction
+    difference_action: QAction
     candidates_action: QAction
     whole_shape_action: QAction
     other_facing_action: QAction
@@ -182,6 +184,25 @@ def build_actions(w: MainWindow) -> None:
             "Not side by side: the input drawn faintly where the result is",
         )
     )
+    w.linked_action = _checkable(
+        _action(
+            w,
+            "Linked twin views",
+            lambda: viewport.set_linked(w.linked_action.isChecked()),
+            K("L"),
+            "Side by side: input and result in two views that turn together",
+        ),
+        viewport.linked,
+    )
+    w.difference_action = _checkable(
+        _action(
+            w,
+            "Difference colours",
+            lambda: viewport.set_difference(w.difference_action.isChecked()),
+            K("D"),
+            "Green where the result gained surface, red where your shape lost some",
+        )
+    )
     w.candidates_action = _action(w, "Show candidates", lambda: w.request_candidates(w.strip.count()), K("C"))
     w.whole_shape_action = _checkable(
         _action(
@@ -248,7 +269,9 @@ def build_menus(w: MainWindow) -> None:
             *w.shading_actions.values(),
             None,
             w.side_action,
+            w.linked_action,
             w.ghost_action,
+            w.difference_action,
             w.overlay_action,
             None,
             w.candidates_action,

@@ -108,6 +108,8 @@ class ShapeBrowser(QWidget):
 
         self.status = QLabel("")
         self.status.setWordWrap(True)
+        # room for two lines from the start: a dock does not grow a wrapped label when its text changes
+        self.status.setMinimumHeight(2 * self.status.fontMetrics().lineSpacing() + 4)
         layout.addWidget(self.status)
 
         self.open_button = QPushButton("Open mesh…")

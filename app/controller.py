@@ -64,6 +64,7 @@ class Controller(QObject):
     directionLost = Signal()  # the direction asked for could not be found
     meshReady = Signal(object)  # jobs.MeshAt
     candidatesReady = Signal(object)  # jobs.Candidates (auto α: with its direction)
+    compared = Signal(object)  # jobs.Compared: a result's difference colours
     written = Signal(object)  # the Path of a file written
 
     def __init__(self, explorer_factory: ExplorerFactory, browser: BrowserConfig, parent: QObject | None = None) -> None:
@@ -72,6 +73,7 @@ class Controller(QObject):
         self.cache = ExplorerCache(explorer_factory)
         self.queue = EngineQueue(self)  # engine calls, one at a time
         self.io = EngineQueue(self)  # file writes, so a slow disk never waits on the engine
+        self.compare = EngineQueue(self)  # difference colours: geometry only, never waits on the engine
         self.state = ExplorationState()
         self._pending: dict[int, _Pending] = {}
         self._relays: dict[int, ProgressRelay] = {}
@@ -81,7 +83,7 @@ class Controller(QObject):
         self._thumbs_waiting: tuple[jobs.Demos, int] | None = None  # the group to draw once the start is shown
         self._closed = False
         self.whole_shape = False  # the paper's whole-shape decode instead of the input edited (View menu)
-        for q in (self.queue, self.io):
+        for q in (self.queue, self.io, self.compare):
             q.finished.connect(self._job_finished)
             q.failed.connect(self._job_failed)
             q.dropped.connect(self._job_dropped)
@@ -117,8 +119,8 @@ class Controller(QObject):
         return len(self._pending)
 
     def wait_idle(self, msecs: int = 10_000) -> bool:
-        """Block until both queues are empty (tests and shutdown; never in a slot)."""
-        return self.queue.wait(msecs) and self.io.wait(msecs)
+        """Block until the queues are empty (tests and shutdown; never in a slot)."""
+        return self.queue.wait(msecs) and self.io.wait(msecs) and self.compare.wait(msecs)
 
     def shutdown(self) -> None:
         """Stop the running start, drop what waits, wait for the running job; nothing is passed on after."""
@@ -127,6 +129,7 @@ class Controller(QObject):
             self._cancel.set()
         self.queue.shutdown()
         self.io.shutdown()
+        self.compare.shutdown()
 
     def _forget(self, ticket: int) -> _Pending | None:
         relay = self._relays.pop(ticket, None)
@@ -391,6 +394,17 @@ class Controller(QObject):
         return self._direction_failed(failure)  # its direction failed too
 
     # --- files ---------------------------------------------------------------------------
+
+    def request_difference(self, input_mesh: Any, result_mesh: Any) -> int:
+        """Where ``result_mesh`` gained and lost surface against the input (the difference colours)."""
+        return self.submit(
+            "difference",
+            lambda: jobs.difference_job(input_mesh, result_mesh),
+            self.compared.emit,
+            "Could not colour the difference",
+            dialog=False,
+            queue=self.compare,
+        )
 
     def write(self, channel: str, fn: Callable[[], Path], doing: str) -> int:
         """Write a file on the file queue; ``written(path)`` when it is on disk."""

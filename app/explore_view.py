@@ -156,6 +156,15 @@ class ExploreView:
             )
         self.w.meshShown.emit(resolution, float(alpha))
 
+    def compared(self, result: jobs.Compared) -> None:
+        """A settled result's difference colours: shown if it is still on screen, in numbers in the status bar."""
+        if self.w.viewport.set_changed(result.mesh, result.added, result.removed):
+            self.w.statusBar().showMessage(
+                f"Green: surface the result gained ({100 * result.added_fraction:.0f} % of it); "
+                f"red: surface of your shape it lost ({100 * result.removed_fraction:.0f} %).",
+                self.w.config.status_ms,
+            )
+
     # --- candidates ----------------------------------------------------------------------
 
     def request_candidates(self, n: int) -> int | None:

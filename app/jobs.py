@@ -248,6 +248,24 @@ def mesh_job(ex: ExplorerProtocol, start: StartResult, direction: Direction, alp
 
 
 @dataclass(frozen=True)
+class Compared:
+    """The difference colours of ``mesh`` (the result compared) against the input."""
+
+    mesh: trimesh.Trimesh
+    added: np.ndarray
+    removed: np.ndarray
+    added_fraction: float
+    removed_fraction: float
+
+
+def difference_job(input_mesh: trimesh.Trimesh, result_mesh: trimesh.Trimesh) -> Compared:
+    from core.explore.difference import difference
+
+    d = difference(input_mesh, result_mesh)
+    return Compared(result_mesh, d.added, d.removed, d.added_fraction, d.removed_fraction)
+
+
+@dataclass(frozen=True)
 class Candidates:
     direction: Direction
     items: list[Candidate]

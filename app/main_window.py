@@ -238,6 +238,8 @@ class MainWindow(QMainWindow, actions.WindowActions):
         self.strip.requested.connect(x.request_candidates)
         self.strip.candidatePicked.connect(x.pick_candidate)
         c = self.controller
+        self.viewport.differenceWanted.connect(c.request_difference)
+        c.compared.connect(x.compared)
         c.failed.connect(lambda error, doing, details, dialog: self.reporter.report(error, doing, details, dialog=dialog))
         c.settled.connect(x.settled)
         c.queue.busyChanged.connect(lambda busy: self.busy_label.setText("working…" if busy else ""))

@@ -1,5 +1,11 @@
 """The 3D viewport: the input and the explored shape side by side in a pyvistaqt QtInteractor.
 
+Side by side, the two shapes are in two linked views by default (two renderers of one window,
+one camera: turning one turns both, as MeshLab's and Blender's linked views do); unlinked,
+they stand apart in one scene. Alone, the result can carry a ghost of the input. With the
+difference colours on, a settled result shows where it gained surface and the input where it lost some
+(:mod:`core.explore.difference`, computed on a worker).
+
 Only the GUI thread touches VTK. Workers hand over trimesh meshes; :meth:`Viewport.show`
 copies them into long-lived ``PolyData`` objects (no actor is rebuilt per slider step)
 and asks for one render. Anti-aliasing is off: with it, a mesh update costs about four
@@ -16,10 +22,11 @@ from typing import Any
 
 import numpy as np
 import pyvista as pv
-from PySide6.QtCore import Qt, QTimer
+from PySide6.QtCore import Qt, QTimer, Signal
 from PySide6.QtWidgets import QHBoxLayout, QLabel, QVBoxLayout, QWidget
 from pyvistaqt import QtInteractor
 from vtkmodules.vtkFiltersHybrid import vtkPolyDataSilhouette
+from vtkmodules.vtkRenderingCore import vtkRenderer
 
 SLOTS = ("input", "result")
 # standard views: (eye offset from the focus, view up); None: the config's three-quarter view
@@ -53,6 +60,9 @@ class ViewportConfig:
     cull_closed: bool = True
     parallel_projection: bool = True  # side by side, perspective would draw the nearer shape larger
     ghost_opacity: float = 0.25  # the input's, drawn under the result (View ▸ Ghost of the input)
+    linked_views: bool = True  # side by side in two views with one camera (View ▸ Linked twin views)
+    added_colour: tuple[int, int, int] = (86, 176, 112)  # difference colours: surface the result gained
+    removed_colour: tuple[int, int, int] = (214, 92, 80)  # ... and surface of the input it lost
 
 
 class _Slot:
@@ -65,10 +75,20 @@ class _Slot:
         self.mesh: Any = None  # the trimesh last shown
         self.bounds: np.ndarray | None = None  # (2, 3) of the mesh, before the slot's offset
         self.visible = False
+        self.changed: np.ndarray | None = None  # difference colours: the vertices that changed, shown
 
 
 class Viewport(QWidget):
-    """Input on the left, explored shape on the right (or the explored shape alone)."""
+    """Input on the left, explored shape on the right (or the explored shape alone).
+
+    Signals
+    -------
+    differenceWanted(input_mesh, result_mesh)
+        With the difference colours on, a settled result (drawn with its outline: not a slider
+        preview) is on screen: the window has the difference computed and hands it to :meth:`set_changed`.
+    """
+
+    differenceWanted = Signal(object, object)
 
     def __init__(self, config: ViewportConfig | None = None, parent: QWidget | None = None) -> None:
         super().__init__(parent)
@@ -107,6 +127,9 @@ class Viewport(QWidget):
         self.view = "three-quarter"  # the standard view the camera frames from (STANDARD_VIEWS)
         self.ghost = False  # the input drawn faintly under the result when they are not side by side
         self.shading = "smooth"  # SHADINGS
+        self.linked = self.config.linked_views  # side by side in two linked views (else apart in one)
+        self.difference = False  # the difference colours on settled results
+        self._twin: Any = None  # the input's renderer in linked views, made on first use
         self._warmed = False
         self._render_queued = False
         self._render_held = False
@@ -164,6 +187,9 @@ class Viewport(QWidget):
             return
         s = self._slots[slot]
         s.mesh = mesh
+        s.changed = None  # a new mesh: its difference colours come later, if at all
+        if slot == "result":
+            self._slots["input"].changed = None  # what the input lost was against the result shown before
         empty = mesh is None or len(mesh.faces) == 0
         if empty:
             s.data.copy_from(pv.PolyData())
@@ -177,6 +203,7 @@ class Viewport(QWidget):
             cull = self.config.cull_closed and (slot == "result" if closed is None else bool(closed))
             s.surface.GetProperty().SetBackfaceCulling(cull)
         s.visible = not empty
+        self._colour()
         self._reserved.discard(slot)
         if label is not None:
             self._labels[slot] = label
@@ -185,6 +212,13 @@ class Viewport(QWidget):
         self._place()
         self.revision += 1
         self.request_render()
+        if slot == "result":
+            self._want_difference()
+
+    def _want_difference(self) -> None:
+        result, source = self._slots["result"], self._slots["input"]
+        if self.difference and self._outline_result and result.visible and source.mesh is not None and len(source.mesh.faces):
+            self.differenceWanted.emit(source.mesh, result.mesh)
 
     def _make_actors(self, slot: str, s: _Slot) -> None:
         """The slot's surface and silhouette actors, added without a render (pyvista's
@@ -255,7 +289,7 @@ class Viewport(QWidget):
         """Where the two shapes sit side by side: apart along the screen's horizontal axis for the
         view chosen, by as much as two unit cubes take there, so no shape of the cube overlaps
         the other on screen, however long or wide (a car seen three-quarter used to)."""
-        if not both:
+        if not both or self.linked:  # linked views: each shape in its own view, in place
             return {name: np.zeros(3) for name in SLOTS}
         eye, up = self._view_axes()
         right = np.cross(up, eye)
@@ -276,6 +310,7 @@ class Viewport(QWidget):
         result_shown = self._slots["result"].visible
         ghosted = not self._side_by_side and self.ghost and result_shown
         offsets = self._offsets(both)
+        self._split(both and self.linked)
         for name, s in self._slots.items():
             if s.surface is None:
                 continue
@@ -287,6 +322,98 @@ class Viewport(QWidget):
             for actor in (s.surface, s.outline):
                 actor.SetPosition(*offsets[name])
         self._update_labels(both)
+
+    def set_linked(self, on: bool) -> None:
+        """Side by side in two linked views, one camera (True), or apart in one scene (False)."""
+        self.linked = bool(on)
+        self._place()
+        self.reset_camera()
+
+    @property
+    def twin_shown(self) -> bool:
+        """Whether the view is split in two linked halves now."""
+        return self._twin is not None and bool(self._window().HasRenderer(self._twin))
+
+    def _window(self) -> Any:
+        return self.plotter.ren_win  # the render window both views draw in (set while the viewport is open)
+
+    def _twin_renderer(self) -> Any:
+        if self._twin is None:
+            main = self.plotter.renderer
+            twin = vtkRenderer()
+            twin.SetBackground(*(c / 255.0 for c in self.config.background))
+            twin.SetActiveCamera(main.GetActiveCamera())  # one camera: the two views turn together
+            lights = main.GetLights()
+            lights.InitTraversal()
+            for _ in range(lights.GetNumberOfItems()):
+                twin.AddLight(lights.GetNextItem())
+            self._twin = twin
+        return self._twin
+
+    def _split(self, twin: bool) -> None:
+        """Put the input in the left half's renderer (twin) or back into the one scene."""
+        s = self._slots["input"]
+        if s.surface is None or twin == self.twin_shown:
+            return
+        main, window = self.plotter.renderer, self._window()
+        if twin:
+            other = self._twin_renderer()
+            window.AddRenderer(other)
+            other.SetViewport(0.0, 0.0, 0.5, 1.0)
+            main.SetViewport(0.5, 0.0, 1.0, 1.0)
+            source, target = main, other
+        else:
+            source, target = self._twin, main
+            window.RemoveRenderer(self._twin)
+            main.SetViewport(0.0, 0.0, 1.0, 1.0)
+        for actor in (s.surface, s.outline):
+            source.RemoveActor(actor)
+            target.AddActor(actor)
+
+    def set_difference(self, on: bool) -> None:
+        """Colour what changed (on the next settled result's difference, :meth:`set_changed`)."""
+        self.difference = bool(on)
+        self._colour()
+        self.request_render()
+        if self.difference and self._slots["result"].changed is None:
+            self._want_difference()
+
+    def set_changed(self, result_mesh: Any, added: np.ndarray, removed: np.ndarray) -> bool:
+        """The difference of ``result_mesh`` (if it is still the one shown): ``added`` marks its vertices
+        far from the input's surface, ``removed`` the input's vertices far from its surface."""
+        result, source = self._slots["result"], self._slots["input"]
+        if result.mesh is not result_mesh or source.mesh is None:
+            return False
+        if len(added) != len(result.mesh.vertices) or len(removed) != len(source.mesh.vertices):
+            return False
+        result.changed, source.changed = np.asarray(added, bool), np.asarray(removed, bool)
+        self._colour()
+        self.request_render()
+        return True
+
+    def _colour(self) -> None:
+        """Per-vertex difference colours on the slots that have them (when on), else plain colours."""
+        for name, s in self._slots.items():
+            if s.surface is None:
+                continue
+            mapper = s.surface.GetMapper()
+            if not (self.difference and s.changed is not None and s.visible):
+                mapper.SetScalarVisibility(False)
+                continue
+            base = self.config.input_colour if name == "input" else self.config.result_colour
+            mark = self.config.removed_colour if name == "input" else self.config.added_colour
+            colours = np.tile(np.array(base, np.uint8), (len(s.changed), 1))
+            colours[s.changed] = mark
+            s.data.point_data["difference"] = colours
+            mapper.SetScalarVisibility(True)
+            mapper.SetColorModeToDirectScalars()
+            mapper.SetScalarModeToUsePointFieldData()
+            mapper.SelectColorArray("difference")
+
+    def changed(self, slot: str) -> np.ndarray | None:
+        """The vertices of ``slot``'s mesh coloured as changed (None: no difference shown there)."""
+        s = self._slots[slot]
+        return s.changed if self.difference else None
 
     def _update_labels(self, both: bool) -> None:
         left = self._labels["input"] if (both or not self._slots["result"].visible) else ""

@@ -9,7 +9,12 @@ headless machine) with throw-away settings, and saves:
   the candidates strip shown and one picked;
 - ``docs/app_text.png``: the target "a chair with a tall back";
 - ``docs/app_sketch.png``: the sketch edited (the arms drawn on it, the original shown
-  in blue under the edit) and Auto α, the automatic choice starred in the strip.
+  in blue under the edit) and Auto α, the automatic choice starred in the strip;
+- ``docs/app_welcome.png``: the first window, before anything is explored;
+- ``docs/app_restored.png``: the next launch after an exploration, its session restored
+  with File ▸ Restore last session;
+- ``docs/app_compare.png``: the comparison view: the armrests added, input and result in
+  the linked twin views with the difference colours (green gained, red lost).
 
 The 3D view is a native OpenGL window that ``QWidget.grab`` cannot see, so each picture
 is the window's grab with the plotter's own screenshot painted where the view is.
@@ -184,22 +189,64 @@ def sketch_scene(app, window, out: Path) -> int:
     return save(grab(window), out)
 
 
+def welcome_scene(app, window, out: Path) -> int:
+    browser = window.browser
+    wait_until(app, lambda: browser.thumbnail_count() >= browser.list.count(), what="the demo thumbnails")
+    settle(app, window, 0.5)
+    return save(grab(window), out)
+
+
+def compare_scene(app, window, out: Path) -> int:
+    start_demo(app, window, DEMO_WITHOUT_ARMRESTS)
+    window.modes.tabs.setCurrentIndex(0)
+    if not window.difference_action.isChecked():
+        window.difference_action.trigger()
+    wait_final(app, window, lambda: window.modes.checkbox("armrests").click(), "the armrests direction")
+    wait_until(app, lambda: window.viewport.changed("result") is not None, what="the difference colours")
+    settle(app, window, 0.5)
+    return save(grab(window), out)
+
+
+def restored_scene(app, window, out: Path, folder: Path) -> int:
+    """Explore, close (the autosave is written on close), launch again on the same data, restore."""
+    start_demo(app, window, DEMO_SHORT_BACK)
+    window.modes.tabs.setCurrentIndex(1)
+    window.modes.target_edit.clear()
+    QTest.keyClicks(window.modes.target_edit, "a chair with a tall back")
+    wait_final(app, window, lambda: window.modes.text_button.click(), "the text direction")
+    window.close()
+    again = open_window(app, folder)
+    try:
+        wait_final(app, again, again.restore_last_action.trigger, "the restored session")
+        return save(grab(again), out)
+    finally:
+        again.close()
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, default=REPO / "docs")
-    parser.add_argument("--only", choices=("attribute", "text", "sketch"), nargs="*")
+    parser.add_argument("--only", choices=("welcome", "attribute", "text", "sketch", "compare", "restored"), nargs="*")
     args = parser.parse_args()
     if not (REPO / "resources" / "bundles" / "chair" / "manifest.json").is_file():
         print("app_screenshots: resources/bundles/chair is not built", file=sys.stderr)
         return 2
     app = QApplication.instance() or QApplication(sys.argv[:1])
-    scenes = {"attribute": attribute_scene, "text": text_scene, "sketch": sketch_scene}
+    scenes = {
+        "welcome": welcome_scene,
+        "attribute": attribute_scene,
+        "text": text_scene,
+        "sketch": sketch_scene,
+        "compare": compare_scene,
+    }
+    names = args.only or [*scenes, "restored"]
     with tempfile.TemporaryDirectory() as tmp:
         window = open_window(app, Path(tmp))
         try:
-            for name in args.only or scenes:
+            for name in names:
                 path = args.out / f"app_{name}.png"
-                size = scenes[name](app, window, path)
+                # "restored" last: it closes the window
+                size = restored_scene(app, window, path, Path(tmp)) if name == "restored" else scenes[name](app, window, path)
                 print(f"{path.relative_to(REPO) if path.is_relative_to(REPO) else path}: {size / 1000:.0f} KB")
         finally:
             window.close()

@@ -403,5 +403,51 @@ def test_the_input_can_be_a_ghost_under_the_result(qtbot, make_window):
     assert ghost.GetVisibility() and ghost.GetProperty().GetOpacity() < 0.5
     assert ghost.GetPosition() == slots["result"].surface.GetPosition()  # in the same place
     assert not slots["input"].outline.GetVisibility()
-    w.side_action.trigger()  # side by side again: the input is solid beside the result
-    assert ghost.GetProperty().GetOpacity() == 1.0 and ghost.GetPosition() != slots["result"].surface.GetPosition()
+    w.side_action.trigger()  # side by side again: the input is solid, in its own half of the view
+    assert ghost.GetProperty().GetOpacity() == 1.0 and w.viewport.twin_shown
+
+
+@needs_display
+def test_side_by_side_is_two_linked_views_with_one_camera(qtbot, make_window):
+    w = make_window()
+    start_demo(qtbot, w)
+    vp = w.viewport
+    main, twin = vp.plotter.renderer, vp._twin
+    assert vp.twin_shown and w.linked_action.isChecked()
+    assert twin.HasViewProp(vp._slots["input"].surface) and not main.HasViewProp(vp._slots["input"].surface)
+    assert main.HasViewProp(vp._slots["result"].surface)
+    assert twin.GetActiveCamera() is main.GetActiveCamera()  # turning one view turns the other
+    assert twin.GetViewport() == (0.0, 0.0, 0.5, 1.0) and main.GetViewport() == (0.5, 0.0, 1.0, 1.0)
+    image = vp.screenshot()
+    background = np.asarray(vp.config.background)
+    for half in (image[:, : image.shape[1] // 2], image[:, image.shape[1] // 2 :]):  # a shape drawn in each half
+        assert (np.abs(half.astype(int) - background).sum(-1) > 40).mean() > 0.01
+    w.linked_action.trigger()  # unlinked: one scene, the shapes apart
+    assert not vp.twin_shown and main.HasViewProp(vp._slots["input"].surface)
+    assert vp._slots["input"].surface.GetPosition() != vp._slots["result"].surface.GetPosition()
+    w.linked_action.trigger()
+    assert vp.twin_shown
+
+
+@needs_display
+def test_difference_colours_mark_what_the_result_gained_and_the_input_lost(qtbot, make_window):
+    from core.explore.difference import difference
+
+    w = make_window()
+    start_demo(qtbot, w)
+    vp = w.viewport
+    w.difference_action.trigger()
+    qtbot.waitUntil(lambda: vp.changed("result") is not None, timeout=SIGNAL_TIMEOUT_MS)  # the reconstruction's
+    w.modes.checkbox(w.modes.attribute_names()[0]).click()
+    settle(qtbot, w)
+    qtbot.waitUntil(lambda: vp.changed("result") is not None, timeout=SIGNAL_TIMEOUT_MS)
+    result, source = vp.mesh("result"), vp.mesh("input")
+    expected = difference(source, result)
+    assert np.array_equal(vp.changed("result"), expected.added) and np.array_equal(vp.changed("input"), expected.removed)
+    assert vp._slots["result"].surface.GetMapper().GetScalarVisibility()
+    colours = vp._slots["result"].data.point_data["difference"]
+    assert len(colours) == len(result.vertices)
+    assert {tuple(c) for c in colours[expected.added]} <= {vp.config.added_colour}
+    assert "Green" in w.statusBar().currentMessage()
+    w.difference_action.trigger()  # off: plain colours again
+    assert vp.changed("result") is None and not vp._slots["result"].surface.GetMapper().GetScalarVisibility()
