@@ -15,6 +15,8 @@ import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
 
+from core.shapes.mesh import area_samples
+
 DIFFERENCE_TOLERANCE = 0.02  # in the unit cube's units: 1.3 cells of the 65³ preview grid
 SURFACE_SAMPLES = 40_000
 
@@ -39,19 +41,9 @@ class Difference:
 def surface_points(mesh: trimesh.Trimesh, n: int = SURFACE_SAMPLES, seed: int = 0) -> np.ndarray:
     """(M, 3) points on ``mesh``'s surface: its vertices and ``n`` seeded area-weighted samples."""
     vertices = np.asarray(mesh.vertices, np.float64)
-    if len(mesh.faces) == 0:
+    if len(mesh.faces) == 0 or float(mesh.area) <= 0:
         return vertices
-    triangles = vertices[np.asarray(mesh.faces)]
-    areas = np.linalg.norm(np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0]), axis=1)
-    if areas.sum() <= 0:
-        return vertices
-    rng = np.random.default_rng(seed)
-    face = rng.choice(len(triangles), size=n, p=areas / areas.sum())
-    u, v = rng.random(n), rng.random(n)
-    flip = u + v > 1.0
-    u[flip], v[flip] = 1.0 - u[flip], 1.0 - v[flip]
-    t = triangles[face]
-    samples = t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0])
+    _faces, samples = area_samples(mesh, n, np.random.default_rng(seed))
     return np.concatenate([vertices, samples])
 
 
