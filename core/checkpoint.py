@@ -32,6 +32,24 @@ def cosine_lr(step: int, steps: int, lr: float, final_lr: float, warmup: int) ->
     return final_lr + 0.5 * (lr - final_lr) * (1 + math.cos(math.pi * min(t, 1.0)))
 
 
+def planned_lr(
+    step: int, steps: int, lr: float, final_lr: float, warmup: int, replans: tuple[tuple[int, int], ...] = ()
+) -> float:
+    """:func:`cosine_lr`, for a run whose horizon was changed on the way: each of ``replans`` is
+    ``(at_step, steps_before)``, the step at which the horizon, ``steps_before`` until then, became
+    the next one's (the last: ``steps``). From each such step the learning rate anneals on a cosine
+    from where it was to ``final_lr`` at the new horizon: continuous, and a fresh run with the same
+    replans follows it exactly."""
+    if not replans:
+        return cosine_lr(step, steps, lr, final_lr, warmup)
+    *earlier, (at, before) = replans
+    if step < at:
+        return planned_lr(step, before, lr, final_lr, warmup, tuple(earlier))
+    start = planned_lr(at, before, lr, final_lr, warmup, tuple(earlier))
+    t = (step - at) / max(steps - at, 1)
+    return final_lr + 0.5 * (start - final_lr) * (1 + math.cos(math.pi * min(t, 1.0)))
+
+
 def bind_config(path: Path, config: dict[str, Any]) -> None:
     """Record the run's configuration in ``path``; refuse to resume a checkpoint made with another.
 

@@ -2,11 +2,12 @@
 
 A trainer brings its model, its optimiser and the loss of one step; :func:`fit` does the
 rest, the same way for all three: it seeds torch before the model is built, sets the
-learning rate of every step (linear warm-up, then cosine decay: :func:`core.checkpoint.cosine_lr`),
-steps the optimiser, logs a point of the loss curve every ``log_every`` steps, writes a
-resumable checkpoint every ``checkpoint_every`` steps (:mod:`core.checkpoint`) and shows a
-progress bar. Each trainer's batches are pure functions of (seed, step), so a run stopped
-at any step (``until``, as an interruption would) and resumed continues bit for bit.
+learning rate of every step (linear warm-up, then cosine decay: :func:`core.checkpoint.cosine_lr`;
+a run whose horizon was changed on the way, :func:`core.checkpoint.planned_lr`), steps the
+optimiser, logs a point of the loss curve every ``log_every`` steps, writes a resumable
+checkpoint every ``checkpoint_every`` steps (:mod:`core.checkpoint`) and shows a progress bar.
+Each trainer's batches are pure functions of (seed, step), so a run stopped at any step
+(``until``, as an interruption would) and resumed continues bit for bit.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from typing import Any, Protocol, TypeVar
 import numpy as np
 import torch
 
-from core.checkpoint import Curve, bind_config, cosine_lr, load_checkpoint, save_checkpoint
+from core.checkpoint import Curve, bind_config, load_checkpoint, planned_lr, save_checkpoint
 
 Record = dict[str, float]  # one step's "loss" and the trainer's parts of it
 Entry = dict[str, float]  # one point of the curve: "step", the summary, "lr" (optionally), "seconds"
@@ -93,8 +94,10 @@ def fit(
     step, curve, elapsed = load_checkpoint(workdir, model, opt)
     model.train()
 
+    replans = tuple((int(a), int(b)) for a, b in getattr(schedule, "replans", ()))
+
     def lr_at(step: int) -> float:
-        return cosine_lr(step, schedule.steps, schedule.lr, schedule.final_lr, schedule.warmup)
+        return planned_lr(step, schedule.steps, schedule.lr, schedule.final_lr, schedule.warmup, replans)
 
     bar = tqdm(total=schedule.steps, initial=step, desc=desc, unit="step", disable=not progress)
     start = time.perf_counter() - elapsed

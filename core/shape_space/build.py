@@ -49,6 +49,7 @@ def build_shape_space(
     suffix = "" if recipe == "shipped" else f"-{recipe}"
     workdir = workdir or cache_root() / "train" / f"shape_space-{category}-s{cfg.seed}{suffix}"
     workdir.mkdir(parents=True, exist_ok=True)
+    cfg = replanned(cfg, workdir)
     (workdir / "config.json").write_text(json.dumps(cfg.to_json(), indent=2))
     ds = build_dataset(category, cfg.n_shapes, seed=cfg.seed, world=cfg.world)
     t0 = time.perf_counter()
@@ -77,6 +78,24 @@ def build_shape_space(
     evaluate_shape_space(category, out, cfg.eval_shapes, progress=progress)
     update_manifest(out, build_seconds=round(time.perf_counter() - t0, 1))
     return load_shape_space(out).manifest
+
+
+def replanned(cfg: TrainConfig, workdir: Path) -> TrainConfig:
+    """``cfg`` for a run resumed in ``workdir``: when its checkpoint was made under another horizon
+    (steps), the change is recorded as a replan at the checkpoint's step (the learning rate anneals
+    from there, :func:`core.checkpoint.planned_lr`), together with the run's earlier replans."""
+    config, checkpoint = workdir / "config.json", workdir / "checkpoint.json"
+    if not (config.is_file() and checkpoint.is_file()):
+        return cfg
+    old = json.loads(config.read_text())
+    replans = tuple((int(a), int(b)) for a, b in old.get("replans", ()))
+    if int(old.get("steps", cfg.steps)) == cfg.steps:
+        return replace(cfg, replans=replans)
+    step = int(json.loads(checkpoint.read_text())["step"])
+    if step >= cfg.steps:
+        raise ValueError(f"the run in {workdir} is at step {step:,} already: ask for more than {cfg.steps:,} steps")
+    print(f"re-planned: {int(old['steps']):,} -> {cfg.steps:,} steps from step {step:,} (the learning rate anneals from there)")
+    return replace(cfg, replans=(*replans, (step, int(old["steps"]))))
 
 
 def evaluate_shape_space(

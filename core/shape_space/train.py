@@ -40,6 +40,8 @@ class TrainConfig:
     # different datasets and splits never meet (core.shapes.dataset.shape_seed).
     train_sets: int = 1
     steps: int = 6000
+    # (step, steps before) where the run's horizon was changed on the way (core.checkpoint.planned_lr)
+    replans: tuple[tuple[int, int], ...] = ()
     batch: int = 16
     points: int = 4096  # per shape per step, drawn from the cached samples
     lr: float = 1e-3
@@ -68,16 +70,17 @@ class TrainConfig:
 
 # Named runs. "shipped": the schedule the shipped 1.1 shape spaces were built with (the CLI
 # passes their steps and train_sets). "sharp": the styled world, a third of the surface
-# samples spread evenly over the primitives (thin parts), and a schedule about 2.5 times
-# the shipped one (about 4 hours a category on 2 CPU cores, checkpointed; minutes on a
-# GPU). A 64³ feature volume (a fourth, 2-kernel up layer) was tried for it and lost: on
-# 800 tables after 500 steps, held-out IoU 0.418 against 0.503 for the 32³ one.
+# samples spread evenly over the primitives (thin parts), and a schedule about 1.7 times
+# the shipped one (within the 4 hours a category on 2 shared CPU cores, at 0.5-1 s a step,
+# checkpointed; minutes on a GPU; 24,000 steps did not fit). A 64³ feature volume (a fourth,
+# 2-kernel up layer) was tried for it and lost: on 800 tables after 500 steps, held-out IoU
+# 0.418 against 0.503 for the 32³ one.
 RECIPES: dict[str, dict[str, Any]] = {
     "shipped": {},
     "sharp": {
         "world": STYLED_WORLD,
         "train_sets": 2,
-        "steps": 24000,
+        "steps": 16000,
         "warmup": 300,
         "sampling": PointSampling(per_primitive=0.35),
     },

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import shutil
 
@@ -58,6 +59,36 @@ def test_a_time_budget_pauses_at_a_checkpoint_and_the_run_resumes_the_same(tiny_
     resumed, _, _ = train(_tiny_cfg(20), tmp_path / "b", samples=tiny_samples, progress=False)
     for (k, a), (_, b) in zip(straight.state_dict().items(), resumed.state_dict().items(), strict=True):
         assert torch.equal(a, b), k
+
+
+def test_a_replanned_run_anneals_from_where_it_was_and_a_fresh_run_with_the_plan_matches_it(tiny_samples, tmp_path):
+    from dataclasses import replace
+
+    from core.checkpoint import cosine_lr, planned_lr
+    from core.shape_space.build import replanned
+
+    # the learning rate: the old cosine up to the replan, then a cosine from there to final_lr at the new horizon
+    lrs = [planned_lr(s, 20, 1e-3, 1e-5, 2, ((8, 40),)) for s in range(21)]
+    assert lrs[:8] == [cosine_lr(s, 40, 1e-3, 1e-5, 2) for s in range(8)]
+    assert lrs[8] == pytest.approx(cosine_lr(8, 40, 1e-3, 1e-5, 2)) and lrs[20] == pytest.approx(1e-5)
+    assert all(a >= b for a, b in itertools.pairwise(lrs[8:]))  # annealing, no jump
+    assert planned_lr(3, 30, 1e-3, 1e-5, 2) == cosine_lr(3, 30, 1e-3, 1e-5, 2)
+
+    run = tmp_path / "run"
+    (run / "config.json").parent.mkdir()
+    train(_tiny_cfg(40), run, samples=tiny_samples, progress=False, until=10)
+    (run / "config.json").write_text(json.dumps(_tiny_cfg(40).to_json()))
+    cfg = replanned(_tiny_cfg(20), run)  # the horizon shortened at step 10
+    assert cfg.replans == ((10, 40),) and cfg.steps == 20
+    resumed, curve, _ = train(cfg, run, samples=tiny_samples, progress=False)
+    fresh, _, _ = train(replace(_tiny_cfg(20), replans=((10, 40),)), tmp_path / "fresh", samples=tiny_samples, progress=False)
+    assert curve[-1]["step"] == 20
+    for (k, a), (_, b) in zip(fresh.state_dict().items(), resumed.state_dict().items(), strict=True):
+        assert torch.equal(a, b), k
+    (run / "config.json").write_text(json.dumps(cfg.to_json()))
+    assert replanned(_tiny_cfg(20), run).replans == ((10, 40),)  # kept when resumed again
+    with pytest.raises(ValueError, match="at step 20 already"):
+        replanned(_tiny_cfg(15), run)
 
 
 def test_bf16_steps_compute_the_same_loss_as_float32_where_the_hardware_has_bf16(tiny_samples):
