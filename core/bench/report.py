@@ -181,6 +181,23 @@ def markdown(bench: dict, figures: dict[str, list[str]]) -> str:
         + "; and ours ahead on success × preservation (sketch: gt_iou) of every baseline of its mode.",
         "",
     ]
+    autos = {cat: res["auto_alpha"] for cat, res in bench["categories"].items() if "auto_alpha" in res}
+    if autos:
+        lines += [
+            "## Automatic α",
+            "",
+            "Sketch mode, ours: success at the automatic α against the best single α for every case, over the same "
+            "candidates (the bar: automatic α at least as good).",
+            "",
+            "| category | automatic α | best fixed α | its success | met |",
+            "|---|---|---|---|---|",
+        ]
+        lines += [
+            f"| {cat} | {_fmt(a['success'])} | {_fmt(a['best_fixed_alpha'])} | {_fmt(a['best_fixed_success'])} | "
+            f"{'✓' if a['met'] else '✗'} |"
+            for cat, a in autos.items()
+        ]
+        lines.append("")
     for cat, res in bench["categories"].items():
         lines += [f"## {cat}", ""]
         if "attribute_basis" in res:

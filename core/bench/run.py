@@ -220,6 +220,14 @@ def run_case(ex: Explorer, svm: ShapeSpaceSVM, case: Case, cfg: BenchConfig) -> 
     def ours(al: float) -> np.ndarray:
         return ex.grid_at(st, d, al, JUDGE_RESOLUTION)
 
+    # every candidate automatic α chose from, judged: what each fixed α would have scored
+    out["auto_alpha"] = {
+        "alphas": [float(c.alpha) for c in auto.candidates],
+        "success": [bool(run.judged(ours(c.alpha), c.alpha).scores["success"]) for c in auto.candidates],
+        "index": int(auto.index),
+        "measure": auto.measure,
+    }
+
     results["sketch"] = {
         "ours": run.trajectory("sketch", ours, auto.alpha, grid_s),
         "ours_global": run.trajectory("sketch", lambda al: F(st.clip_code_opt + al * d.vector), auto_global.alpha, grid_s),
@@ -325,11 +333,28 @@ def summarise_category(rows: list[dict], reference: FrechetReference) -> dict:
     out["recon"] = {k: _mean(r["recon"][k] for r in rows) for k in ("shape_space_iou", "mapper_iou", "coopt_iou")}
     out["judge_accuracy"] = _mean(x for r in rows for x in r["judge"]["perturbed"])
     out["judge_accuracy_reconstructed"] = _mean(x for r in rows for x in r["judge"]["reconstructed"])
+    out["auto_alpha"] = auto_alpha_summary([r["auto_alpha"] for r in rows])
     out["curves"] = {
         mode: {method: _curve(rows, mode, method) for method in METHODS[mode] if rows[0]["results"][mode][method]["curve"]}
         for mode in MODES
     }
     return out
+
+
+def auto_alpha_summary(rows: list[dict]) -> dict:
+    """Sketch mode: automatic α's success against each fixed α's over the same candidates (the
+    bar: automatic α at least as good as the best fixed α)."""
+    success = np.array([r["success"] for r in rows], float)
+    picked = float(np.mean([r["success"][r["index"]] for r in rows]))
+    fixed = success.mean(axis=0)
+    best = int(np.argmax(fixed))
+    return {
+        "success": picked,
+        "fixed": [{"alpha": a, "success": float(v)} for a, v in zip(rows[0]["alphas"], fixed, strict=True)],
+        "best_fixed_alpha": float(rows[0]["alphas"][best]),
+        "best_fixed_success": float(fixed[best]),
+        "met": bool(picked >= fixed[best] - 1e-9),
+    }
 
 
 def _curve(rows: list[dict], mode: str, method: str) -> list[dict]:

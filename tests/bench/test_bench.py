@@ -153,14 +153,31 @@ def test_bench_quick_writes_a_valid_bench_json_and_report(tmp_path, capsys):
     assert set(chair["recon"]) == {"shape_space_iou", "mapper_iou", "coopt_iou"}
     assert chair["recon"]["coopt_iou"] > 0.5
     assert 0.0 <= chair["judge_accuracy"] <= 1.0
+    auto = chair["auto_alpha"]  # automatic α against every fixed α of its candidates
+    assert len(auto["fixed"]) == bench["config"]["auto_n"] and auto["success"] in (0.0, 1.0)
+    assert auto["best_fixed_success"] == max(f["success"] for f in auto["fixed"])
+    assert auto["met"] == (auto["success"] >= auto["best_fixed_success"])
     assert set(bench["speed_ms"]) >= {"start", "preview", "candidates_8", "auto_alpha"}
     assert all(v > 0 for v in bench["speed_ms"].values())
     report = (out / "report.md").read_text()
-    assert "## chair" in report and "## Targets" in report and " bars met." in report
+    assert "## chair" in report and "## Targets" in report and " bars met." in report and "## Automatic α" in report
     for name in ("bars_attribute.png", "bars_text.png", "bars_sketch.png", "alpha_chair.png", "examples_chair.png"):
         assert (out / name).stat().st_size > 1000, name
         assert f"]({name})" in report
     assert "wrote" in capsys.readouterr().out
+
+
+def test_the_automatic_alpha_row_compares_with_the_best_fixed_alpha():
+    from core.bench.run import auto_alpha_summary
+
+    rows = [
+        {"alphas": [0.5, 1.0, 1.5], "success": [False, True, True], "index": 1},
+        {"alphas": [0.5, 1.0, 1.5], "success": [False, False, True], "index": 1},
+    ]
+    s = auto_alpha_summary(rows)
+    assert s["success"] == 0.5 and s["best_fixed_alpha"] == 1.5 and s["best_fixed_success"] == 1.0 and not s["met"]
+    rows[1]["index"] = 2
+    assert auto_alpha_summary(rows)["met"]
 
 
 def test_bench_refuses_an_unknown_category(tmp_path, capsys):
