@@ -21,7 +21,7 @@ from typing import Any
 
 import trimesh
 from PySide6.QtCore import QMimeData, QSettings, Qt, QTimer, Signal
-from PySide6.QtGui import QCloseEvent, QDragEnterEvent, QDropEvent
+from PySide6.QtGui import QCloseEvent, QDragEnterEvent, QDropEvent, QResizeEvent
 from PySide6.QtWidgets import (
     QDockWidget,
     QFileDialog,
@@ -201,7 +201,8 @@ class MainWindow(QMainWindow, actions.WindowActions):
         layout.addWidget(self.strip)
         self.setCentralWidget(central)
         self.resize(*cfg.window_size)
-        self.resizeDocks([browser_dock, modes_dock], list(cfg.dock_widths), Qt.Orientation.Horizontal)
+        self._docks = [browser_dock, modes_dock]
+        self.resizeDocks(self._docks, list(cfg.dock_widths), Qt.Orientation.Horizontal)
 
     def _build_status_bar(self) -> None:
         bar = self.statusBar()
@@ -514,6 +515,19 @@ class MainWindow(QMainWindow, actions.WindowActions):
             self.open_session(path)
         else:
             self.open_mesh(path)
+
+    def resizeEvent(self, event: QResizeEvent) -> None:
+        """Shrinking the window narrows the side panels; growing it again widens them back to their
+        usual widths (Qt would give all the new room to the middle and leave them cramped)."""
+        super().resizeEvent(event)
+        old = event.oldSize()
+        if old.isValid() and event.size().width() > old.width():
+            QTimer.singleShot(0, self, self._widen_docks)
+
+    def _widen_docks(self) -> None:
+        widths = [max(d.width(), w) for d, w in zip(self._docks, self.config.dock_widths, strict=True)]
+        if widths != [d.width() for d in self._docks]:
+            self.resizeDocks(self._docks, widths, Qt.Orientation.Horizontal)
 
     def closeEvent(self, event: QCloseEvent) -> None:
         if not self._closed:

@@ -451,3 +451,22 @@ def test_difference_colours_mark_what_the_result_gained_and_the_input_lost(qtbot
     assert "Green" in w.statusBar().currentMessage()
     w.difference_action.trigger()  # off: plain colours again
     assert vp.changed("result") is None and not vp._slots["result"].surface.GetMapper().GetScalarVisibility()
+
+
+@needs_display
+def test_the_side_panels_get_their_width_back_when_the_window_grows_again(qtbot, make_window):
+    w = make_window()
+    w.resize(1280, 800)
+    start_demo(qtbot, w)
+    qtbot.wait(100)
+    panels = (w.browser, w.modes)
+    before = [p.width() for p in panels]
+    w.resize(700, 500)
+    qtbot.waitUntil(lambda: w.browser.width() < before[0], timeout=SIGNAL_TIMEOUT_MS)
+    w.resize(1280, 800)
+    qtbot.waitUntil(lambda: all(abs(p.width() - b) <= 4 for p, b in zip(panels, before, strict=True)), timeout=SIGNAL_TIMEOUT_MS)
+    sketch, view = w.canvas.width(), w.viewport.width()
+    w.resize(1000, 700)  # and again: the same proportions each time
+    w.resize(1280, 800)
+    qtbot.waitUntil(lambda: all(abs(p.width() - b) <= 4 for p, b in zip(panels, before, strict=True)), timeout=SIGNAL_TIMEOUT_MS)
+    qtbot.waitUntil(lambda: abs(w.canvas.width() - sketch) <= 4 and abs(w.viewport.width() - view) <= 4, timeout=SIGNAL_TIMEOUT_MS)
