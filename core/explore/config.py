@@ -34,12 +34,17 @@ class ExploreConfig:
     # 34); a runner-up within face_front_margin is a doubt the app offers
     face_front: bool = True
     face_front_margin: float = 0.1
-    # automatic α picks the candidate whose rendered sketch is closest to I': "drawing" (the
-    # strokes, by drawing_distance) or "vl" (the paper's, cos of E_I). On 20 validation edits
-    # per category, IoU with the true edit at the pick: drawing 0.582/0.591/0.626/0.882,
-    # vl 0.497/0.530/0.498/0.827 (chair/table/airplane/car); E_I rates sketches that overshoot
-    # the edit as close.
-    auto_alpha_measure: str = "drawing"
+    # automatic α picks the candidate whose rendered sketch is closest to I': "edit" (the drawing
+    # judged where the edit acts, core.sketch.measure.edit_distance), "drawing" (the strokes over
+    # the whole drawing, by drawing_distance) or "vl" (the paper's, cos of E_I; it rates sketches
+    # that overshoot the edit as close). Among the candidates within auto_alpha_plateau of the least
+    # distance it takes the largest α: the drawn part shown clearly, not on the threshold of
+    # appearing. Chosen on 26 validation edits per category (chair/table/airplane/car success;
+    # the best single α for every case: 0.962/0.846/0.923/0.962): edit with a 0.1 plateau
+    # 0.962/0.923/0.923/0.962, gt_iou 0.881/0.821/0.900/0.962; drawing alone (the measure before)
+    # 0.923/0.731/0.885/0.885, gt_iou 0.906/0.859/0.906/0.962.
+    auto_alpha_measure: str = "edit"
+    auto_alpha_plateau: float = 0.1
     # a text direction keeps to the span of the training sketch codes' top text_axes principal
     # axes (0: all of it). E_T(T') - E_T(T) also moves along axes sketch codes never vary on,
     # which F never saw. On 20 validation cases per category at α = 1, success 0.70/0.45/0.70/

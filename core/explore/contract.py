@@ -99,6 +99,9 @@ class Candidate:
     code: np.ndarray  # c(α)
 
 
+AUTO_ALPHA_MEASURES = ("edit", "drawing", "vl")
+
+
 @dataclass
 class AutoAlpha:
     """The automatic α of a sketch edit: the candidates and which one is closest to I'."""
@@ -108,7 +111,8 @@ class AutoAlpha:
     candidates: list[Candidate]
     similarities: list[float]  # cos(E_I(sketch of the candidate), E_I(I')); -1 for an empty candidate
     distances: list[float] = field(default_factory=list)  # drawing_distance(sketch of the candidate, I') in px
-    measure: str = "drawing"  # which of the two picked ``index``
+    measure: str = "drawing"  # which measure picked ``index`` (AUTO_ALPHA_MEASURES)
+    edit_distances: list[float] = field(default_factory=list)  # edit_distance(sketch of the candidate, I', I) in px
 
 
 class ExplorerProtocol(Protocol):

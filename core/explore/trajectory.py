@@ -24,7 +24,7 @@ from core.explore.compose import (
     resample_weights,
 )
 from core.explore.config import ExploreConfig
-from core.explore.contract import AutoAlpha, Candidate, Direction, Resolution, StartResult, check_mode
+from core.explore.contract import AUTO_ALPHA_MEASURES, AutoAlpha, Candidate, Direction, Resolution, StartResult, check_mode
 from core.explore.input_field import InputField
 from core.explore.part_prior import load_boxes, load_gain_shares, part_maps, where
 from core.mapper.model import CLIP2Shape
@@ -32,6 +32,7 @@ from core.shape_space.meshing import Box, grid_mesh_with_normals
 from core.shape_space.space import ShapeSpaceModel
 from core.shapes import Shape
 from core.sketch import drawing_distance, render_sketch
+from core.sketch.measure import edit_distance
 from core.vl.base import VLBackend
 
 CacheKey = tuple[bytes | str, ...]  # the code's bytes, the resolution, and for a local edit the base code and region
@@ -288,17 +289,21 @@ class Trajectory:
     def auto_alpha(
         self, start: StartResult, direction: Direction, edited_sketch: np.ndarray, n: int = 16, measure: str | None = None
     ) -> AutoAlpha:
-        """The paper's automatic α: render each of ``n`` candidates' sketches and pick the one
-        closest to I'. Both measures are computed; ``measure`` (default: the config's
-        ``auto_alpha_measure``) says which picks: "drawing" (the strokes) or "vl" (E_I, the paper's)."""
+        """The automatic α: render each of ``n`` candidates' sketches and pick the one closest to I'.
+
+        Every measure is computed; ``measure`` (default: the config's ``auto_alpha_measure``) says
+        which picks: "edit" (the drawing judged where the edit acts: does the candidate show what
+        was drawn and not what was erased, :func:`core.sketch.measure.edit_distance`), "drawing"
+        (the strokes over the whole drawing) or "vl" (E_I, the paper's)."""
         measure = measure or self.cfg.auto_alpha_measure
-        if measure not in ("drawing", "vl"):
-            raise ExploreError(f"unknown measure {measure!r} for automatic α: choose drawing or vl")
+        if measure not in AUTO_ALPHA_MEASURES:
+            raise ExploreError(f"unknown measure {measure!r} for automatic α: choose {', '.join(AUTO_ALPHA_MEASURES)}")
         try:
             target = self.vl.encode_images(edited_sketch)[0]
         except VLError as exc:
             raise ExploreError(f"the edited sketch cannot be used: {exc}") from None
         edited = np.asarray(edited_sketch)
+        original = np.asarray(start.sketch)
         cands = self.candidates(start, direction, n, "preview")
         sketches: list[np.ndarray | None] = []
         for cand in cands:
@@ -309,17 +314,27 @@ class Trajectory:
         drawn = {i: s for i, s in enumerate(sketches) if s is not None and (s < 128).sum() >= 4}
         sims = [-1.0] * len(cands)
         dists = [float("inf")] * len(cands)
+        edits = [float("inf")] * len(cands)
         if drawn:
             codes = self.vl.encode_images(np.stack(list(drawn.values())))
             for (i, sketch), s in zip(drawn.items(), codes @ target, strict=True):
                 sims[i] = float(s)
                 if sketch.shape == edited.shape[:2]:
                     dists[i] = drawing_distance(sketch, edited)
-        if measure == "drawing" and np.isfinite(min(dists)):
-            best = int(np.argmin(dists))
-        else:
-            best, measure = int(np.argmax(sims)), "vl"
-        return AutoAlpha(cands[best].alpha, best, cands, sims, dists, measure)
+                    if original.shape == edited.shape:
+                        edits[i] = edit_distance(sketch, edited, original)
+        by = {"edit": edits, "drawing": dists}
+        if measure in by and not np.isfinite(min(by[measure])):
+            measure = "drawing" if np.isfinite(min(dists)) else "vl"
+        best = int(np.argmax(sims)) if measure == "vl" else plateau_pick(by[measure], self.cfg.auto_alpha_plateau)
+        return AutoAlpha(cands[best].alpha, best, cands, sims, dists, measure, edits)
+
+
+def plateau_pick(distances: list[float], plateau: float) -> int:
+    """The last index (the largest α) whose distance is within ``plateau`` × the least of it."""
+    d = np.asarray(distances, float)
+    least = float(np.min(d))
+    return int(np.flatnonzero(d <= least + plateau * abs(least)).max())
 
 
 def _digest(array: np.ndarray) -> bytes:

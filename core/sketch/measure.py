@@ -63,3 +63,43 @@ def drawing_distance(a: np.ndarray, b: np.ndarray, style: SketchStyle = DEFAULT_
     to_a = cv2.distanceTransform((~ink_a).astype(np.uint8), cv2.DIST_L2, 3)
     to_b = cv2.distanceTransform((~ink_b).astype(np.uint8), cv2.DIST_L2, 3)
     return float(to_b[ink_a].mean() + to_a[ink_b].mean()) / 2.0
+
+
+EDIT_MARGIN_PX = 2.0  # ink within this of the other drawing's ink counts as unchanged
+EDIT_REACH_PX = 6.0  # the edited region: the changed strokes, widened by this
+EDIT_WHOLE_WEIGHT = 0.25  # how much the rest of the drawing counts beside the edited region
+
+
+def edit_region(original: np.ndarray, edited: np.ndarray, style: SketchStyle = DEFAULT_STYLE) -> tuple[np.ndarray, np.ndarray]:
+    """The strokes an edit drew (ink of ``edited`` away from ``original``'s) and erased (the other
+    way round), as boolean masks."""
+    ink_o, ink_e = ink_mask(original, style), ink_mask(edited, style)
+    to_o = cv2.distanceTransform((~ink_o).astype(np.uint8), cv2.DIST_L2, 3)
+    to_e = cv2.distanceTransform((~ink_e).astype(np.uint8), cv2.DIST_L2, 3)
+    return ink_e & (to_o > EDIT_MARGIN_PX), ink_o & (to_e > EDIT_MARGIN_PX)
+
+
+def edit_distance(candidate: np.ndarray, edited: np.ndarray, original: np.ndarray, style: SketchStyle = DEFAULT_STYLE) -> float:
+    """How far a candidate's drawing is from showing the edit that turned ``original`` into ``edited``,
+    in pixels: judged where the edit acts, not over the whole drawing (where the unchanged rest
+    outweighs a small drawn part, so that a candidate without the part can score best).
+
+    Within the edited region (the drawn and erased strokes, widened by ``EDIT_REACH_PX``): the mean
+    distance from each drawn stroke pixel to the candidate's ink (is the part there?) plus the mean
+    distance from the candidate's ink to the edited drawing's (is there more, or is an erased
+    stroke still there?); plus ``EDIT_WHOLE_WEIGHT`` × the whole drawing's distance. Without a
+    visible change it is :func:`drawing_distance`; ``inf`` for a blank candidate.
+    """
+    whole = drawing_distance(candidate, edited, style)
+    drawn, erased = edit_region(original, edited, style)
+    if not (drawn.any() or erased.any()) or not np.isfinite(whole):
+        return whole
+    changed = (drawn | erased).astype(np.uint8)
+    region = cv2.distanceTransform(1 - changed, cv2.DIST_L2, 3) <= EDIT_REACH_PX
+    ink_c, ink_e = ink_mask(candidate, style), ink_mask(edited, style)
+    to_c = cv2.distanceTransform((~ink_c).astype(np.uint8), cv2.DIST_L2, 3)
+    to_e = cv2.distanceTransform((~ink_e).astype(np.uint8), cv2.DIST_L2, 3)
+    shown = float(to_c[drawn].mean()) if drawn.any() else 0.0
+    inside = ink_c & region
+    extra = float(to_e[inside].mean()) if inside.any() else 0.0
+    return shown + extra + EDIT_WHOLE_WEIGHT * whole

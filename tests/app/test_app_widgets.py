@@ -469,4 +469,6 @@ def test_the_side_panels_get_their_width_back_when_the_window_grows_again(qtbot,
     w.resize(1000, 700)  # and again: the same proportions each time
     w.resize(1280, 800)
     qtbot.waitUntil(lambda: all(abs(p.width() - b) <= 4 for p, b in zip(panels, before, strict=True)), timeout=SIGNAL_TIMEOUT_MS)
-    qtbot.waitUntil(lambda: abs(w.canvas.width() - sketch) <= 4 and abs(w.viewport.width() - view) <= 4, timeout=SIGNAL_TIMEOUT_MS)
+    qtbot.waitUntil(
+        lambda: abs(w.canvas.width() - sketch) <= 4 and abs(w.viewport.width() - view) <= 4, timeout=SIGNAL_TIMEOUT_MS
+    )

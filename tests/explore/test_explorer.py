@@ -153,12 +153,17 @@ def test_sketch_mode_and_auto_alpha(chair, started):
     d = chair.sketch_direction(started, edited)
     auto = chair.auto_alpha(started, d, edited, n=6)
     assert len(auto.candidates) == 6 and auto.alpha == auto.candidates[auto.index].alpha
-    # by default the candidate whose drawing is nearest the edit's; the paper's E_I pick on request
-    assert auto.measure == "drawing" and auto.distances[auto.index] == min(auto.distances)
+    # by default the largest α of those whose drawing shows the edit nearly as well as the best
+    # (edit_distance within the plateau); the whole drawing's or the paper's E_I pick on request
+    least = min(auto.edit_distances)
+    assert auto.measure == "edit" and auto.edit_distances[auto.index] <= least + chair.cfg.auto_alpha_plateau * least
+    assert all(e > least + chair.cfg.auto_alpha_plateau * least for e in auto.edit_distances[auto.index + 1 :])
+    drawing = chair.auto_alpha(started, d, edited, n=6, measure="drawing")
+    assert drawing.measure == "drawing" and drawing.distances[drawing.index] <= min(drawing.distances) * 1.1 + 1e-9
     paper = chair.auto_alpha(started, d, edited, n=6, measure="vl")
     assert paper.measure == "vl" and paper.similarities[paper.index] == max(paper.similarities)
     assert paper.similarities == auto.similarities and paper.distances == auto.distances
-    with pytest.raises(ExploreError, match="drawing or vl"):
+    with pytest.raises(ExploreError, match="edit, drawing, vl"):
         chair.auto_alpha(started, d, edited, n=2, measure="pixels")
 
 
