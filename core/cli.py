@@ -174,6 +174,7 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--cases", type=int, default=None, help="cases per category (default 26; quick 2)")
     bench.add_argument("--speed-repeats", type=int, default=None, help="shapes for the speed section (0 skips it)")
     bench.add_argument("--seed", type=int, default=0)
+    bench.add_argument("--workers", type=int, default=None, help="processes the categories are spread over (default 2)")
     bench.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     bench.set_defaults(func=_cmd_bench)
     verify = sub.add_parser(
@@ -256,7 +257,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from core.bench.run import run_bench
     from core.shapes import CATEGORIES
 
-    over = {k: v for k, v in (("cases", args.cases), ("speed_repeats", args.speed_repeats)) if v is not None}
+    given = (("cases", args.cases), ("speed_repeats", args.speed_repeats), ("workers", args.workers))
+    over = {k: v for k, v in given if v is not None}
+    if args.workers is not None:
+        _check_range("--workers", args.workers, 1, 64)
     if args.categories:
         unknown = [c for c in args.categories if c not in CATEGORIES]
         if unknown:
