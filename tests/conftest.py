@@ -65,3 +65,9 @@ def realshapes() -> Path:
     if not REALSHAPES.is_dir():
         pytest.skip("../shared/realshapes is not present on this machine")
     return REALSHAPES
+
+
+def pytest_collection_modifyitems(config, items):
+    """The slow and soak tests first (in their collection order): the workers (pytest-xdist) then
+    share out the short ones at the end, rather than one worker finishing a long test alone."""
+    items.sort(key=lambda item: 0 if item.get_closest_marker("slow") or item.get_closest_marker("soak") else 1)

@@ -245,6 +245,7 @@ def test_a_broken_mesh_file_shows_the_error_dialog(qtbot, real_window, tmp_path)
     assert explorer(w).count("start") == 0
 
 
+@pytest.mark.slow
 def test_autosave_and_restore_after_a_crash(qtbot, real_window, tmp_path):
     data_dir = tmp_path / "data"
     w = real_window(data_dir=data_dir)

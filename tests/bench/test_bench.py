@@ -115,6 +115,7 @@ def test_ours_must_lead_the_baselines_but_not_the_ablation_or_the_unedited_refer
     assert not targets_met({"chair": res})["chair"]["sketch"]["ahead_of_baselines"]["no_coopt"]["ahead"]
 
 
+@pytest.mark.slow
 @needs_bundles
 def test_a_case_is_deterministic():
     from core.bench.baselines import shape_space_svm
@@ -133,6 +134,7 @@ def test_a_case_is_deterministic():
     assert a["recon"] == b["recon"]
 
 
+@pytest.mark.slow
 @needs_bundles
 def test_bench_quick_writes_a_valid_bench_json_and_report(tmp_path, capsys):
     out = tmp_path / "bench"

@@ -116,6 +116,7 @@ def test_an_attributes_basis_and_gain_apply_to_its_own_sign_unless_a_basis_is_fo
             load_explorer("chair", folder=folder)
 
 
+@pytest.mark.slow
 def test_calibration_writes_alphas_the_engine_then_uses(tmp_path):
     folder = tmp_path / "chair"
     shutil.copytree(BUNDLES_DIR / "chair", folder)

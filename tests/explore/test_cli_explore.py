@@ -146,6 +146,7 @@ def test_broken_mesh_file_is_a_clear_error(tmp_path, capsys):
     assert "Traceback" not in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_file_units_write_a_mesh_files_shapes_in_its_own_frame(tmp_path, capsys):
     from core.shapes.mesh import export_mesh, shape_mesh
 

@@ -138,6 +138,7 @@ def test_local_attributes_change_a_small_region(category):
         assert np.median(sizes) < 0.35, f"{attribute} changes a region of {np.median(sizes):.2f} of the cube"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("category", CATEGORIES)
 def test_sdf_sign_agrees_with_the_marching_cubes_mesh(category):
     rng = np.random.default_rng(0)

@@ -163,6 +163,7 @@ def test_paraphrases_are_never_produced_by_training_text():
         assert set(data[c]) == set(attributes(c)), f"paraphrases must cover every {c} attribute"
 
 
+@pytest.mark.slow
 def test_tiny_configuration_trains_and_resumes_bit_for_bit(tmp_path, monkeypatch):
     from core.vl.data import VLDataConfig
     from core.vl.embedded import EmbeddedConfig
