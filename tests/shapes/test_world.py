@@ -231,10 +231,11 @@ def test_captions_say_what_a_shape_lacks_for_every_attribute(category):
     gen = generator(category)
     said = {a: 0 for a in gen.attributes}
     module = importlib.import_module(f"core.shapes.{category}")
+    lacks = getattr(module, "LACKS_WORDS", None) or module._LACKS  # the generator's "without X" phrases
     for seed in range(150):
         shape = generate(category, seed)
         text = " | ".join(captions(shape, 6))
         for a in gen.attributes:
-            if not shape.attributes[a] and any(neg in text for neg in module._LACKS[a]):
+            if not shape.attributes[a] and any(neg in text for neg in lacks[a]):
                 said[a] += 1
     assert all(v > 0 for v in said.values()), said
