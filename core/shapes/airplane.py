@@ -333,7 +333,7 @@ PARTS = {
 }
 CONFLICTS = {"t_tail": frozenset({"twin_tail"}), "twin_tail": frozenset({"t_tail"})}
 
-_HAS = {
+HAS_WORDS = {
     "engines": ["jet engines", "engines under the wings", "engine pods", "turbofans"],
     "propeller": ["a propeller", "a nose propeller", "a prop on the nose"],
     "t_tail": ["a T-tail", "a T-shaped tail", "the stabiliser on top of the fin"],
@@ -342,7 +342,7 @@ _HAS = {
     "twin_tail": ["a twin tail", "two tail fins", "twin vertical stabilisers"],
     "high_wing": ["high wings", "wings on top of the fuselage", "a high-mounted wing"],
 }
-_LACKS = {
+LACKS_WORDS = {
     "engines": ["no engines under the wings", "without engines", "no engine pods"],
     "propeller": ["no propeller", "without a propeller"],
     "t_tail": ["a conventional tail", "without a T-tail", "the stabiliser low on the tail"],
@@ -387,15 +387,15 @@ def captions(shape, rng: np.random.Generator, n: int) -> list[str]:
         adjectives.append(_FUSELAGE_ADJECTIVES[fuselage])
     if planform == "delta":
         adjectives.append(["delta-winged"])
-    has = [_HAS[k] for k in ATTRIBUTES if a[k]]
+    has = [HAS_WORDS[k] for k in ATTRIBUTES if a[k]]
     if planform in _PLANFORM_HAS:
         has.append(_PLANFORM_HAS[planform])
     if fuselage == "light" and a["high_wing"]:
         has.append(["wing struts", "struts under the wings"])
-    lacks = [_LACKS[k] for k in ATTRIBUTES if not a[k]]
+    lacks = [LACKS_WORDS[k] for k in ATTRIBUTES if not a[k]]
     if planform == "delta" and not a["swept_wings"]:
         # a delta's leading edge is swept whatever the attribute says: name the trailing edge
-        lacks = [["without swept wings", "a straight trailing edge"] if k == _LACKS["swept_wings"] else k for k in lacks]
+        lacks = [["without swept wings", "a straight trailing edge"] if k == LACKS_WORDS["swept_wings"] else k for k in lacks]
     return compose(Description(nouns, adjectives, has, lacks), rng, n)
 
 

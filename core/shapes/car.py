@@ -397,7 +397,7 @@ CONFLICTS = {
     "spoiler": frozenset({"pickup_bed"}),
 }
 
-_HAS = {
+HAS_WORDS = {
     "spoiler": ["a rear spoiler", "a spoiler", "a wing on the back"],
     "roof_rack": ["a roof rack", "roof bars", "a luggage rack on the roof"],
     "pickup_bed": ["a pickup bed", "an open cargo bed", "a truck bed"],
@@ -406,7 +406,7 @@ _HAS = {
     "spare_wheel": ["a spare wheel on the hood", "a spare tire on the bonnet", "a spare tire"],
     "long_hood": ["a long hood", "a long bonnet", "an extended front"],
 }
-_LACKS = {
+LACKS_WORDS = {
     "spoiler": ["no spoiler", "without a spoiler"],
     "roof_rack": ["no roof rack", "without a roof rack", "a bare roof"],
     "pickup_bed": ["no pickup bed", "without a truck bed", "a closed rear"],
@@ -460,10 +460,10 @@ def captions(shape, rng: np.random.Generator, n: int) -> list[str]:
         adjectives.append(["fastback"])
     if q["wheel_r"] / p["wheel_r"] > 1.15:
         adjectives.append(["big-wheeled"])
-    has = [_HAS[k] for k in ATTRIBUTES if a[k]]
+    has = [HAS_WORDS[k] for k in ATTRIBUTES if a[k]]
     if body == "van" and not a["pickup_bed"]:
         has.append(["an open cargo box"] if a["open_top"] else ["a tall cargo box", "a box body", "a cargo box"])
-    lacks = [_LACKS[k] for k in ATTRIBUTES if not a[k]]
+    lacks = [LACKS_WORDS[k] for k in ATTRIBUTES if not a[k]]
     return compose(Description(nouns, adjectives, has, lacks), rng, n)
 
 

@@ -595,7 +595,7 @@ CONFLICTS = {
     "middle_legs": frozenset({"pedestal"}),
 }
 
-_HAS = {
+HAS_WORDS = {
     "drawer": ["a drawer", "a small drawer under the top", "one drawer"],
     "shelf": ["a lower shelf", "a shelf underneath", "a bottom shelf"],
     "stretchers": ["stretchers between the legs", "cross bars", "leg braces"],
@@ -603,7 +603,7 @@ _HAS = {
     "pedestal": ["a pedestal base", "a single central column", "a pedestal"],
     "middle_legs": ["six legs", "extra legs in the middle", "middle legs"],
 }
-_LACKS = {
+LACKS_WORDS = {
     "drawer": ["no drawer", "without a drawer", "without drawers"],
     "shelf": ["no shelf", "without a shelf", "nothing under the top"],
     "stretchers": ["no stretchers", "without stretchers", "no cross bars"],
@@ -706,7 +706,7 @@ def captions(shape, rng: np.random.Generator, n: int) -> list[str]:
         adjectives.append(["small", "compact"])
     if p["top_t"] > 0.045:
         adjectives.append(["thick-topped", "sturdy"])
-    has_words, lacks_words = dict(_HAS), dict(_LACKS)
+    has_words, lacks_words = dict(HAS_WORDS), dict(LACKS_WORDS)
     extra: dict[str, list[str]] = {}
     if not a["pedestal"]:
         extra["leg_style"] = {"square": ["square legs"], "round": ["round legs", "thin round legs"], "tapered": ["tapered legs"]}[

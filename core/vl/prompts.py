@@ -42,7 +42,7 @@ def phrases(category: str) -> dict[str, tuple[tuple[str, ...], tuple[str, ...]]]
     if category not in NOUNS:
         raise VLError(f"unknown category {category!r}: choose one of {', '.join(CATEGORIES)}")
     module = importlib.import_module(f"core.shapes.{category}")
-    has, lacks = dict(module._HAS), dict(module._LACKS)
+    has, lacks = dict(module.HAS_WORDS), dict(module.LACKS_WORDS)  # every generator module names its part phrases so
     out = {}
     for attr in attributes(category):
         pos = list(has.get(attr, [])) + list(_EXTRA_HAS.get((category, attr), []))

@@ -231,7 +231,7 @@ def test_captions_say_what_a_shape_lacks_for_every_attribute(category):
     gen = generator(category)
     said = {a: 0 for a in gen.attributes}
     module = importlib.import_module(f"core.shapes.{category}")
-    lacks = getattr(module, "LACKS_WORDS", None) or module._LACKS  # the generator's "without X" phrases
+    lacks = module.LACKS_WORDS  # the generator's "without X" phrases
     for seed in range(150):
         shape = generate(category, seed)
         text = " | ".join(captions(shape, 6))
