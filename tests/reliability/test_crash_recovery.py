@@ -91,6 +91,7 @@ def _twin_geometry(qtbot, make_window, tmp_path) -> dict:
         "thumb": _point(w.browser.list.viewport(), w, w.browser.item_rect_center(0)),
         "stroke": [_point(w.canvas, w, w.canvas.to_widget(QPointF(x, y)).toPoint()) for x, y in STROKE],
         "attribute": _point(check, w, indicator),
+        "attribute_tab": _point(w.modes.tabs.tabBar(), w, w.modes.tabs.tabBar().tabRect(0).center()),
         "groove": _point(slider, w, QPoint(groove_x, slider.height() // 2)),
         "status": _point(w.statusBar(), w, QPoint(w.statusBar().width() // 2, w.statusBar().height() // 2)),
     }
@@ -172,7 +173,7 @@ def test_a_killed_app_offers_the_edit_back_intact(qtbot, make_window, tmp_path):
     assert not first_demo.attributes[ATTRIBUTE]
     x = X11Input()
     width, height = x.screen_size()
-    targets = [geo["thumb"], geo["attribute"], geo["groove"], geo["status"], *geo["stroke"]]
+    targets = [geo["thumb"], geo["attribute_tab"], geo["attribute"], geo["groove"], geo["status"], *geo["stroke"]]
     if not all(0 <= px < width and 0 <= py < height for px, py in targets):
         pytest.skip(f"the screen ({width}x{height}) does not show every widget the test clicks")
     root = tmp_path / "user"
@@ -202,9 +203,12 @@ def test_a_killed_app_offers_the_edit_back_intact(qtbot, make_window, tmp_path):
         def stroke():
             x.drag([at(p) for p in geo["stroke"]])
 
-        # the canvas is enabled once the start is done: stroke until the autosave holds a sketch
+        # the canvas is enabled once the start is done: stroke until the autosave holds a sketch; the
+        # stroke opens the sketch tab, so back to the attributes tab to tick one
         stroke()
         _wait("the autosave of the stroke", lambda: (_read_session(autosave) or {}).get("sketch_png"), app, retry=stroke)
+        x.click(*at(geo["attribute_tab"]))
+        _wait("the autosave of the attributes tab", lambda: (_read_session(autosave) or {}).get("mode") == "attribute", app)
         x.click(*at(geo["attribute"]))
         ticked = _wait(
             "the autosave of the ticked attribute",
