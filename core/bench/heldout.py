@@ -36,7 +36,7 @@ from core.explore.judge import JUDGE_RESOLUTION, CaseJudge
 from core.shapes import Shape, toggle
 from core.shapes.dataset import build_dataset
 from core.sketch import render_sketch
-from core.sketch.measure import ink_mask
+from core.sketch.measure import drawn_and_erased
 from core.vl.prompts import attribute_prompt_pair
 
 PHRASINGS = files("core.bench").joinpath("heldout_phrasings.json")
@@ -47,7 +47,6 @@ PEN_EDITS = {
     "airplane": ("engines", "winglets", "twin_tail", "propeller"),
     "car": ("spoiler", "roof_rack", "spare_wheel", "pickup_bed"),
 }
-NEW_INK_PX = 2.0  # ink of the true edit's sketch this far from the input's counts as drawn
 
 
 @dataclass(frozen=True)
@@ -77,10 +76,8 @@ def load_phrasings() -> dict[str, list[tuple[str, bool, str, str]]]:
 
 def drawn_strokes(original: np.ndarray, target: np.ndarray) -> np.ndarray:
     """Centre lines (boolean) of the ink ``target`` has away from ``original``'s: what the edit draws."""
-    ink_o, ink_t = ink_mask(original), ink_mask(target)
-    far = cv2.distanceTransform((~ink_o).astype(np.uint8), cv2.DIST_L2, 3) > NEW_INK_PX
-    new = (ink_t & far).astype(np.uint8) * 255
-    return cv2.ximgproc.thinning(new) > 0
+    drawn, _erased = drawn_and_erased(original, target)
+    return cv2.ximgproc.thinning(drawn.astype(np.uint8) * 255) > 0
 
 
 def _gaps(lines: np.ndarray, share: float, rng: np.random.Generator) -> np.ndarray:

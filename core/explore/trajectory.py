@@ -32,7 +32,7 @@ from core.shape_space.meshing import Box, grid_mesh_with_normals
 from core.shape_space.space import ShapeSpaceModel
 from core.shapes import Shape
 from core.sketch import drawing_distance, render_sketch
-from core.sketch.measure import edit_distance
+from core.sketch.measure import EditedDrawing
 from core.vl.base import VLBackend
 
 CacheKey = tuple[bytes | str, ...]  # the code's bytes, the resolution, and for a local edit the base code and region
@@ -293,7 +293,7 @@ class Trajectory:
 
         Every measure is computed; ``measure`` (default: the config's ``auto_alpha_measure``) says
         which picks: "edit" (the drawing judged where the edit acts: does the candidate show what
-        was drawn and not what was erased, :func:`core.sketch.measure.edit_distance`), "drawing"
+        was drawn and not what was erased, :class:`core.sketch.measure.EditedDrawing`), "drawing"
         (the strokes over the whole drawing) or "vl" (E_I, the paper's)."""
         measure = measure or self.cfg.auto_alpha_measure
         if measure not in AUTO_ALPHA_MEASURES:
@@ -304,6 +304,7 @@ class Trajectory:
             raise ExploreError(f"the edited sketch cannot be used: {exc}") from None
         edited = np.asarray(edited_sketch)
         original = np.asarray(start.sketch)
+        edit = EditedDrawing(original, edited) if original.shape == edited.shape else None
         cands = self.candidates(start, direction, n, "preview")
         sketches: list[np.ndarray | None] = []
         for cand in cands:
@@ -321,8 +322,8 @@ class Trajectory:
                 sims[i] = float(s)
                 if sketch.shape == edited.shape[:2]:
                     dists[i] = drawing_distance(sketch, edited)
-                    if original.shape == edited.shape:
-                        edits[i] = edit_distance(sketch, edited, original)
+                    if edit is not None:
+                        edits[i] = edit.distance(sketch, whole=dists[i])
         by = {"edit": edits, "drawing": dists}
         if measure in by and not np.isfinite(min(by[measure])):
             measure = "drawing" if np.isfinite(min(dists)) else "vl"

@@ -7,7 +7,7 @@ import pytest
 
 from core.shapes import generate, toggle
 from core.sketch import render_sketch
-from core.sketch.measure import drawing_distance, edit_distance, edit_region
+from core.sketch.measure import drawing_distance, drawn_and_erased, edit_distance
 
 
 @pytest.fixture(scope="module")
@@ -20,12 +20,12 @@ def armrests():
     return plain, with_arms
 
 
-def test_the_edit_region_is_the_drawn_part(armrests):
+def test_the_drawn_and_erased_is_the_drawn_part(armrests):
     plain, with_arms = armrests
-    drawn, erased = edit_region(plain, with_arms)
+    drawn, erased = drawn_and_erased(plain, with_arms)
     assert drawn.sum() > 50  # the arms' strokes
     assert drawn.sum() < 0.5 * (with_arms < 128).sum()  # not the whole chair
-    back_drawn, back_erased = edit_region(with_arms, plain)  # the edit undone: the arms are what is erased
+    back_drawn, back_erased = drawn_and_erased(with_arms, plain)  # the edit undone: the arms are what is erased
     assert np.array_equal(back_erased, drawn) and np.array_equal(back_drawn, erased)  # (and what they hid comes back)
 
 
