@@ -75,17 +75,14 @@ def sketch_thumbnail(shape: Shape, size: int) -> np.ndarray:
 
 def print_sketch(started: Started | None, edits: tuple, sketch: np.ndarray, size: int) -> np.ndarray:
     """The edited sketch at ``size`` px for export: the input rendered again at that size with the
-    canvas's edits replayed on it (:func:`app.canvas.replay`); without a started input, ``sketch``
-    scaled up."""
-    import cv2
-
-    from app.sketch_edits import replay
+    canvas's edits replayed on it (:func:`app.sketch_edits.replay`); without a started input,
+    ``sketch`` scaled up."""
+    from app.sketch_edits import replay, scaled
     from core.shapes import Shape
     from core.sketch import render_sketch
 
     if started is None:
-        up = cv2.resize(sketch, (size, size), interpolation=cv2.INTER_LINEAR)
-        return np.where(up < 128, 0, 255).astype(np.uint8)
+        return scaled(sketch, size)
     shown = started.obj if isinstance(started.obj, Shape) else started.start.input_mesh
     rendered = render_sketch(shown, size=size, category=started.category)
     return replay(edits, rendered, sketch.shape[0])

@@ -37,7 +37,9 @@ class Replace:
 Edit = Stroke | Replace
 
 
-def _scaled(image: np.ndarray, size: int, style: SketchStyle) -> np.ndarray:
+def scaled(image: np.ndarray, size: int, style: SketchStyle | None = None) -> np.ndarray:
+    """A binary sketch resized to ``size`` px and made binary again (ink where it is darker than mid-grey)."""
+    style = style or DEFAULT_STYLE
     up = cv2.resize(np.ascontiguousarray(image, dtype=np.uint8), (size, size), interpolation=cv2.INTER_LINEAR)
     return np.where(up < 128, style.ink, style.paper).astype(np.uint8)
 
@@ -48,10 +50,10 @@ def replay(edits: tuple[Edit, ...], rendered: np.ndarray, sketch_size: int, styl
     style = style or DEFAULT_STYLE
     size = int(rendered.shape[0])
     scale = size / float(sketch_size)
-    page = np.ascontiguousarray(rendered, dtype=np.uint8).copy()
+    page = _copy(rendered)
     for edit in edits:
         if isinstance(edit, Replace):
-            page = _copy(rendered) if edit.image is None else _scaled(edit.image, size, style)
+            page = _copy(rendered) if edit.image is None else scaled(edit.image, size, style)
             continue
         grey = int(style.paper if edit.erasing else style.ink)
         thickness = max(1, round(edit.width * scale))
