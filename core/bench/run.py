@@ -25,6 +25,7 @@ sketch mode best gt_iou, by the exact judge). See docs/bench/README.md for the r
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 import warnings
@@ -217,6 +218,7 @@ def run_case(ex: Explorer, svm: ShapeSpaceSVM, case: Case, cfg: BenchConfig) -> 
     d_global = dataclasses.replace(d, region=None)
     auto_global = ex.auto_alpha(st, d_global, edited, n=cfg.auto_n)
 
+    @functools.cache  # the auto-α row and the trajectory judge some α both: decode each once
     def ours(al: float) -> np.ndarray:
         return ex.grid_at(st, d, al, JUDGE_RESOLUTION)
 
