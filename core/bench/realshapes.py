@@ -33,8 +33,8 @@ from scipy import ndimage
 from core.explore.compose import loose_pieces
 from core.explore.contract import DirectionSpec, ExplorerProtocol, Mode, StartResult
 from core.explore.explorer import Explorer
-from core.shape_space.meshing import grid_mesh_with_normals
 from core.shape_space.metrics import chamfer_l1, iou
+from core.shapes.mesh import grid_mesh_with_normals
 from core.vl.prompts import attribute_prompt_pair
 
 GRID = 65  # "IoU at 64³": 64 cells per axis, the grid the change region is found on

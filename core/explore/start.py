@@ -23,11 +23,11 @@ from core.explore.contract import Progress, StartResult
 from core.explore.input_field import InputField
 from core.explore.trajectory import Trajectory
 from core.mapper.model import CLIP2Shape, InputGradient
-from core.shape_space.meshing import grid_mesh_with_normals
 from core.shape_space.metrics import iou
 from core.shape_space.space import ShapeSpaceModel
 from core.shapes import CATEGORIES, Shape, sdf_grid
 from core.shapes.facing import choose_turn, turn_scores, turned, turned_mesh
+from core.shapes.mesh import grid_mesh_with_normals
 from core.shapes.mesh_sdf import MeshSDFConfig, mesh_to_sdf_grid
 from core.sketch import render_sketch
 from core.threads import torch_threads

@@ -28,9 +28,10 @@ from core.explore.contract import AUTO_ALPHA_MEASURES, AutoAlpha, Candidate, Dir
 from core.explore.input_field import InputField
 from core.explore.part_prior import load_boxes, load_gain_shares, part_maps, where
 from core.mapper.model import CLIP2Shape
-from core.shape_space.meshing import Box, grid_mesh_with_normals
+from core.shape_space.meshing import Box
 from core.shape_space.space import ShapeSpaceModel
 from core.shapes import Shape
+from core.shapes.mesh import grid_mesh_with_normals
 from core.sketch import drawing_distance, render_sketch
 from core.sketch.measure import EditedDrawing
 from core.vl.base import VLBackend

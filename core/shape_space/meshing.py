@@ -25,7 +25,7 @@ import torch
 import torch.nn.functional as F
 import trimesh
 
-from core.shapes.mesh import grid_to_mesh
+from core.shapes.mesh import grid_mesh_with_normals
 
 
 @dataclass(frozen=True)
@@ -276,19 +276,3 @@ def extract_mesh(
     """
     grid, _ = decode_grid(decoder, z, resolution, config, volume)
     return grid_mesh_with_normals(grid)
-
-
-def grid_mesh_with_normals(grid: np.ndarray, level: float = 0.0) -> trimesh.Trimesh:
-    """:func:`core.shapes.mesh.grid_to_mesh` of ``grid`` with the SDF gradient as vertex normals."""
-    from skimage.measure import marching_cubes
-
-    grid = np.require(grid, np.float32, ["C", "W"])  # scikit-image's memory views need a writable array
-    if grid.ndim != 3 or min(grid.shape) < 2 or not (grid.min() < level < grid.max()):
-        return grid_to_mesh(grid, level)  # its errors and its empty mesh
-    spacing = tuple(1.0 / (n - 1) for n in grid.shape)
-    verts, faces, normals, _ = marching_cubes(grid, level, spacing=spacing)
-    mesh = trimesh.Trimesh(verts - 0.5, faces, process=False)
-    # scikit-image's point down the gradient (into the shape); trimesh's vertex_normals is a
-    # cached property with a setter, which its annotations present as a method
-    mesh.vertex_normals = -normals  # type: ignore[method-assign]
-    return mesh

@@ -1,0 +1,161 @@
+"""Scrubbing α: the trajectory's grids decoded ahead of the hand, and frames blended between them.
+
+An exact preview at α (``Explorer.mesh_at``) decodes and composes a 65³ grid: about 50 ms
+on one core, three frames at 60 fps. Once a direction is set, the app decodes the exact
+grids at the α of a lattice (every ``spacing`` over the mode's range) in the background,
+those nearest the slider's α first (:meth:`TrajectoryGrids.next_alpha`). A frame between two
+decoded α blends their SDF grids linearly and meshes the blend (:meth:`TrajectoryGrids.mesh`):
+a lerp and marching cubes, no decoder. When the hand stops the exact decode replaces it, and
+exports always use the exact one.
+
+The blend is not the decode: the SDF along the trajectory is not linear in α, and material
+appears between two lattice points at an α of its own. ``scripts/bench/bench_scrub.py``
+measures how far a blend is from the exact decode halfway between lattice points, the worst
+place (IoU of the inside, Chamfer of the meshes), and chose the spacing (:data:`SPACING`).
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import trimesh
+
+from core.shapes.mesh import grid_mesh_with_normals
+
+# the lattice step in α. Blend against the exact decode halfway between lattice points, the
+# worst place (scripts/bench/bench_scrub.py, 6 demo shapes x 2-3 directions per category):
+# see docs/explore.md "Scrubbing α" for the figures that chose it.
+SPACING = 0.125
+
+
+def lattice(lo: float, hi: float, spacing: float = SPACING) -> np.ndarray:
+    """The α decoded ahead over ``[lo, hi]``: every ``spacing`` from ``lo``, and ``hi`` itself."""
+    if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
+        raise ValueError(f"an α range needs finite lo < hi, got ({lo}, {hi})")
+    if not spacing > 0:
+        raise ValueError(f"the lattice spacing must be positive, got {spacing}")
+    n = int(np.floor((hi - lo) / spacing + 1e-9))
+    points: np.ndarray = lo + spacing * np.arange(n + 1, dtype=np.float64)
+    if hi - points[-1] > 1e-9:
+        points = np.append(points, hi)
+    return points
+
+
+def blend_grids(a: np.ndarray, b: np.ndarray, t: float) -> np.ndarray:
+    """(1 − t) · a + t · b, float32 (SDF grids on the same nodes)."""
+    out: np.ndarray = np.multiply(b, np.float32(t), dtype=np.float32)
+    out += np.multiply(a, np.float32(1.0 - t), dtype=np.float32)
+    return out
+
+
+class TrajectoryGrids:
+    """The exact grids of one trajectory (one start, one direction) at the α of a lattice.
+
+    Thread-safe: the engine's worker puts grids, the frame worker blends them. Closed when the
+    direction (or the start, or what a result is) changes: nothing is put or blended after.
+    """
+
+    def __init__(self, lo: float, hi: float, spacing: float = SPACING) -> None:
+        self.alphas = lattice(lo, hi, spacing)
+        self.spacing = float(spacing)
+        self._grids: dict[int, np.ndarray] = {}
+        self._lock = threading.Lock()
+        self._closed = threading.Event()
+
+    # --- the background decode ------------------------------------------------------------
+
+    def next_alpha(self, focus: float) -> float | None:
+        """The lattice α nearest ``focus`` not decoded yet (None: all are, or closed)."""
+        if self.closed:
+            return None
+        with self._lock:
+            missing = [i for i in range(len(self.alphas)) if i not in self._grids]
+        if not missing:
+            return None
+        nearest = min(missing, key=lambda i: (abs(self.alphas[i] - focus), i))
+        return float(self.alphas[nearest])
+
+    def put(self, alpha: float, grid: np.ndarray) -> bool:
+        """Keep the exact ``grid`` at lattice point ``alpha``; False when closed or not a lattice point."""
+        i = self._index(alpha)
+        if i is None or self.closed:
+            return False
+        grid = np.asarray(grid, np.float32)
+        with self._lock:
+            if self._grids and grid.shape != next(iter(self._grids.values())).shape:
+                raise ValueError(f"a grid of shape {grid.shape} among grids of another shape")
+            self._grids[i] = grid
+        return True
+
+    def close(self) -> None:
+        """The trajectory is no longer the one shown: stop decoding ahead and blending."""
+        self._closed.set()
+        with self._lock:
+            self._grids.clear()
+
+    @property
+    def closed(self) -> bool:
+        return self._closed.is_set()
+
+    def decoded(self) -> int:
+        with self._lock:
+            return len(self._grids)
+
+    def complete(self) -> bool:
+        return self.decoded() == len(self.alphas)
+
+    def nbytes(self) -> int:
+        with self._lock:
+            return sum(g.nbytes for g in self._grids.values())
+
+    # --- frames ----------------------------------------------------------------------------
+
+    def bracket(self, alpha: float) -> tuple[int, int, float] | None:
+        """The lattice points around ``alpha`` and the blend weight of the upper one, if both are
+        decoded (None: not yet, outside the range, or closed). A lattice point blends with itself."""
+        if self.closed or not np.isfinite(alpha):
+            return None
+        a = self.alphas
+        if alpha < a[0] - 1e-9 or alpha > a[-1] + 1e-9:
+            return None
+        hit = self._index(alpha)
+        if hit is not None:
+            lower = upper = hit
+            t = 0.0
+        else:
+            upper = int(np.searchsorted(a, alpha))
+            lower = upper - 1
+            t = float((alpha - a[lower]) / (a[upper] - a[lower]))
+        with self._lock:
+            if lower not in self._grids or upper not in self._grids:
+                return None
+        return lower, upper, t
+
+    def blend(self, alpha: float) -> np.ndarray | None:
+        """The grid at ``alpha`` blended from the two decoded lattice grids around it (None: they are not both decoded)."""
+        found = self.bracket(alpha)
+        if found is None:
+            return None
+        lower, upper, t = found
+        with self._lock:
+            a, b = self._grids.get(lower), self._grids.get(upper)
+        if a is None or b is None:  # closed meanwhile
+            return None
+        return a.copy() if lower == upper else blend_grids(a, b, t)
+
+    def mesh(self, alpha: float) -> trimesh.Trimesh | None:
+        """The blended grid at ``alpha`` meshed (with the SDF gradient as normals); None as :meth:`blend`."""
+        grid = self.blend(alpha)
+        if grid is None:
+            return None
+        mesh = grid_mesh_with_normals(grid)
+        mesh.metadata["blended"] = True
+        return mesh
+
+    def _index(self, alpha: float) -> int | None:
+        """The index of the lattice point at ``alpha`` (within a millionth of the spacing), else None."""
+        if not np.isfinite(alpha):
+            return None
+        i = int(np.argmin(np.abs(self.alphas - alpha)))
+        return i if abs(self.alphas[i] - alpha) <= 1e-6 * self.spacing else None

@@ -1,0 +1,88 @@
+"""Scrubbing α (core.explore.scrub): the lattice, the order of the decode ahead, blends, closing,
+and on the shipped chair bundle a blended frame against the exact decode."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from core.explore import BUNDLES_DIR, DirectionSpec, load_explorer
+from core.explore.scrub import SPACING, TrajectoryGrids, blend_grids, lattice
+from core.shape_space.metrics import iou
+from core.shapes import toggle
+
+
+def _grid(value: float, shape=(5, 5, 5)) -> np.ndarray:
+    return np.full(shape, value, np.float32)
+
+
+def test_the_lattice_covers_the_range_ends_included():
+    a = lattice(-1.5, 1.5, 0.125)
+    assert len(a) == 25 and a[0] == -1.5 and a[-1] == 1.5
+    assert np.allclose(np.diff(a), 0.125)
+    b = lattice(0.0, 1.0, 0.3)  # a range that is no multiple of the spacing still ends on hi
+    assert np.allclose(b, [0.0, 0.3, 0.6, 0.9, 1.0])
+    for lo, hi, s in ((1.0, 1.0, 0.1), (0.0, np.inf, 0.1), (0.0, 1.0, 0.0)):
+        with pytest.raises(ValueError):
+            lattice(lo, hi, s)
+
+
+def test_the_decode_ahead_goes_outward_from_the_hand():
+    grids = TrajectoryGrids(0.0, 1.0, 0.25)
+    order = []
+    while (a := grids.next_alpha(0.6)) is not None:
+        order.append(a)
+        assert grids.put(a, _grid(a))
+    assert order == [0.5, 0.75, 0.25, 1.0, 0.0]  # nearest 0.6 first, a tie to the lower
+    assert grids.complete() and grids.nbytes() == 5 * _grid(0).nbytes
+
+
+def test_a_blend_needs_both_neighbours_and_is_exact_on_the_lattice():
+    grids = TrajectoryGrids(0.0, 1.0, 0.5)
+    assert grids.blend(0.25) is None  # nothing decoded yet
+    grids.put(0.0, _grid(-1.0))
+    assert grids.blend(0.25) is None and grids.blend(0.0) is not None
+    grids.put(0.5, _grid(1.0))
+    assert np.allclose(grids.blend(0.25), 0.0) and np.allclose(grids.blend(0.125), -0.5)
+    assert np.array_equal(grids.blend(0.5), _grid(1.0))  # a lattice point is its own grid
+    assert grids.blend(0.75) is None and grids.blend(1.5) is None and grids.blend(float("nan")) is None
+    assert not grids.put(0.3, _grid(0.0))  # not a lattice point
+    with pytest.raises(ValueError):
+        grids.put(1.0, _grid(0.0, (3, 3, 3)))
+    assert np.allclose(blend_grids(_grid(2.0), _grid(4.0), 0.25), 2.5)
+
+
+def test_closed_grids_neither_take_nor_give():
+    grids = TrajectoryGrids(0.0, 1.0, 0.5)
+    for a in (0.0, 0.5, 1.0):
+        grids.put(a, _grid(a - 0.7))
+    grids.close()
+    assert grids.closed and grids.decoded() == 0
+    assert grids.next_alpha(0.5) is None and grids.blend(0.25) is None and grids.mesh(0.25) is None
+    assert not grids.put(0.5, _grid(0.0))
+
+
+@pytest.mark.skipif(not (BUNDLES_DIR / "chair" / "manifest.json").exists(), reason="no shipped bundles")
+def test_a_blended_frame_is_close_to_the_exact_decode_on_the_shipped_chair():
+    ex = load_explorer("chair")
+    shape = ex.demo_shapes(3)[2]
+    if shape.attributes["armrests"]:
+        shape = toggle(shape, "armrests")
+    start = ex.start(shape)
+    direction = ex.direction(DirectionSpec("attribute", weights={"armrests": 1.0}), start)
+    grids = TrajectoryGrids(*ex.alpha_range("attribute"))
+    assert grids.spacing == SPACING
+    lo = float(grids.alphas[np.searchsorted(grids.alphas, 0.9)])  # the lattice points around α ≈ 1
+    for a in (lo, lo + SPACING):
+        assert grids.put(a, ex.grid_at(start, direction, a, "preview"))
+    mid = lo + SPACING / 2
+    exact = ex.grid_at(start, direction, mid, "preview")
+    blended = grids.blend(mid)
+    assert blended is not None and blended.shape == exact.shape
+    assert iou(blended, exact) >= 0.95
+    # on a lattice point the frame is the exact decode's mesh
+    frame = grids.mesh(lo)
+    assert frame is not None and frame.metadata["blended"]
+    exact_mesh = ex.mesh_at(start, direction, lo, "preview")
+    assert len(frame.faces) == len(exact_mesh.faces)
+    assert np.allclose(frame.bounds, exact_mesh.bounds, atol=1e-6)
