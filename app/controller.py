@@ -31,6 +31,7 @@ from app.jobs import ExplorerCache, ExplorerFactory
 from app.state import ExplorationState
 from app.workers import EngineQueue, Failure, ProgressRelay
 from core.explore.contract import Direction, DirectionSpec
+from core.explore.scrub import SPACING, TrajectoryGrids
 
 
 @dataclass
@@ -74,6 +75,7 @@ class Controller(QObject):
         self.queue = EngineQueue(self)  # engine calls, one at a time
         self.io = EngineQueue(self)  # file writes, so a slow disk never waits on the engine
         self.compare = EngineQueue(self)  # difference colours: geometry only, never waits on the engine
+        self.frames = EngineQueue(self)  # blended frames while α is scrubbed: numpy only, never waits on the engine
         self.state = ExplorationState()
         self._pending: dict[int, _Pending] = {}
         self._relays: dict[int, ProgressRelay] = {}
@@ -83,7 +85,14 @@ class Controller(QObject):
         self._thumbs_waiting: tuple[jobs.Demos, int] | None = None  # the group to draw once the start is shown
         self._closed = False
         self.whole_shape = False  # the paper's whole-shape decode instead of the input edited (View menu)
-        for q in (self.queue, self.io, self.compare):
+        # scrubbing α (core.explore.scrub): the current trajectory's grids decoded ahead of the hand
+        self.scrub_spacing: float | None = SPACING  # None: every frame is an exact decode
+        self._grids: TrajectoryGrids | None = None
+        self._grids_of: tuple[Any, ...] | None = None  # (started, direction, whole shape) the grids are of
+        self._focus = 0.0  # the α the decode ahead works outward from
+        self._decoding_ahead = False
+        self._shown_ticket = 0  # the newest shape request (exact or blended) whose result was passed on
+        for q in (self.queue, self.io, self.compare, self.frames):
             q.finished.connect(self._job_finished)
             q.failed.connect(self._job_failed)
             q.dropped.connect(self._job_dropped)
@@ -120,16 +129,16 @@ class Controller(QObject):
 
     def wait_idle(self, msecs: int = 10_000) -> bool:
         """Block until the queues are empty (tests and shutdown; never in a slot)."""
-        return self.queue.wait(msecs) and self.io.wait(msecs) and self.compare.wait(msecs)
+        return all(q.wait(msecs) for q in (self.queue, self.io, self.compare, self.frames))
 
     def shutdown(self) -> None:
         """Stop the running start, drop what waits, wait for the running job; nothing is passed on after."""
         self._closed = True
         if self._cancel is not None:
             self._cancel.set()
-        self.queue.shutdown()
-        self.io.shutdown()
-        self.compare.shutdown()
+        self.drop_scrub()
+        for q in (self.queue, self.io, self.compare, self.frames):
+            q.shutdown()
 
     def _forget(self, ticket: int) -> _Pending | None:
         relay = self._relays.pop(ticket, None)
@@ -236,6 +245,7 @@ class Controller(QObject):
         """A new input: the running start stops, the new one is submitted. Its ticket."""
         if self._cancel is not None:
             self._cancel.set()  # the previous start stops at its next progress check
+        self.drop_scrub()
         version = self.state.begin(category, obj, source, restore)
         cancel = self._cancel = threading.Event()
         relay = ProgressRelay(self)
@@ -268,6 +278,8 @@ class Controller(QObject):
 
     def set_whole_shape(self, on: bool) -> None:
         """Results decoded whole (the paper's D_S(F(c̃ + αΔ))) or the input edited, for the jobs from now on."""
+        if bool(on) != self.whole_shape:
+            self.drop_scrub()  # its grids are of the other kind of result
         self.whole_shape = bool(on)
 
     def _start_failed(self, failure: Failure) -> bool:
@@ -303,6 +315,7 @@ class Controller(QObject):
         started = self.state.started
         if started is None:
             return None
+        self.drop_scrub()  # another direction: the grids ahead are of the old one
         whole = self.whole_shape
 
         def run() -> jobs.Explored:
@@ -324,6 +337,7 @@ class Controller(QObject):
 
     def _direction_failed(self, _failure: Failure) -> bool:
         # no direction: the view goes back to the reconstruction, never showing a direction the panel no longer asks for
+        self.drop_scrub()
         self.state.lose_direction()
         self.directionLost.emit()
         return False  # still reported
@@ -349,12 +363,123 @@ class Controller(QObject):
         return self.submit(channel, run, on_done, doing, **kw)
 
     def request_mesh(self, alpha: float, resolution: str) -> int | None:
-        """The shape at ``alpha`` along the current direction (None: no direction yet)."""
+        """The exact shape at ``alpha`` along the current direction (None: no direction yet)."""
 
         def job(s: jobs.Started, d: Direction) -> Callable[[], jobs.MeshAt]:
             return lambda: jobs.mesh_job(s.explorer, s.start, d, alpha, resolution)
 
-        return self._along(job, "mesh", self.meshReady.emit, "Could not make the shape at this α", dialog=False)
+        self._focus = float(alpha)
+        asked: list[int] = []
+        ticket = self._along(
+            job, "mesh", lambda r: self._show_shape(asked[0], r), "Could not make the shape at this α", dialog=False
+        )
+        if ticket is not None:
+            asked.append(ticket)
+        return ticket
+
+    def _show_shape(self, ticket: int, result: jobs.MeshAt | None) -> None:
+        """Pass a shape on unless a newer request's (exact or blended) already was: the exact
+        and the blended shapes come from two workers, so they may come back out of order."""
+        if result is None or ticket < self._shown_ticket:
+            return
+        self._shown_ticket = ticket
+        self.meshReady.emit(result)
+
+    # --- scrubbing α: grids decoded ahead, frames blended between them -----------------------
+
+    def scrub_ahead(self, alpha: float) -> None:
+        """Decode the current trajectory's grids on its α lattice in the background, nearest
+        ``alpha`` first, one short engine job at a time (:mod:`core.explore.scrub`)."""
+        started, direction = self.state.started, self.state.direction
+        if (
+            self._closed
+            or self.scrub_spacing is None
+            or started is None
+            or direction is None
+            or not callable(getattr(started.explorer, "grid_at", None))
+        ):
+            return
+        of = (started, direction, self.whole_shape)
+        if self._grids is None or not self._grids_current():
+            self.drop_scrub()
+            lo, hi = started.info.alpha_ranges[direction.mode]
+            self._grids, self._grids_of = TrajectoryGrids(lo, hi, self.scrub_spacing), of
+        self._focus = float(alpha)
+        self._decode_ahead()
+
+    def drop_scrub(self) -> None:
+        """The trajectory on screen changes: its decode ahead stops (a job running finds its grids closed)."""
+        if self._grids is not None:
+            self._grids.close()
+        self._grids = self._grids_of = None
+
+    def scrub_grids(self) -> TrajectoryGrids | None:
+        """The current trajectory's grids decoded ahead (None: none yet, or scrubbing is off)."""
+        return self._grids if self._grids_current() else None
+
+    def _grids_current(self) -> bool:
+        of = self._grids_of
+        return (
+            of is not None
+            and self._grids is not None
+            and not self._grids.closed
+            and of[0] is self.state.started
+            and of[1] is self.state.direction
+            and of[2] == self.whole_shape
+        )
+
+    def _decode_ahead(self) -> None:
+        grids = self._grids
+        if grids is None or self._decoding_ahead or self._closed or not self._grids_current():
+            return
+        alpha = grids.next_alpha(self._focus)
+        if alpha is None:
+            return
+        assert self._grids_of is not None
+        started, direction, whole = self._grids_of
+        self._decoding_ahead = True
+
+        def run() -> Any:
+            if grids.closed:  # the direction changed while this waited
+                return None
+            _apply_whole_shape(started.explorer, whole)
+            return started.explorer.grid_at(started.start, direction, alpha, "preview")
+
+        def done(grid: Any) -> None:
+            self._decoding_ahead = False
+            if grid is not None and grids is self._grids:
+                grids.put(alpha, grid)
+            self._decode_ahead()
+
+        def failed(_failure: Failure) -> bool:
+            self._decoding_ahead = False
+            grids.close()  # this trajectory's frames are exact decodes, as without scrubbing
+            return True  # not the user's business: the exact shapes still come
+
+        ticket = self.submit("decode-ahead", run, done, "Could not decode ahead", versioned=False, dialog=False, on_error=failed)
+        if ticket <= 0:
+            self._decoding_ahead = False
+
+    def request_frame(self, alpha: float) -> int | None:
+        """A frame at ``alpha`` blended from the grids decoded around it, on the frame worker; None
+        when they are not both decoded yet (then ask for the exact shape)."""
+        grids, direction = self.scrub_grids(), self.state.direction
+        if grids is None or direction is None or grids.bracket(alpha) is None:
+            return None
+        self._focus = float(alpha)
+        asked: list[int] = []
+        ticket = self.submit(
+            "frame",
+            lambda: jobs.frame_job(grids, direction, alpha),
+            lambda r: self._show_shape(asked[0], r),
+            "Could not blend the shape at this α",
+            dialog=False,
+            queue=self.frames,
+        )
+        if ticket > 0:
+            asked.append(ticket)
+            return ticket
+        return None
 
     def request_candidates(self, n: int, thumb_size: int) -> int | None:
         """``n`` shapes along the current direction, with thumbnails (None: no direction yet)."""
@@ -371,6 +496,7 @@ class Controller(QObject):
         started = self.state.started
         if started is None or not self.state.ask(spec, force=True):
             return None
+        self.drop_scrub()
         return self.submit(
             "candidates",
             lambda: jobs.auto_alpha_job(started.explorer, started.start, spec, n, thumb_size),
@@ -405,6 +531,18 @@ class Controller(QObject):
             dialog=False,
             queue=self.compare,
         )
+
+    def write_exact(self, alpha: float, write: Callable[[Any], Path], doing: str) -> int | None:
+        """The exact shape at ``alpha`` along the current direction (decoded at the final
+        resolution, never a blended frame), then ``write(mesh)`` on the file queue. None: no direction."""
+
+        def job(s: jobs.Started, d: Direction) -> Callable[[], Any]:
+            return lambda: s.explorer.mesh_at(s.start, d, float(alpha), "final")
+
+        def written(mesh: Any) -> None:
+            self.write("export", lambda: write(mesh), doing)
+
+        return self._along(job, "export-shape", written, doing, versioned=False)
 
     def write(self, channel: str, fn: Callable[[], Path], doing: str) -> int:
         """Write a file on the file queue; ``written(path)`` when it is on disk."""

@@ -132,15 +132,22 @@ class ExploreView:
         self.show_result(result.mesh, result.alpha, result.resolution)
         self.w.directionShown.emit(result.direction)
         self.w.controller.request_mesh(self.w.slider.alpha(), "final")
+        self.w.controller.scrub_ahead(self.w.slider.alpha())  # after the final shape: it is what the user waits for
         if self.state.restore_pick is not None:
             self.request_candidates(self.w.strip.count())
 
     # --- alpha and meshes ----------------------------------------------------------------
 
     def slider_moved(self, alpha: float, resolution: str) -> None:
+        """A preview is blended from the grids decoded ahead where they are there (core.explore.scrub),
+        else decoded; the shape the hand settles on is always decoded exactly."""
         if resolution == "preview" and self.state.unpick():
             self.w.strip.mark_picked(None)
-        self.w.controller.request_mesh(alpha, resolution)
+        controller = self.w.controller
+        if resolution == "preview" and controller.request_frame(alpha) is not None:
+            return
+        controller.request_mesh(alpha, resolution)
+        controller.scrub_ahead(alpha)  # nearest this α first
 
     def show_result(self, mesh: trimesh.Trimesh, alpha: float, resolution: str, label: str | None = None) -> None:
         """Put ``mesh`` on screen (the controller passes on only results still current)."""
@@ -219,6 +226,7 @@ class ExploreView:
         self.w.slider.set_alpha(cand.alpha)
         self.show_result(cand.mesh, cand.alpha, "preview")
         self.w.controller.request_mesh(self.w.slider.alpha(), "final")
+        self.w.controller.scrub_ahead(self.w.slider.alpha())
 
     def settled(self, channel: str) -> None:
         if channel == "candidates":

@@ -23,6 +23,7 @@ from core.explore.contract import MODES, Candidate, Direction, DirectionSpec, Ex
 if TYPE_CHECKING:
     import trimesh
 
+    from core.explore.scrub import TrajectoryGrids
     from core.shapes import Shape
 
 ExplorerFactory = Callable[[str], ExplorerProtocol]
@@ -242,6 +243,12 @@ class MeshAt:
 def mesh_job(ex: ExplorerProtocol, start: StartResult, direction: Direction, alpha: float, resolution: str) -> MeshAt:
     mesh = display_ready(ex.mesh_at(start, direction, float(alpha), resolution=resolution))
     return MeshAt(direction, float(alpha), resolution, mesh)
+
+
+def frame_job(grids: TrajectoryGrids, direction: Direction, alpha: float) -> MeshAt | None:
+    """A preview frame at ``alpha`` blended from the grids decoded ahead (None: they were dropped meanwhile)."""
+    mesh = grids.mesh(float(alpha))
+    return None if mesh is None else MeshAt(direction, float(alpha), "preview", display_ready(mesh))
 
 
 @dataclass(frozen=True)

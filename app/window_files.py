@@ -43,6 +43,8 @@ from core.shapes import CATEGORIES, Shape
 from core.shapes.mesh import file_transform
 
 if TYPE_CHECKING:
+    import trimesh
+
     from app.main_window import MainWindow
 
 SESSION_FILTER = f"CLIPXPlore session (*{SESSION_SUFFIX})"
@@ -262,11 +264,20 @@ class WindowFiles:
             return None
         started = self.w.state.started
         to_file = file_transform(started.start.input_mesh) if started is not None else None
-        if to_file is not None and self.w.file_units_action.isChecked():  # the input file's axes and units
-            mesh = mesh.copy()
-            mesh.apply_transform(to_file)
+        if to_file is None or not self.w.file_units_action.isChecked():  # else the input file's axes and units
+            to_file = None
         self.w.settings.set_folder("export", target)
-        return self.w.controller.write("export", lambda: export_shape(mesh, target), f"Could not export {target.name}")
+        doing = f"Could not export {target.name}"
+
+        def write(shape: trimesh.Trimesh) -> Path:
+            if to_file is not None:
+                shape = shape.copy()
+                shape.apply_transform(to_file)
+            return export_shape(shape, target)
+
+        if self.w.state.direction is not None:  # the exact shape at the α on screen, never a blended frame
+            return self.w.controller.write_exact(self.w.state.alpha, write, doing)
+        return self.w.controller.write("export", lambda: write(mesh), doing)
 
     def export_sketch_dialog(self) -> None:
         proposal = self.suggested_export("png")

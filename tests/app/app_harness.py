@@ -136,7 +136,8 @@ def start_demo(qtbot, window: MainWindow, index: int = 0):
 
 def settle(qtbot, window: MainWindow, ms: int = SIGNAL_TIMEOUT_MS) -> None:
     """Wait until the worker queue is empty and its results are delivered."""
-    qtbot.waitUntil(lambda: not window.queue.is_busy() and not window.io.is_busy(), timeout=ms)
+    queues = (window.queue, window.io, window.controller.frames)
+    qtbot.waitUntil(lambda: not any(q.is_busy() for q in queues), timeout=ms)
     qtbot.wait(30)
 
 

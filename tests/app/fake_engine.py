@@ -139,6 +139,7 @@ class FakeExplorer:
         start_delay: float = 0.0,
         mesh_delay: float = 0.0,
         mesh_gate: threading.Event | None = None,
+        grid_gate: threading.Event | None = None,
     ) -> None:
         if category not in CATEGORIES:
             raise FakeExploreError(f"no model bundle for {category!r}")
@@ -148,6 +149,8 @@ class FakeExplorer:
         self.start_delay = float(start_delay)
         self.mesh_delay = float(mesh_delay)
         self.mesh_gate = mesh_gate
+        self.grid_gate = grid_gate  # when given, every grid_at (the app's decode ahead) waits until it is set
+        self.grids_decoded: list[tuple[Direction, float]] = []  # (direction, α) of every grid_at
         self.left_out_from: float | None = None  # meshes at α at least this say a piece was left out
         self.calls: list[tuple[str, str]] = []  # (method, thread name)
         self.call_threads: list[threading.Thread] = []  # the calling thread of each call
@@ -314,6 +317,14 @@ class FakeExplorer:
             raise AssertionError("the test never opened the fake engine's mesh gate")
         return self._mesh(start, direction, alpha, resolution)
 
+    @_guarded("grid_at")
+    def grid_at(self, start: StartResult, direction: Direction, alpha: float, resolution: Resolution = "preview") -> np.ndarray:
+        """An SDF grid (33³, negative inside) of a box whose size changes with α as the meshes' does."""
+        if self.grid_gate is not None and not self.grid_gate.wait(GATE_TIMEOUT_S):
+            raise AssertionError("the test never opened the fake engine's grid gate")
+        self.grids_decoded.append((direction, float(alpha)))
+        return _box_grid(self._scale(direction, alpha) * 0.3, 33)
+
     @_guarded("candidates")
     def candidates(
         self, start: StartResult, direction: Direction, n: int = 8, resolution: Resolution = "preview"
@@ -363,13 +374,17 @@ class FakeExplorer:
         mesh = start.input_mesh.copy()
         if resolution == "final":
             mesh = mesh.subdivide()
-        axis = d.vector[:3] / max(float(np.linalg.norm(d.vector[:3])), 1e-6)
-        scale = np.clip(1.0 + SIZE_GAIN * float(alpha) * axis, 0.2, None)
-        mesh.vertices = np.asarray(mesh.vertices) * scale
+        mesh.vertices = np.asarray(mesh.vertices) * self._scale(d, alpha)
         if self.left_out_from is not None and float(alpha) >= self.left_out_from:
             mesh.metadata["pieces_dropped"] = 1  # as the engine's composition reports a detached piece
         self._cache[key] = mesh
         return mesh
+
+    @staticmethod
+    def _scale(d: Direction, alpha: float) -> np.ndarray:
+        axis = d.vector[:3] / max(float(np.linalg.norm(d.vector[:3])), 1e-6)
+        scale: np.ndarray = np.clip(1.0 + SIZE_GAIN * float(alpha) * axis, 0.2, None)
+        return scale
 
     def _candidates(self, start: StartResult, d: Direction, n: int, resolution: Resolution) -> list[Candidate]:
         lo, hi = ALPHA_RANGES[d.mode]
@@ -378,6 +393,17 @@ class FakeExplorer:
             code = (start.clip_code_opt + float(a) * d.vector).astype(np.float32)
             out.append(Candidate(float(a), self._mesh(start, d, float(a), resolution), code))
         return out
+
+
+def _box_grid(half: np.ndarray, res: int) -> np.ndarray:
+    """The signed distance to an axis-aligned box of half-extents ``half`` about the origin, on
+    ``res``³ nodes over [-0.5, 0.5]³."""
+    axis = np.linspace(-0.5, 0.5, res, dtype=np.float32)
+    p = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), axis=-1)
+    q = np.abs(p) - np.minimum(np.asarray(half, np.float32), 0.45)
+    outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
+    grid: np.ndarray = (outside + np.minimum(q.max(axis=-1), 0.0)).astype(np.float32)
+    return grid
 
 
 def fake_factory(**kwargs: Any) -> Callable[[str], FakeExplorer]:

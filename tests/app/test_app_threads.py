@@ -72,10 +72,11 @@ def test_the_queue_holds_one_waiting_request_per_channel_however_many_come(qtbot
 
 def _gated_window(qtbot, make_window):
     """A window on a fake engine whose mesh_at waits for the returned gate (open until cleared),
-    a demo started and its first attribute ticked."""
+    no decode ahead (every preview is a mesh_at), a demo started and its first attribute ticked."""
     gate = threading.Event()
     gate.set()
     w = make_window(factory=fake_factory(mesh_gate=gate))
+    w.controller.scrub_spacing = None  # every preview an exact decode: these tests hold the engine's
     start_demo(qtbot, w)
     with qtbot.waitSignal(w.directionShown, timeout=SIGNAL_TIMEOUT_MS):
         w.modes.checkbox(w.modes.attribute_names()[0]).click()

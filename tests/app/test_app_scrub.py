@@ -1,0 +1,131 @@
+"""Scrubbing α: once a direction is shown the engine decodes the trajectory's grids ahead in the
+background (core.explore.scrub); a drag's previews are blended from them, the shape the hand
+settles on and every export are exact decodes, and nothing of an old direction is shown.
+
+No clock: the fake engine's grid_at can be held on a gate, and the checks are counts and identities."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import trimesh
+from app_harness import (  # noqa: F401
+    SIGNAL_TIMEOUT_MS,
+    drag_slider,
+    explorer,
+    make_window,
+    needs_display,
+    settle,
+    start_demo,
+)
+from fake_engine import fake_factory
+
+
+def _tick(qtbot, w, index: int = 0) -> None:
+    with qtbot.waitSignal(w.directionShown, timeout=SIGNAL_TIMEOUT_MS):
+        w.modes.checkbox(w.modes.attribute_names()[index]).click()
+
+
+def _decoded_ahead(qtbot, w):
+    """Wait until every grid of the trajectory on screen is decoded; its grids."""
+    qtbot.waitUntil(
+        lambda: w.controller.scrub_grids() is not None and w.controller.scrub_grids().complete(), timeout=SIGNAL_TIMEOUT_MS
+    )
+    settle(qtbot, w)
+    return w.controller.scrub_grids()
+
+
+@needs_display
+def test_a_drag_over_decoded_grids_is_blended_and_the_release_is_exact(qtbot, make_window):
+    w = make_window()
+    start_demo(qtbot, w)
+    _tick(qtbot, w)
+    ex = explorer(w)
+    grids = _decoded_ahead(qtbot, w)  # every lattice α decoded once, in the background
+    direction = w.state.direction
+    assert sorted(a for d, a in ex.grids_decoded if d is direction) == sorted(grids.alphas.tolist())
+    before = ex.count("mesh_at")
+    shown: list[tuple[str, bool]] = []
+    w.meshShown.connect(lambda res, _a: shown.append((res, bool(w.state.mesh.metadata.get("blended")))))
+    with qtbot.waitSignal(w.meshShown, timeout=SIGNAL_TIMEOUT_MS, check_params_cb=lambda res, _a: res == "final"):
+        drag_slider(qtbot, w.slider, [0.2, 0.35, 0.5, 0.65, 0.8])
+    settle(qtbot, w)
+    previews = [blended for res, blended in shown if res == "preview"]
+    assert previews and all(previews)  # every preview of the drag was a blend
+    assert shown[-1] == ("final", False)  # the release: an exact decode, shown last
+    assert ex.count("mesh_at") - before == 1  # and the only one of the drag
+    assert w.state.alpha == w.slider.alpha()
+
+
+@needs_display
+def test_the_decode_ahead_stops_when_the_direction_changes(qtbot, make_window):
+    gate = threading.Event()
+    gate.set()
+    w = make_window(factory=fake_factory(grid_gate=gate))
+    start_demo(qtbot, w)
+    ex = explorer(w)
+    gate.clear()  # the first grid of the first direction is held on the worker
+    _tick(qtbot, w, 0)
+    first = w.state.direction
+    qtbot.waitUntil(lambda: w.controller.outstanding() == 1 and w.queue.is_busy(), timeout=SIGNAL_TIMEOUT_MS)
+    old_grids = w.controller.scrub_grids()
+    assert old_grids is not None
+    with qtbot.waitSignal(w.directionShown, timeout=SIGNAL_TIMEOUT_MS):
+        w.modes.checkbox(w.modes.attribute_names()[0]).click()  # unticked: no direction
+        w.modes.checkbox(w.modes.attribute_names()[1]).click()  # another one
+        gate.set()
+    grids = _decoded_ahead(qtbot, w)
+    second = w.state.direction
+    assert second is not first and old_grids.closed
+    of_first = [a for d, a in ex.grids_decoded if d is first]
+    assert len(of_first) <= 1  # only the grid that was already running when the direction changed
+    assert len([a for d, a in ex.grids_decoded if d is second]) == len(grids.alphas)
+
+
+@needs_display
+def test_a_frame_of_an_old_direction_is_never_shown(qtbot, make_window):
+    w = make_window()
+    start_demo(qtbot, w)
+    _tick(qtbot, w, 0)
+    _decoded_ahead(qtbot, w)
+    first = w.state.direction
+    frames = w.controller.frames
+    held, running = threading.Event(), threading.Event()
+    frames.submit("busy", lambda: (running.set(), held.wait(10))[-1])  # the frame worker is busy
+    assert running.wait(5)
+    w.slider.slider.setSliderDown(True)
+    w.slider.slider.setValue(w.slider.slider.value() + 50)  # a blended frame of the first direction waits
+    assert frames.pending("frame")
+    results: list = []
+    w.controller.meshReady.connect(results.append)
+    with qtbot.waitSignal(w.directionShown, timeout=SIGNAL_TIMEOUT_MS):
+        w.modes.checkbox(w.modes.attribute_names()[1]).click()
+    held.set()
+    w.slider.slider.setSliderDown(False)
+    settle(qtbot, w)
+    assert w.state.direction is not first
+    assert results and all(r.direction is w.state.direction for r in results)
+    assert not w.state.mesh.metadata.get("blended")
+
+
+@needs_display
+def test_an_export_is_the_exact_decode_even_while_a_blend_is_shown(qtbot, make_window, tmp_path):
+    w = make_window()
+    start_demo(qtbot, w)
+    _tick(qtbot, w, 0)
+    _decoded_ahead(qtbot, w)
+    w.slider.slider.setSliderDown(True)  # mid-drag: the preview on screen is a blend
+    with qtbot.waitSignal(w.meshShown, timeout=SIGNAL_TIMEOUT_MS):
+        w.slider.slider.setValue(w.slider.slider.value() + 70)
+    settle(qtbot, w)
+    assert w.state.mesh.metadata.get("blended")
+    path = tmp_path / "drag.obj"
+    with qtbot.waitSignal(w.fileWritten, timeout=SIGNAL_TIMEOUT_MS):
+        w.export_shape(path)
+    w.slider.slider.setSliderDown(False)
+    settle(qtbot, w)
+    exact = explorer(w)._mesh(w.state.started.start, w.state.direction, w.state.alpha, "final")
+    back = trimesh.load(path, force="mesh")
+    assert len(back.faces) == len(exact.faces)
+    assert np.allclose(back.bounds, exact.bounds, atol=1e-4)
