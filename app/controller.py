@@ -362,8 +362,9 @@ class Controller(QObject):
 
         return self.submit(channel, run, on_done, doing, **kw)
 
-    def request_mesh(self, alpha: float, resolution: str) -> int | None:
-        """The exact shape at ``alpha`` along the current direction (None: no direction yet)."""
+    def request_mesh(self, alpha: float, resolution: str, channel: str = "mesh") -> int | None:
+        """The exact shape at ``alpha`` along the current direction (None: no direction yet); a
+        request waiting on ``channel`` is replaced."""
 
         def job(s: jobs.Started, d: Direction) -> Callable[[], jobs.MeshAt]:
             return lambda: jobs.mesh_job(s.explorer, s.start, d, alpha, resolution)
@@ -371,7 +372,7 @@ class Controller(QObject):
         self._focus = float(alpha)
         asked: list[int] = []
         ticket = self._along(
-            job, "mesh", lambda r: self._show_shape(asked[0], r), "Could not make the shape at this α", dialog=False
+            job, channel, lambda r: self._show_shape(asked[0], r), "Could not make the shape at this α", dialog=False
         )
         if ticket is not None:
             asked.append(ticket)

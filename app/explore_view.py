@@ -146,6 +146,8 @@ class ExploreView:
         controller = self.w.controller
         if resolution == "preview" and controller.request_frame(alpha) is not None:
             return
+        if resolution == "final" and self.state.mesh is not None and self.state.mesh.metadata.get("blended"):
+            controller.request_mesh(alpha, "preview", channel="settle")  # the exact shape at once, the fine one next
         controller.request_mesh(alpha, resolution)
         controller.scrub_ahead(alpha)  # nearest this α first
 

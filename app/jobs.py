@@ -246,9 +246,16 @@ def mesh_job(ex: ExplorerProtocol, start: StartResult, direction: Direction, alp
 
 
 def frame_job(grids: TrajectoryGrids, direction: Direction, alpha: float) -> MeshAt | None:
-    """A preview frame at ``alpha`` blended from the grids decoded ahead (None: they were dropped meanwhile)."""
-    mesh = grids.mesh(float(alpha))
-    return None if mesh is None else MeshAt(direction, float(alpha), "preview", display_ready(mesh))
+    """A preview frame at ``alpha`` blended from the grids decoded ahead and meshed by
+    :func:`app.frames.frame_mesh` (None: the grids were dropped meanwhile)."""
+    from app.frames import frame_mesh  # VTK: the frame worker's, loaded with the first frame
+
+    grid = grids.blend(float(alpha))
+    if grid is None:
+        return None
+    mesh = frame_mesh(grid)
+    mesh.metadata["blended"] = True
+    return MeshAt(direction, float(alpha), "preview", mesh)
 
 
 @dataclass(frozen=True)

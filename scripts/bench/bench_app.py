@@ -1,13 +1,19 @@
 #!/usr/bin/env python
 """Desktop app on the real engine: cold start, slider frame time, peak memory (medians, JSON).
 
-- cold start: from process start (a fresh interpreter, in a subprocess) to a usable window
-  with the first demo chair explored: the ``Started`` result shown (panels, sketch, both
-  meshes drawn). Median of ``--cold-runs`` (3). Target ≤ 5 s.
-- slider frame: one preview step of α along "armrests" on a demo chair, as a drag makes it:
-  the worker's ``mesh_at`` (decode + marching cubes), the result's trip to the GUI thread,
-  the viewport update and its render. Median over ``--steps`` (30) new α values (no cache
-  hits). Target ≤ 66 ms.
+- cold start: from process start (a fresh interpreter, in a subprocess) to the window shown
+  (``window_shown_s``, target ≤ 2 s) and to a usable window with the first demo chair explored:
+  the ``Started`` result shown (panels, sketch, both meshes drawn; ``cold_start_s``, target
+  ≤ 4 s). Medians of ``--cold-runs`` (3).
+- slider frame (slow drag): one preview step of α along "armrests" on a demo chair, as a drag
+  makes it, from the slider's move to the render that shows it. With scrubbing (the app's
+  default, core.explore.scrub) the trajectory's grids are decoded ahead first (``decode_ahead_s``
+  from the tick) and a frame is a blend meshed on the frame worker; the baseline session
+  (``exact_previews``, scrubbing off, run in turn with the blended one) decodes every preview
+  with ``mesh_at``. Median, p90, p99 over ``--steps`` (30) new α. Targets ≤ 16 ms, p90 ≤ 25 ms.
+- fast drag: the handle moved every 8 ms across the groove without waiting; previews drawn
+  per second, and from the release the time to the exact shape (``release_to_exact_ms``,
+  target ≤ 60 ms) and to the final resolution.
 - peak memory: ``ru_maxrss`` of the app process after the slider run, candidates and
   auto α. Target ≤ 2 GB.
 - GUI responsiveness: the GUI thread's longest turn (the largest gap between ticks of a
@@ -36,7 +42,16 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-TARGETS = {"cold_start_s": 5.0, "frame_ms": 66.0, "peak_rss_mb": 2048.0}
+EXACT_KEYS = ("frame_ms", "frame_ms_p90", "frame_ms_p99", "frame_engine_mesh_at_ms", "fast_drag_fps", "release_to_final_ms")
+# issue 28: 60 frames a second while dragging, the window in 2 s, the first explored shape in 4 s
+TARGETS = {
+    "window_shown_s": 2.0,
+    "cold_start_s": 4.0,
+    "frame_ms": 16.0,
+    "frame_ms_p90": 25.0,
+    "release_to_exact_ms": 60.0,
+    "peak_rss_mb": 2048.0,
+}
 COLD_DEMO = 0  # the first demo chair, as a user would click it
 SESSION_DEMO = 2  # the chair bundle's third demo: no armrests, for the "armrests" slider run
 
@@ -44,7 +59,7 @@ SESSION_DEMO = 2  # the chair bundle's third demo: no armrests, for the "armrest
 # --- the app process (child) ---------------------------------------------------------------
 
 
-def _child(mode: str, t0: float, steps: int) -> dict:
+def _child(mode: str, t0: float, steps: int, scrub: bool = True) -> dict:
     """Open the window, explore a demo; for ``session`` also run the slider, candidates, auto α."""
     sys.path.insert(0, str(REPO))
     from PySide6.QtCore import QSettings
@@ -105,7 +120,8 @@ def _child(mode: str, t0: float, steps: int) -> dict:
         out["start_iterations"] = int(started[0].start.iterations)
         out["start_phases_s"] = {k: round(float(v), 3) for k, v in started[0].start.timings.items()}
         if mode == "session":
-            out.update(_slider_frames(app, w, timings, steps, spin_until))
+            out.update(_slider_frames(app, w, timings, steps, spin_until, scrub))
+            out.update(_fast_drag(app, w, spin_until))
             out.update(_candidates_and_auto(w, spin_until))
         out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
         import torch
@@ -192,14 +208,22 @@ class _TimedFactory:
         return load
 
 
-def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until) -> dict:
+def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until, scrub: bool) -> dict:
     import numpy as np
 
+    if not scrub:
+        w.controller.scrub_spacing = None  # the baseline: every preview an exact decode
     directions: list = []
     w.directionShown.connect(directions.append)
+    t_tick = time.perf_counter()
     w.modes.checkbox("armrests").click()
     spin_until(lambda: bool(directions))
     spin_until(lambda: not w.queue.is_busy())
+    ahead_s = None
+    if scrub:
+        spin_until(lambda: w.controller.scrub_grids() is not None and w.controller.scrub_grids().complete())
+        ahead_s = round(time.perf_counter() - t_tick, 3)
+        spin_until(lambda: not w.queue.is_busy())
     rw = w.viewport.plotter.ren_win
     rendered: list[float] = []
     rw.AddObserver("EndEvent", lambda *_a: rendered.append(time.perf_counter()))
@@ -235,8 +259,11 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until) -> di
         spin_until(lambda: not w.queue.is_busy())
     faces = int(statistics.median(preview_faces))  # of the previews (the final mesh may have come since)
     return {
+        "scrub": scrub,
+        "decode_ahead_s": ahead_s,
         "frame_ms": round(statistics.median(frames), 1),
         "frame_ms_p90": round(float(np.percentile(frames, 90)), 1),
+        "frame_ms_p99": round(float(np.percentile(frames, 99)), 1),
         "frame_engine_mesh_at_ms": round(statistics.median(engine), 1) if engine else None,
         "frame_engine_mesh_at_cpu_ms": round(statistics.median(engine_cpu), 1) if engine_cpu else None,
         "frame_gui_show_and_render_ms": round(statistics.median(gui), 1),
@@ -244,6 +271,49 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until) -> di
         "slider_turns_over_50ms": sum(g > 50.0 for g in meter.gaps),
         "frame_steps": len(frames),
         "preview_faces": faces,
+    }
+
+
+def _fast_drag(app, w, spin_until, moves: int = 60, every_ms: float = 8.0) -> dict:
+    """A fast drag: the handle moved every ``every_ms`` (a 125 Hz mouse) across most of the
+    groove without waiting for frames; the frames drawn per second while it moves, and from the
+    release the time to the exact shape at preview resolution and to the final one."""
+    import numpy as np
+
+    rw = w.viewport.plotter.ren_win
+    rendered: list[float] = []
+    tag = rw.AddObserver("EndEvent", lambda *_a: rendered.append(time.perf_counter()))
+    shown: list[tuple[str, bool, float]] = []
+
+    def on_shown(res: str, _a: float) -> None:
+        shown.append((res, bool(w.state.mesh.metadata.get("blended")), time.perf_counter()))
+
+    w.meshShown.connect(on_shown)
+    slider = w.slider.slider
+    positions = [int(p) for p in np.linspace(0.9, 0.1, moves) * w.slider.config.steps]
+    slider.setSliderDown(True)
+    t0 = time.perf_counter()
+    for k, p in enumerate(positions):
+        slider.setValue(p)
+        while time.perf_counter() < t0 + (k + 1) * every_ms / 1000.0:
+            app.processEvents()
+    t_release = time.perf_counter()
+    during = [t for res, _b, t in shown if res == "preview" and t <= t_release]
+    slider.setSliderDown(False)
+    w.slider.finalRequested.emit(w.slider.alpha())  # as the release does
+    spin_until(lambda: any(res == "final" and t > t_release for res, _b, t in shown))
+    exact = [t for res, blended, t in shown if t > t_release and not blended]
+    final = [t for res, _b, t in shown if t > t_release and res == "final"]
+    spin_until(lambda: not w.queue.is_busy())
+    rw.RemoveObserver(tag)
+    drag_s = t_release - t0
+    return {
+        "fast_drag_s": round(drag_s, 3),
+        "fast_drag_frames": len(during),
+        "fast_drag_fps": round(len(during) / drag_s, 1),
+        "fast_drag_renders": sum(1 for t in rendered if t0 <= t <= t_release),
+        "release_to_exact_ms": round((exact[0] - t_release) * 1000.0, 1),
+        "release_to_final_ms": round((final[0] - t_release) * 1000.0, 1),
     }
 
 
@@ -272,10 +342,11 @@ def _candidates_and_auto(w, spin_until) -> dict:
 # --- the benchmark (parent) ------------------------------------------------------------------
 
 
-def _run_child(mode: str, steps: int, env: dict) -> dict:
+def _run_child(mode: str, steps: int, env: dict, scrub: bool = True) -> dict:
     t0 = time.time()
+    command = [sys.executable, str(Path(__file__).resolve()), "--child", mode, "--t0", repr(t0), "--steps", str(steps)]
     proc = subprocess.run(
-        [sys.executable, str(Path(__file__).resolve()), "--child", mode, "--t0", repr(t0), "--steps", str(steps)],
+        [*command, "--scrub", "on" if scrub else "off"],
         cwd=REPO,
         env=env,
         capture_output=True,
@@ -287,6 +358,16 @@ def _run_child(mode: str, steps: int, env: dict) -> dict:
         raise RuntimeError(f"the app process failed ({proc.returncode}):\n{proc.stderr[-3000:]}")
     line = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")][-1]
     return json.loads(line)
+
+
+def _median_session(runs: list[dict]) -> dict:
+    """Per number, the median over the runs (the other fields of the first run)."""
+    out = dict(runs[0])
+    for k, v in runs[0].items():
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            known = [r[k] for r in runs if r.get(k) is not None]
+            out[k] = round(statistics.median(known), 3) if known else None
+    return out
 
 
 def _median(values: list) -> float | None:
@@ -309,11 +390,13 @@ def main() -> int:
     parser.add_argument("--json", type=Path, default=None, help="also write the results here")
     parser.add_argument("--only", choices=("cold", "session"), default=None, help="run only the cold starts or only the session")
     parser.add_argument("--child", choices=("cold", "session"), help=argparse.SUPPRESS)
+    parser.add_argument("--scrub", choices=("on", "off"), default="on", help=argparse.SUPPRESS)
+    parser.add_argument("--sessions", type=int, default=1, help="slider sessions each way (blended and exact previews)")
     parser.add_argument("--t0", type=float, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
 
     if args.child:
-        result = _child(args.child, args.t0 if args.t0 is not None else time.time(), args.steps)
+        result = _child(args.child, args.t0 if args.t0 is not None else time.time(), args.steps, args.scrub == "on")
         print(json.dumps(result), flush=True)
         return 0
 
@@ -328,7 +411,12 @@ def main() -> int:
         env["OMP_NUM_THREADS"] = str(args.torch_threads)
     load_before = _loadavg()
     colds = [_run_child("cold", args.steps, env) for _ in range(args.cold_runs)] if args.only != "session" else []
-    session = _run_child("session", args.steps, env) if args.only != "cold" else {}
+    sessions, exact = [], []
+    if args.only != "cold":  # blended and exact (the baseline) sessions in turn, so both see the same machine
+        for _ in range(args.sessions):
+            sessions.append(_run_child("session", args.steps, env, scrub=True))
+            exact.append(_run_child("session", args.steps, env, scrub=False))
+    session = _median_session(sessions) if sessions else {}
     if not colds or not session:  # a partial run: the figures it has
         partial = {
             "cold_start_runs_s": [round(c["started_shown_s"], 3) for c in colds],
@@ -365,8 +453,15 @@ def main() -> int:
         "start_engine_s": med("start_engine_s"),
         "start_iterations": colds[0]["start_iterations"],
         "start_phases_s": colds[0]["start_phases_s"],
+        "window_shown_s": med("window_shown_s"),
         "frame_ms": session["frame_ms"],
         "frame_ms_p90": session["frame_ms_p90"],
+        "frame_ms_p99": session["frame_ms_p99"],
+        "decode_ahead_s": session["decode_ahead_s"],
+        "fast_drag": {k: session[k] for k in session if k.startswith("fast_drag") or k.startswith("release_to")},
+        "release_to_exact_ms": session["release_to_exact_ms"],
+        "exact_previews": {k: _median_session(exact)[k] for k in EXACT_KEYS},
+        "sessions": {"blended": sessions, "exact": exact},
         "frame_engine_mesh_at_ms": session["frame_engine_mesh_at_ms"],
         "frame_gui_show_and_render_ms": session["frame_gui_show_and_render_ms"],
         "frame_steps": session["frame_steps"],
@@ -384,6 +479,7 @@ def main() -> int:
         "loadavg_after": _loadavg(),
         "targets": TARGETS,
     }
+    result["frame_over_exact"] = round(result["frame_ms"] / result["exact_previews"]["frame_ms"], 3)
     result["meets"] = {k: result[k] <= v for k, v in TARGETS.items()}
     text = json.dumps(result, indent=2)
     print(text)

@@ -51,10 +51,11 @@ def test_a_drag_over_decoded_grids_is_blended_and_the_release_is_exact(qtbot, ma
     with qtbot.waitSignal(w.meshShown, timeout=SIGNAL_TIMEOUT_MS, check_params_cb=lambda res, _a: res == "final"):
         drag_slider(qtbot, w.slider, [0.2, 0.35, 0.5, 0.65, 0.8])
     settle(qtbot, w)
-    previews = [blended for res, blended in shown if res == "preview"]
+    previews = [blended for res, blended in shown[:-2] if res == "preview"]
     assert previews and all(previews)  # every preview of the drag was a blend
-    assert shown[-1] == ("final", False)  # the release: an exact decode, shown last
-    assert ex.count("mesh_at") - before == 1  # and the only one of the drag
+    # the release: the exact preview at once, then the final resolution, shown last
+    assert shown[-2:] == [("preview", False), ("final", False)]
+    assert ex.count("mesh_at") - before == 2  # the only exact decodes of the drag
     assert w.state.alpha == w.slider.alpha()
 
 
