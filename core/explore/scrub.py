@@ -23,10 +23,15 @@ import trimesh
 
 from core.shapes.mesh import grid_mesh_with_normals
 
-# the lattice step in α. Blend against the exact decode halfway between lattice points, the
-# worst place (scripts/bench/bench_scrub.py, 6 demo shapes x 2-3 directions per category):
-# see docs/explore.md "Scrubbing α" for the figures that chose it.
-SPACING = 0.125
+# the lattice step in α. A blend against the exact decode halfway between lattice points, the
+# worst place (scripts/bench/bench_scrub.py: 4 demo shapes x 3 directions per category, an
+# addition, a removal and a sketch edit), mean IoU chair / table / airplane / car:
+#   0.0625: 0.996 / 0.987 / 0.995 / 0.999    0.125: 0.993 / 0.971 / 0.990 / 0.998
+#   0.25:   0.984 / 0.942 / 0.980 / 0.995
+# 0.125 clears the 0.97 bar by 0.001 on tables (whose legs and stretchers appear at an α of
+# their own); 0.0625 by 0.017, for 49 grids of an attribute's range (54 MB, 2-4 s of the engine's
+# core in the background, nearest the hand first)
+SPACING = 0.0625
 
 
 def lattice(lo: float, hi: float, spacing: float = SPACING) -> np.ndarray:
