@@ -253,10 +253,20 @@ def test_window_soak_rapid_slider_and_strokes(qtbot, make_window, engines):
         assert traffic.submitted[channel] == traffic.ran[channel] + traffic.replaced[channel], (channel, traffic.__dict__)
     assert traffic.replaced["mesh"] > 0 and traffic.ran["mesh"] < traffic.submitted["mesh"]
     calls = Counter(name for name, _t in recorder.calls) - calls_before
-    assert calls["mesh_at"] == traffic.ran["mesh"] + traffic.ran["direction"]  # one each: no call behind the queue's back
+    # one each: no call behind the queue's back (a release over a blend asks its exact shape on "settle")
+    assert calls["mesh_at"] == traffic.ran["mesh"] + traffic.ran["direction"] + traffic.ran["settle"]
+    # the grids decoded ahead, one a job, never replaced (one may have been asked before the count began)
+    assert traffic.replaced["decode-ahead"] == 0 and 0 <= traffic.ran["decode-ahead"] - traffic.submitted["decode-ahead"] <= 1
+    assert calls["grid_at"] <= traffic.ran["decode-ahead"]  # a job whose grids were closed meanwhile decodes nothing
     assert 1 <= calls["sketch_direction"] == traffic.ran["direction"] < STROKES
-    # bounded: one request waiting per channel at most (mesh and direction), one running
-    assert max(traffic.waiting) <= 2 and max(traffic.outstanding) <= 3, (traffic.waiting, traffic.outstanding)
+    # bounded: one request waiting per engine channel at most (mesh, direction, the decode ahead, settle),
+    # one running; besides them the frame worker's and the difference colours' (one running, one waiting each)
+    channels = len(traffic.submitted)
+    assert channels <= 4, dict(traffic.submitted)
+    assert max(traffic.waiting) <= channels and max(traffic.outstanding) <= channels + 1 + 4, (
+        traffic.waiting,
+        traffic.outstanding,
+    )
     print(
         f"\nwindow soak: {SLIDER_MOVES} slider moves and {strokes_done} strokes; requests submitted "
         f"{dict(traffic.submitted)}, run {dict(traffic.ran)}, replaced while waiting {dict(traffic.replaced)}; "
