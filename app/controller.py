@@ -33,6 +33,8 @@ from app.workers import EngineQueue, Failure, ProgressRelay
 from core.explore.contract import Direction, DirectionSpec
 from core.explore.scrub import SPACING, TrajectoryGrids
 
+BACKGROUND_CHANNELS = frozenset({"decode-ahead"})  # engine jobs nobody waits for: the window does not say "working…"
+
 
 @dataclass
 class _Pending:
@@ -44,12 +46,14 @@ class _Pending:
     version: int | None  # the exploration's version when submitted (None: not an exploration job)
     dialog: bool = True
     on_error: Callable[[Failure], bool] | None = None  # True when handled (no report)
+    waited_for: bool = True  # an engine job the user waits for (the window says "working…")
 
 
 class Controller(QObject):
     """Jobs out, current results back (as signals); the exploration's state and its version."""
 
     failed = Signal(object, str, str, bool)  # error, what was being done, details, dialog
+    busyChanged = Signal(bool)  # the engine works on something the user asked for (not the decode ahead)
     settled = Signal(str)  # a job of this channel is over: shown, failed, out of date or replaced
     # browsing
     demosReady = Signal(object)  # jobs.Demos of the category asked for last
@@ -92,6 +96,7 @@ class Controller(QObject):
         self._focus = 0.0  # the α the decode ahead works outward from
         self._decoding_ahead = False
         self._shown_ticket = 0  # the newest shape request (exact or blended) whose result was passed on
+        self._busy = False
         for q in (self.queue, self.io, self.compare, self.frames):
             q.finished.connect(self._job_finished)
             q.failed.connect(self._job_failed)
@@ -116,8 +121,21 @@ class Controller(QObject):
         version = self.state.version if versioned else None
         ticket = (queue or self.queue).submit(channel, fn)
         if ticket > 0:
-            self._pending[ticket] = _Pending(channel, on_done, doing, version, dialog, on_error)
+            waited_for = (queue is None or queue is self.queue) and channel not in BACKGROUND_CHANNELS
+            self._pending[ticket] = _Pending(channel, on_done, doing, version, dialog, on_error, waited_for)
+            self._update_busy()
         return ticket
+
+    def busy(self) -> bool:
+        """Whether an engine job the user waits for is waiting or running (the decode ahead, frames,
+        difference colours and file writes are not)."""
+        return any(p.waited_for for p in self._pending.values())
+
+    def _update_busy(self) -> None:
+        busy = self.busy()
+        if busy != self._busy:
+            self._busy = busy
+            self.busyChanged.emit(busy)
 
     def in_flight(self, channel: str) -> bool:
         """Whether a job of ``channel`` is waiting or running."""
@@ -144,7 +162,9 @@ class Controller(QObject):
         relay = self._relays.pop(ticket, None)
         if relay is not None:
             relay.deleteLater()  # its job is over: nothing calls it any more
-        return self._pending.pop(ticket, None)
+        pending = self._pending.pop(ticket, None)
+        self._update_busy()
+        return pending
 
     def _current(self, pending: _Pending | None) -> bool:
         return pending is not None and not self._closed and self.state.is_current(pending.version)

@@ -243,7 +243,7 @@ class MainWindow(QMainWindow, actions.WindowActions):
         c.compared.connect(x.compared)
         c.failed.connect(lambda error, doing, details, dialog: self.reporter.report(error, doing, details, dialog=dialog))
         c.settled.connect(x.settled)
-        c.queue.busyChanged.connect(lambda busy: self.busy_label.setText("working…" if busy else ""))
+        c.busyChanged.connect(lambda busy: self.busy_label.setText("working…" if busy else ""))
         c.demosReady.connect(self._on_demos)
         c.demosFailed.connect(lambda category: self.browser.set_message(f"The {category} model is not available."))
         c.thumbnailsReady.connect(lambda t: self.browser.set_thumbnails(t.start, t.images))

@@ -130,3 +130,23 @@ def test_an_export_is_the_exact_decode_even_while_a_blend_is_shown(qtbot, make_w
     back = trimesh.load(path, force="mesh")
     assert len(back.faces) == len(exact.faces)
     assert np.allclose(back.bounds, exact.bounds, atol=1e-4)
+
+
+@needs_display
+def test_the_decode_ahead_does_not_say_working(qtbot, make_window):
+    gate = threading.Event()
+    gate.set()
+    w = make_window(factory=fake_factory(grid_gate=gate))
+    start_demo(qtbot, w)
+    gate.clear()  # the decode ahead is held, nothing else runs
+    _tick(qtbot, w, 0)
+    qtbot.waitUntil(
+        lambda: w.controller.in_flight("decode-ahead") and not w.controller.in_flight("mesh"), timeout=SIGNAL_TIMEOUT_MS
+    )
+    assert w.queue.is_busy() and not w.controller.busy()
+    assert w.busy_label.text() == ""
+    w.controller.request_mesh(w.slider.alpha(), "final", channel="settle")  # a shape the user waits for
+    assert w.controller.busy() and w.busy_label.text() == "working…"
+    gate.set()
+    _decoded_ahead(qtbot, w)
+    assert w.busy_label.text() == ""
