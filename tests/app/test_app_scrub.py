@@ -36,6 +36,15 @@ def _decoded_ahead(qtbot, w):
     return w.controller.scrub_grids()
 
 
+def _started_with_grid_gate(qtbot, make_window):
+    """A window on a fake engine whose grid_at waits for the returned gate (open until cleared), a demo started."""
+    gate = threading.Event()
+    gate.set()
+    w = make_window(factory=fake_factory(grid_gate=gate))
+    start_demo(qtbot, w)
+    return w, gate
+
+
 @needs_display
 def test_a_drag_over_decoded_grids_is_blended_and_the_release_is_exact(qtbot, make_window):
     w = make_window()
@@ -61,10 +70,7 @@ def test_a_drag_over_decoded_grids_is_blended_and_the_release_is_exact(qtbot, ma
 
 @needs_display
 def test_the_decode_ahead_stops_when_the_direction_changes(qtbot, make_window):
-    gate = threading.Event()
-    gate.set()
-    w = make_window(factory=fake_factory(grid_gate=gate))
-    start_demo(qtbot, w)
+    w, gate = _started_with_grid_gate(qtbot, make_window)
     ex = explorer(w)
     gate.clear()  # the first grid of the first direction is held on the worker
     _tick(qtbot, w, 0)
@@ -134,10 +140,7 @@ def test_an_export_is_the_exact_decode_even_while_a_blend_is_shown(qtbot, make_w
 
 @needs_display
 def test_the_decode_ahead_does_not_say_working(qtbot, make_window):
-    gate = threading.Event()
-    gate.set()
-    w = make_window(factory=fake_factory(grid_gate=gate))
-    start_demo(qtbot, w)
+    w, gate = _started_with_grid_gate(qtbot, make_window)
     gate.clear()  # the decode ahead is held, nothing else runs
     _tick(qtbot, w, 0)
     qtbot.waitUntil(
