@@ -47,6 +47,9 @@ class _Pending:
     dialog: bool = True
     on_error: Callable[[Failure], bool] | None = None  # True when handled (no report)
     waited_for: bool = True  # an engine job the user waits for (the window says "working…")
+    # a shape for the view: passed on only if no newer shape request's was (the exact and the blended
+    # shapes come from two workers, so they may come back out of order); None results never are
+    newest_shape: bool = False
 
 
 class Controller(QObject):
@@ -94,7 +97,6 @@ class Controller(QObject):
         self._grids: TrajectoryGrids | None = None
         self._grids_of: tuple[Any, ...] | None = None  # (started, direction, whole shape) the grids are of
         self._focus = 0.0  # the α the decode ahead works outward from
-        self._decoding_ahead = False
         self._shown_ticket = 0  # the newest shape request (exact or blended) whose result was passed on
         self._busy = False
         for q in (self.queue, self.io, self.compare, self.frames):
@@ -115,14 +117,16 @@ class Controller(QObject):
         dialog: bool = True,
         on_error: Callable[[Failure], bool] | None = None,
         queue: EngineQueue | None = None,
+        newest_shape: bool = False,
     ) -> int:
         """Post ``fn`` on ``channel``; ``on_done(result)`` runs on the GUI thread if, for a
-        ``versioned`` job, the exploration is still at the version of now. The ticket (<= 0: refused)."""
+        ``versioned`` job, the exploration is still at the version of now (and, for a
+        ``newest_shape``, no newer shape was passed on). The ticket (<= 0: refused)."""
         version = self.state.version if versioned else None
         ticket = (queue or self.queue).submit(channel, fn)
         if ticket > 0:
             waited_for = (queue is None or queue is self.queue) and channel not in BACKGROUND_CHANNELS
-            self._pending[ticket] = _Pending(channel, on_done, doing, version, dialog, on_error, waited_for)
+            self._pending[ticket] = _Pending(channel, on_done, doing, version, dialog, on_error, waited_for, newest_shape)
             self._update_busy()
         return ticket
 
@@ -175,9 +179,18 @@ class Controller(QObject):
 
     def _job_finished(self, channel: str, ticket: int, result: Any) -> None:
         pending = self._forget(ticket)
-        if pending is not None and self._current(pending):
+        if pending is not None and self._current(pending) and self._in_order(pending, ticket, result):
             pending.on_done(result)
         self.settled.emit(channel)
+
+    def _in_order(self, pending: _Pending, ticket: int, result: Any) -> bool:
+        """Whether a ``newest_shape`` result may be passed on: not None, and asked for after the shape passed on last."""
+        if not pending.newest_shape:
+            return True
+        if result is None or ticket < self._shown_ticket:
+            return False
+        self._shown_ticket = ticket
+        return True
 
     def _job_failed(self, channel: str, ticket: int, failure: Failure) -> None:
         pending = self._forget(ticket)
@@ -390,21 +403,9 @@ class Controller(QObject):
             return lambda: jobs.mesh_job(s.explorer, s.start, d, alpha, resolution)
 
         self._focus = float(alpha)
-        asked: list[int] = []
-        ticket = self._along(
-            job, channel, lambda r: self._show_shape(asked[0], r), "Could not make the shape at this α", dialog=False
+        return self._along(
+            job, channel, self.meshReady.emit, "Could not make the shape at this α", dialog=False, newest_shape=True
         )
-        if ticket is not None:
-            asked.append(ticket)
-        return ticket
-
-    def _show_shape(self, ticket: int, result: jobs.MeshAt | None) -> None:
-        """Pass a shape on unless a newer request's (exact or blended) already was: the exact
-        and the blended shapes come from two workers, so they may come back out of order."""
-        if result is None or ticket < self._shown_ticket:
-            return
-        self._shown_ticket = ticket
-        self.meshReady.emit(result)
 
     # --- scrubbing α: grids decoded ahead, frames blended between them -----------------------
 
@@ -420,11 +421,11 @@ class Controller(QObject):
             or not callable(getattr(started.explorer, "grid_at", None))
         ):
             return
-        of = (started, direction, self.whole_shape)
-        if self._grids is None or not self._grids_current():
+        if not self._grids_current():
             self.drop_scrub()
             lo, hi = started.info.alpha_ranges[direction.mode]
-            self._grids, self._grids_of = TrajectoryGrids(lo, hi, self.scrub_spacing), of
+            self._grids = TrajectoryGrids(lo, hi, self.scrub_spacing)
+            self._grids_of = (started, direction, self.whole_shape)
         self._focus = float(alpha)
         self._decode_ahead()
 
@@ -451,14 +452,13 @@ class Controller(QObject):
 
     def _decode_ahead(self) -> None:
         grids = self._grids
-        if grids is None or self._decoding_ahead or self._closed or not self._grids_current():
+        if grids is None or self._closed or not self._grids_current() or self.in_flight("decode-ahead"):
             return
         alpha = grids.next_alpha(self._focus)
         if alpha is None:
             return
         assert self._grids_of is not None
         started, direction, whole = self._grids_of
-        self._decoding_ahead = True
 
         def run() -> Any:
             if grids.closed:  # the direction changed while this waited
@@ -467,19 +467,15 @@ class Controller(QObject):
             return started.explorer.grid_at(started.start, direction, alpha, "preview")
 
         def done(grid: Any) -> None:
-            self._decoding_ahead = False
             if grid is not None and grids is self._grids:
                 grids.put(alpha, grid)
             self._decode_ahead()
 
         def failed(_failure: Failure) -> bool:
-            self._decoding_ahead = False
             grids.close()  # this trajectory's frames are exact decodes, as without scrubbing
             return True  # not the user's business: the exact shapes still come
 
-        ticket = self.submit("decode-ahead", run, done, "Could not decode ahead", versioned=False, dialog=False, on_error=failed)
-        if ticket <= 0:
-            self._decoding_ahead = False
+        self.submit("decode-ahead", run, done, "Could not decode ahead", versioned=False, dialog=False, on_error=failed)
 
     def request_frame(self, alpha: float) -> int | None:
         """A frame at ``alpha`` blended from the grids decoded around it, on the frame worker; None
@@ -488,19 +484,16 @@ class Controller(QObject):
         if grids is None or direction is None or grids.bracket(alpha) is None:
             return None
         self._focus = float(alpha)
-        asked: list[int] = []
         ticket = self.submit(
             "frame",
             lambda: jobs.frame_job(grids, direction, alpha),
-            lambda r: self._show_shape(asked[0], r),
+            self.meshReady.emit,
             "Could not blend the shape at this α",
             dialog=False,
             queue=self.frames,
+            newest_shape=True,
         )
-        if ticket > 0:
-            asked.append(ticket)
-            return ticket
-        return None
+        return ticket if ticket > 0 else None
 
     def request_candidates(self, n: int, thumb_size: int) -> int | None:
         """``n`` shapes along the current direction, with thumbnails (None: no direction yet)."""

@@ -16,15 +16,15 @@ from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
 from vtkmodules.vtkCommonDataModel import vtkImageData
 from vtkmodules.vtkFiltersCore import vtkFlyingEdges3D
 
+from core.shapes.mesh import grid_to_mesh
+
 
 def frame_mesh(grid: np.ndarray, level: float = 0.0) -> trimesh.Trimesh:
     """The ``level`` surface of an SDF ``grid`` (negative inside) on [-0.5, 0.5]³, wound
     outward, with the SDF gradient as vertex normals; an empty mesh when the grid has no surface."""
     grid = np.asarray(grid, np.float32)
-    if grid.ndim != 3 or min(grid.shape) < 2:
-        raise ValueError(f"an SDF grid must be a 3D array of at least 2^3 samples, got shape {grid.shape}")
-    if not (grid.min() < level < grid.max()):
-        return trimesh.Trimesh(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), process=False)
+    if grid.ndim != 3 or min(grid.shape) < 2 or not (grid.min() < level < grid.max()):
+        return grid_to_mesh(grid, level)  # its errors and its empty mesh
     image = vtkImageData()
     image.SetDimensions(*grid.shape)
     image.SetSpacing(*(1.0 / (n - 1) for n in grid.shape))
@@ -41,7 +41,7 @@ def frame_mesh(grid: np.ndarray, level: float = 0.0) -> trimesh.Trimesh:
     surface.Update()
     out = surface.GetOutput()
     if out.GetNumberOfPolys() == 0:
-        return trimesh.Trimesh(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), process=False)
+        return trimesh.Trimesh(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64), process=False)  # a crossing without a cell
     vertices = vtk_to_numpy(out.GetPoints().GetData()).astype(np.float64)
     faces = vtk_to_numpy(out.GetPolys().GetConnectivityArray()).reshape(-1, 3).astype(np.int64)
     # flying edges winds its triangles down the scalar's gradient: for an SDF, into the shape.

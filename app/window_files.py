@@ -263,9 +263,8 @@ class WindowFiles:
             self.w.reporter.report(UserError("there is no shape to export yet: explore a shape first"), "Nothing to export")
             return None
         started = self.w.state.started
-        to_file = file_transform(started.start.input_mesh) if started is not None else None
-        if to_file is None or not self.w.file_units_action.isChecked():  # else the input file's axes and units
-            to_file = None
+        units = started is not None and self.w.file_units_action.isChecked()  # the input file's axes and units
+        to_file = file_transform(started.start.input_mesh) if started is not None and units else None
         self.w.settings.set_folder("export", target)
         doing = f"Could not export {target.name}"
 
