@@ -14,7 +14,6 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from app import jobs
 from app.errors import UserError
@@ -22,7 +21,9 @@ from app.state import RECONSTRUCTION_CAPTION
 from core.explore.contract import DirectionSpec
 from core.explore.text_checks import prompt_warnings
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # trimesh (and scipy with it) is imported where used: the window opens sooner
+    import trimesh
+
     from app.main_window import MainWindow
 
 

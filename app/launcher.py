@@ -6,6 +6,7 @@ other sub-commands work on machines without a display.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import sys
 
@@ -32,7 +33,11 @@ def open_app() -> int:
         )
         return 2
     try:
-        import app.main_window  # noqa: F401  (Qt, pyvista: what the window needs)
+        import app.main_window  # noqa: F401  (Qt: what the window needs)
+
+        for name in ("pyvista", "pyvistaqt", "vtkmodules"):  # the 3D view's, imported once the window shows
+            if importlib.util.find_spec(name) is None:
+                raise ImportError(f"No module named {name!r}")
     except ImportError as exc:
         print(
             f"clipxplore: the desktop window cannot start ({exc}).\n"

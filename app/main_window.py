@@ -17,9 +17,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import trimesh
 from PySide6.QtCore import QMimeData, QSettings, Qt, QTimer, Signal
 from PySide6.QtGui import QCloseEvent, QDragEnterEvent, QDropEvent, QResizeEvent
 from PySide6.QtWidgets import (
@@ -61,6 +60,9 @@ from core.shapes import CATEGORIES, Shape
 from core.shapes.facing import turned_mesh
 from core.shapes.mesh import MESH_FORMATS
 from core.vl.prompts import category_prompt
+
+if TYPE_CHECKING:  # trimesh (and scipy with it) is imported where used: the window opens sooner
+    import trimesh
 
 __all__ = ["APP_NAME", "AppConfig", "MainWindow", "engine_factory", "engine_threads"]
 
@@ -179,8 +181,7 @@ class MainWindow(QMainWindow, actions.WindowActions):
         sketch_layout.addWidget(self.canvas_tools)
         sketch_layout.addWidget(self.canvas, 1)
 
-        self.viewport = Viewport(cfg.viewport)
-        self.viewport.plotter.setAcceptDrops(False)  # drops go to the window, not pyvistaqt's loader
+        self.viewport = Viewport(cfg.viewport)  # its 3D view is built just after the window shows
         self.welcome = WelcomePanel()
         self.sketch_side = QStackedWidget()  # the welcome until a shape is explored, then the sketch
         self.sketch_side.addWidget(self.welcome)
@@ -245,6 +246,7 @@ class MainWindow(QMainWindow, actions.WindowActions):
         c.settled.connect(x.settled)
         c.busyChanged.connect(lambda busy: self.busy_label.setText("working…" if busy else ""))
         c.demosReady.connect(self._on_demos)
+        c.engineLoaded.connect(lambda _category: freeze_long_lived())  # the engine's objects live as long as the window
         c.demosFailed.connect(lambda category: self.browser.set_message(f"The {category} model is not available."))
         c.thumbnailsReady.connect(lambda t: self.browser.set_thumbnails(t.start, t.images))
         c.thumbnailsDone.connect(self.thumbnailsShown.emit)
@@ -288,7 +290,6 @@ class MainWindow(QMainWindow, actions.WindowActions):
         self.controller.load_demos(category, self.config.demo_count)
 
     def _on_demos(self, demos: jobs.Demos) -> None:
-        freeze_long_lived()  # the engine is loaded by now
         self.browser.set_shapes(demos.shapes, demos.thumbnails)
         self.welcome.set_demo_category(demos.category)
         self.settings.last_category = demos.category
@@ -423,6 +424,8 @@ class MainWindow(QMainWindow, actions.WindowActions):
 
     def offer_other_facing(self, started: jobs.Started) -> None:
         """After a start: a mesh that could face another way gets View ▸ Try the other facing."""
+        import trimesh
+
         doubt = started.start.fit.get("turn_doubt")
         obj = started.obj
         if isinstance(obj, trimesh.Trimesh) and not obj.metadata.get("facing_fixed"):

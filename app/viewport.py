@@ -11,22 +11,25 @@ copies them into long-lived ``PolyData`` objects (no actor is rebuilt per slider
 and asks for one render. Anti-aliasing is off: with it, a mesh update costs about four
 times as much (docs/ARCHITECTURE.md), too slow for a live slider.
 
+The VTK side (pyvista, pyvistaqt: about half of the window's import time) is built after the
+window is first shown: its modules are imported on a background thread meanwhile, and a
+placeholder stands where the 3D view goes (:attr:`Viewport.built`). Anything that needs the
+view before then (a shape to show, a picture, :attr:`Viewport.plotter`) builds it at once.
+
 Call :meth:`Viewport.close` before the window goes away: a QtInteractor left open makes
 the next one crash.
 """
 
 from __future__ import annotations
 
+import contextlib
+import threading
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pyvista as pv
 from PySide6.QtCore import Qt, QTimer, Signal
 from PySide6.QtWidgets import QHBoxLayout, QLabel, QVBoxLayout, QWidget
-from pyvistaqt import QtInteractor
-from vtkmodules.vtkFiltersHybrid import vtkPolyDataSilhouette
-from vtkmodules.vtkRenderingCore import vtkRenderer
 
 SLOTS = ("input", "result")
 # standard views: (eye offset from the focus, view up); None: the config's three-quarter view
@@ -65,11 +68,19 @@ class ViewportConfig:
     removed_colour: tuple[int, int, int] = (214, 92, 80)  # ... and surface of the input it lost
 
 
+def _import_vtk() -> None:
+    """Import what the 3D view is made of (pyvista, pyvistaqt, VTK; about a second on a busy core)."""
+    import pyvista  # noqa: F401
+    import pyvistaqt  # noqa: F401
+    import vtkmodules.vtkFiltersHybrid
+    import vtkmodules.vtkRenderingCore  # noqa: F401
+
+
 class _Slot:
     """One shape on stage: a PolyData updated in place, its surface and outline actors."""
 
     def __init__(self) -> None:
-        self.data = pv.PolyData()
+        self.data: Any = None  # a pv.PolyData, made when the view is built
         self.surface: Any = None  # VTK actors, made on first use
         self.outline: Any = None
         self.mesh: Any = None  # the trimesh last shown
@@ -89,11 +100,13 @@ class Viewport(QWidget):
     """
 
     differenceWanted = Signal(object, object)
+    built = Signal()  # the 3D view exists (it is built after the window is first shown)
+    _imported = Signal()  # the background import of VTK is done (emitted from that thread)
 
     def __init__(self, config: ViewportConfig | None = None, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.config = config or ViewportConfig()
-        layout = QVBoxLayout(self)
+        layout = self._column = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         layout.setSpacing(0)
         # the captions are Qt labels above the 3D view, not VTK text: changing a VTK text
@@ -112,12 +125,14 @@ class Viewport(QWidget):
             f"#viewportCaptions {{ background: rgb{bg}; }} #viewportCaptions QLabel {{ color: rgb{fg}; font-weight: 600; }}"
         )
         layout.addWidget(self.caption_bar)
-        self.plotter = QtInteractor(self, auto_update=False, multi_samples=self.config.multi_samples)
-        self.plotter.clear_events_for_key("q")  # pyvista's "q" closes the plotter inside the window
-        self.plotter.set_background(self.config.background)
-        if self.config.parallel_projection:
-            self.plotter.renderer.GetActiveCamera().ParallelProjectionOn()
-        layout.addWidget(self.plotter.interactor, 1)
+        self.placeholder = QLabel("Preparing the 3D view…")
+        self.placeholder.setObjectName("viewportPlaceholder")
+        self.placeholder.setAlignment(Qt.AlignmentFlag.AlignCenter)
+        self.placeholder.setStyleSheet(f"background: rgb{bg}; color: rgb{fg};")
+        layout.addWidget(self.placeholder, 1)
+        self._plotter: Any = None  # the pyvistaqt QtInteractor, made by _build
+        self._importing: threading.Thread | None = None
+        self._imported.connect(self._build_and_warm, Qt.ConnectionType.QueuedConnection)
         self._slots = {name: _Slot() for name in SLOTS}
         self._side_by_side = True
         self._labels = {"input": "", "result": ""}
@@ -137,11 +152,63 @@ class Viewport(QWidget):
         self._closed = False
         self.revision = 0  # bumps at every shown mesh (tests wait on it)
 
+    # --- the VTK side, built after the window shows -----------------------------------------
+
+    @property
+    def plotter(self) -> Any:
+        """The pyvistaqt QtInteractor (built now if it is not yet)."""
+        if self._plotter is None:
+            self._build()
+        return self._plotter
+
+    @property
+    def is_built(self) -> bool:
+        """Whether the 3D view exists (else a placeholder stands in its place)."""
+        return self._plotter is not None
+
+    def _build(self) -> None:
+        """Make the QtInteractor in the placeholder's place (GUI thread; imports VTK if not yet)."""
+        if self._plotter is not None or self._closed:
+            return
+        import pyvista as pv
+        from pyvistaqt import QtInteractor
+
+        plotter = QtInteractor(self, auto_update=False, multi_samples=self.config.multi_samples)
+        plotter.clear_events_for_key("q")  # pyvista's "q" closes the plotter inside the window
+        plotter.set_background(self.config.background)
+        plotter.setAcceptDrops(False)  # drops go to the window, not pyvistaqt's loader
+        if self.config.parallel_projection:
+            plotter.renderer.GetActiveCamera().ParallelProjectionOn()
+        for s in self._slots.values():
+            s.data = pv.PolyData()
+        self._column.replaceWidget(self.placeholder, plotter.interactor)
+        self.placeholder.hide()
+        self._plotter = plotter
+        self.reset_camera()
+        self.built.emit()
+
     def showEvent(self, event) -> None:
         super().showEvent(event)
-        if not self._warmed:
-            self._warmed = True
-            QTimer.singleShot(0, self, self._warm_up)
+        if self._importing is None and self._plotter is None:
+            # the window is painted first; the view's modules load behind it
+            self._importing = threading.Thread(target=self._import_then_signal, name="viewport-import", daemon=True)
+            QTimer.singleShot(0, self, self._importing.start)
+        elif not self._warmed:
+            QTimer.singleShot(0, self, self._build_and_warm)
+
+    def _import_then_signal(self) -> None:
+        try:
+            _import_vtk()
+        finally:
+            with contextlib.suppress(RuntimeError):  # the widget is gone already
+                self._imported.emit()  # the build reports a failed import (on the GUI thread)
+
+    def _build_and_warm(self) -> None:
+        if self._closed or self._warmed:
+            return
+        self._build()
+        self._warmed = True
+        self._warm_up()
 
     def _warm_up(self) -> None:
         """Make the actors and compile their shaders while the window is idle, just shown.
@@ -152,6 +219,8 @@ class Viewport(QWidget):
         """
         if self._closed:
             return
+        import pyvista as pv
+
         # a closed speck (a tetrahedron), so that its silhouette has lines and their shader is compiled too
         points = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], np.float32) * 1e-3
         speck = pv.PolyData(points, np.array([3, 0, 2, 1, 3, 0, 1, 3, 3, 0, 3, 2, 3, 1, 2, 3], dtype=np.int64))
@@ -169,7 +238,7 @@ class Viewport(QWidget):
         self.plotter.render()
         for s in warmed:
             if s.mesh is None:
-                s.data.copy_from(pv.PolyData())
+                s.data.copy_from(_empty_polydata())
                 s.visible = False
         self._place()
         self.request_render()  # else the speck's frame stays on screen: a stray dot in the empty view
@@ -185,6 +254,7 @@ class Viewport(QWidget):
         """
         if self._closed:
             return
+        self._build()
         s = self._slots[slot]
         s.mesh = mesh
         s.changed = None  # a new mesh: its difference colours come later, if at all
@@ -192,7 +262,7 @@ class Viewport(QWidget):
             self._slots["input"].changed = None  # what the input lost was against the result shown before
         empty = mesh is None or len(mesh.faces) == 0
         if empty:
-            s.data.copy_from(pv.PolyData())
+            s.data.copy_from(_empty_polydata())
             s.bounds = None
         else:
             s.data.copy_from(_to_polydata(mesh, normals=slot == "result" and self.config.smooth_result))
@@ -223,6 +293,9 @@ class Viewport(QWidget):
     def _make_actors(self, slot: str, s: _Slot) -> None:
         """The slot's surface and silhouette actors, added without a render (pyvista's
         ``add_silhouette`` renders at once: 40-70 ms for a 30k-face mesh in software GL)."""
+        import pyvista as pv
+        from vtkmodules.vtkFiltersHybrid import vtkPolyDataSilhouette
+
         colour = self.config.input_colour if slot == "input" else self.config.result_colour
         s.surface = self.plotter.add_mesh(
             s.data, color=colour, specular=self.config.specular, reset_camera=False, name=f"{slot}-surface", render=False
@@ -244,7 +317,7 @@ class Viewport(QWidget):
         """Render once when the event loop is next free, however many changes come before."""
         if self._render_held:
             self._render_dirty = True
-        elif not self._render_queued and not self._closed:
+        elif not self._render_queued and not self._closed and self._plotter is not None:
             self._render_queued = True
             QTimer.singleShot(0, self._render)
 
@@ -257,9 +330,9 @@ class Viewport(QWidget):
 
     def _render(self) -> None:
         self._render_queued = False
-        if not self._closed and not self._render_held:
+        if not self._closed and not self._render_held and self._plotter is not None:
             self._render_dirty = False
-            self.plotter.render()
+            self._plotter.render()
 
     def clear(self) -> None:
         for slot in SLOTS:
@@ -339,6 +412,8 @@ class Viewport(QWidget):
 
     def _twin_renderer(self) -> Any:
         if self._twin is None:
+            from vtkmodules.vtkRenderingCore import vtkRenderer
+
             main = self.plotter.renderer
             twin = vtkRenderer()
             twin.SetBackground(*(c / 255.0 for c in self.config.background))
@@ -454,7 +529,7 @@ class Viewport(QWidget):
         shown, framed already), not from VTK's visible-prop bounds: those update the
         camera-dependent silhouettes first, which costs as much as a render.
         """
-        if self._closed:
+        if self._closed or self._plotter is None:  # the build frames the view when it comes
             return
         bounds = self.shown_bounds(coming)
         self._reserved |= {name for name, mesh in (coming or {}).items() if mesh is not None and len(mesh.faces)}
@@ -506,9 +581,9 @@ class Viewport(QWidget):
 
     def render_now(self) -> None:
         """Draw at once (a step of a staged update that wants its own event-loop turn)."""
-        if not self._closed:
+        if not self._closed and self._plotter is not None:
             self._render_dirty = False
-            self.plotter.render()
+            self._plotter.render()
 
     def screenshot(self) -> np.ndarray:
         """The 3D view as an (H, W, 3) uint8 picture (rendered now)."""
@@ -518,7 +593,8 @@ class Viewport(QWidget):
         """Release VTK, then close the widget; safe to call more than once."""
         if not self._closed:
             self._closed = True
-            self.plotter.close()
+            if self._plotter is not None:
+                self._plotter.close()
         return super().close()
 
     @property
@@ -536,9 +612,17 @@ def _bounds(mesh) -> np.ndarray:
     return np.stack([vertices.min(axis=0), vertices.max(axis=0)])
 
 
-def _to_polydata(mesh, normals: bool = False) -> pv.PolyData:
+def _empty_polydata() -> Any:
+    import pyvista as pv
+
+    return pv.PolyData()
+
+
+def _to_polydata(mesh, normals: bool = False) -> Any:
     """A trimesh as PolyData; ``normals`` adds its vertex normals (computed on the worker by
     :func:`app.jobs.display_ready`, cached by trimesh) for smooth shading."""
+    import pyvista as pv
+
     faces = np.asarray(mesh.faces, dtype=np.int64)
     cells = np.hstack([np.full((len(faces), 1), 3, dtype=np.int64), faces]).ravel()
     data = pv.PolyData(np.asarray(mesh.vertices, dtype=np.float32), cells)

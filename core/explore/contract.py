@@ -10,13 +10,15 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Literal, Protocol, get_args
+from typing import TYPE_CHECKING, Any, Literal, Protocol, get_args
 
 import numpy as np
-import trimesh
 
 from core.errors import ExploreError
 from core.explore.confidence import Calibration, Confidence
+
+if TYPE_CHECKING:  # trimesh (and scipy with it) is imported where used: the window opens sooner
+    import trimesh
 
 Mode = Literal["attribute", "text", "sketch"]
 MODES: tuple[Mode, ...] = get_args(Mode)

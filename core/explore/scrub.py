@@ -17,11 +17,14 @@ place (IoU of the inside, Chamfer of the meshes), and chose the spacing (:data:`
 from __future__ import annotations
 
 import threading
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from core.shapes.mesh import grid_mesh_with_normals
+
+if TYPE_CHECKING:  # trimesh (and scipy with it) is imported where used: the window opens sooner
+    import trimesh
 
 # the lattice step in α. A blend against the exact decode halfway between lattice points, the
 # worst place (scripts/bench/bench_scrub.py: 4 demo shapes x 3 directions per category, an

@@ -28,10 +28,12 @@ Turns whose turned shapes are alike (a square or round table, a stool) are one f
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
-from scipy import ndimage
+
+if TYPE_CHECKING:  # trimesh (and scipy with it) is imported where used: the window opens sooner
+    import trimesh
 
 Term = Callable[[np.ndarray], float]
 
@@ -83,6 +85,8 @@ def alike(a: np.ndarray, b: np.ndarray) -> float:
     """How much two masks hold the same shape, in [0, 1]: the smaller share of either
     that lies within about a voxel of a 32^3 grid of the other (so thin legs a voxel off
     still match)."""
+    from scipy import ndimage
+
     if not (a.any() and b.any()):
         return float(a.any() == b.any())
     reach = max(1, round((a.shape[0] - 1) / ALIKE_VOXELS_PER_UNIT))
@@ -263,6 +267,8 @@ def quarter_turn(k: int) -> np.ndarray:
 def turned_mesh(mesh: trimesh.Trimesh, k: int) -> trimesh.Trimesh:
     """A copy of ``mesh`` turned by ``k`` quarter turns about +y (as :func:`turned` turns a grid),
     its metadata kept, with ``turns`` set to k."""
+    import trimesh
+
     out = trimesh.Trimesh(np.asarray(mesh.vertices) @ quarter_turn(k).T, np.asarray(mesh.faces), process=False)
     out.metadata.update(mesh.metadata)
     out.metadata["turns"] = k % 4

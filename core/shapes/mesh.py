@@ -11,14 +11,17 @@ import os
 import stat
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from core.errors import MeshLoadError
 from core.shapes.facing import quarter_turn
 from core.shapes.mesh_budget import check_declared_sizes
 from core.shapes.world import FIT_EXTENT, Shape, sdf_grid
+
+if TYPE_CHECKING:  # trimesh (and scipy with it) is imported where used: the window opens sooner
+    import trimesh
 
 MESH_FORMATS = ("obj", "ply", "stl", "off", "glb")
 MAX_FACES = 1_000_000  # a 1 M-face file loads and grids in about 15 s and 1 GB; 2 M took 30 s and 2 GB
@@ -30,6 +33,7 @@ UP_CHOICES = ("auto", *UP_AXES)  # "auto": guess_up_axis picks one
 def grid_to_mesh(grid: np.ndarray, level: float = 0.0) -> trimesh.Trimesh:
     """Marching cubes (scikit-image) of an SDF grid sampled on ``grid_axis``, in unit-cube
     coordinates; an empty mesh when the level set does not cross the grid."""
+    import trimesh
     from skimage.measure import marching_cubes
 
     grid = np.asarray(grid, dtype=np.float32)
@@ -44,6 +48,7 @@ def grid_to_mesh(grid: np.ndarray, level: float = 0.0) -> trimesh.Trimesh:
 
 def grid_mesh_with_normals(grid: np.ndarray, level: float = 0.0) -> trimesh.Trimesh:
     """:func:`grid_to_mesh` of ``grid`` with the SDF gradient as vertex normals."""
+    import trimesh
     from skimage.measure import marching_cubes
 
     grid = np.require(grid, np.float32, ["C", "W"])  # scikit-image's memory views need a writable array
@@ -95,6 +100,8 @@ def load_mesh(path: str | os.PathLike, up: str = "y", max_faces: int = MAX_FACES
     unknown format, a file trimesh cannot parse, no faces, NaN/inf vertices, a degenerate
     (zero-extent) mesh, or more than ``max_faces`` faces.
     """
+    import trimesh
+
     path = Path(path)
     if up not in UP_CHOICES:
         raise MeshLoadError(f"unknown up axis {up!r}: choose one of {', '.join(UP_CHOICES)}")
@@ -144,6 +151,8 @@ def load_mesh(path: str | os.PathLike, up: str = "y", max_faces: int = MAX_FACES
 
 def normalise_mesh(mesh: trimesh.Trimesh, up: str = "y", max_faces: int = MAX_FACES, name: str = "mesh") -> trimesh.Trimesh:
     """Check a mesh and fit it into the unit cube (see :func:`load_mesh`)."""
+    import trimesh
+
     faces = np.asarray(mesh.faces)
     verts = np.asarray(mesh.vertices, dtype=np.float64)
     if (

@@ -12,9 +12,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
+
+if TYPE_CHECKING:  # trimesh (and scipy with it) is imported where used: the window opens sooner
+    import trimesh
 
 Array = np.ndarray
 
@@ -119,6 +122,8 @@ class Box(Primitive):
         return _key("box", self.part, self.center, self.half, self.rot, self.rounding)
 
     def mesh(self):
+        import trimesh
+
         if self.rounding > RENDER_ROUNDING_MIN:
             return _sdf_mesh(self)
         m = trimesh.creation.box(extents=2 * np.asarray(self.half))
@@ -221,6 +226,8 @@ class Cylinder(_Segment):
         return _key("cyl", self.part, self.a, self.b, self.radius)
 
     def mesh(self):
+        import trimesh
+
         return trimesh.creation.cylinder(
             radius=self.radius,
             segment=np.stack([self.a, self.b]),
@@ -244,6 +251,8 @@ class Capsule(_Segment):
         return _key("cap", self.part, self.a, self.b, self.radius)
 
     def mesh(self):
+        import trimesh
+
         a, b = np.asarray(self.a, float), np.asarray(self.b, float)
         length = float(np.linalg.norm(b - a))
         if length < 1e-9:
@@ -390,6 +399,8 @@ class Prism(Primitive):
         return _key("prism", self.part, self.center, self.outline, self.half_y, self.rot, self.rounding)
 
     def mesh(self):
+        import trimesh
+
         if self.rounding > RENDER_ROUNDING_MIN:
             # marching cubes in the slab's own frame, where its thickness is the thin side of
             # the grid: a thin wing turned by sweep and dihedral would slip between voxels
@@ -470,6 +481,7 @@ def _convex_polygon_sdf(verts: Array, q: Array) -> Array:
 
 def _sdf_mesh(prim: Primitive) -> trimesh.Trimesh:
     """Mesh a primitive by marching cubes on a small grid around it (round shapes)."""
+    import trimesh
     from skimage.measure import marching_cubes
 
     lo, hi = prim.aabb()
@@ -500,6 +512,8 @@ def _unit_rounded_rect(ratio_x: float, ratio_z: float, segments: int) -> Array:
 
 
 def _extruded_mesh(slab: Slab) -> trimesh.Trimesh:
+    import trimesh
+
     hx, hy, hz = (float(v) for v in slab.half)
     r = min(float(slab.corner), hx, hz)
     outline = _unit_rounded_rect(round(hx / r, 6), round(hz / r, 6), 10) * r
@@ -551,6 +565,8 @@ class Chain(Primitive):
     def mesh(self):
         # the run of round cones is swept as one tube (marching cubes on each small cone
         # would cost tens of thousands of triangles a leg); other pieces mesh themselves
+        import trimesh
+
         cones = [piece for piece in self.pieces if isinstance(piece, RoundCone)]
         meshes = [piece.mesh() for piece in self.pieces if not isinstance(piece, RoundCone)]
         if cones:
@@ -575,6 +591,8 @@ def _section_radius(cone: RoundCone, x: np.ndarray) -> np.ndarray:
 
 def _cone_run_mesh(cones: list[RoundCone]) -> trimesh.Trimesh:
     """A closed tube through a run of round cones joined end to end, round at both ends."""
+    import trimesh
+
     centers, tangents, owner = [], [], []
     for i, cone in enumerate(cones):
         a, b = np.asarray(cone.a, float), np.asarray(cone.b, float)

@@ -13,13 +13,15 @@ import json
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import cast
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
-import trimesh
 
 from core.errors import ShapeError
 from core.shapes.primitives import Primitive
+
+if TYPE_CHECKING:  # trimesh (and scipy with it) is imported where used: the window opens sooner
+    import trimesh
 
 GENERATOR_VERSION = "1.1.0"  # 1.1: visible drawers, spare wheel on the hood
 # The worlds a record can be drawn from. "1.1.0" is the one the shipped models learned and
@@ -340,6 +342,8 @@ def primitive_mesh(shape: Shape) -> trimesh.Trimesh:
     renders and sketches are exact and cheap. Use :func:`core.shapes.mesh.shape_mesh` for a
     watertight mesh to export.
     """
+    import trimesh
+
     key = shape.key()
     mesh = _MESH_CACHE.get(key)
     if mesh is None:

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy import ndimage
 
 from core.sketch.measure import ink_mask
 from core.sketch.style import DEFAULT_STYLE, SketchStyle
@@ -131,6 +130,8 @@ def hand_drawn(
     ``strength`` scales every effect (0 returns the sketch unchanged, 1 is typical of
     a quick hand sketch, 2 a sloppy one).
     """
+    from scipy import ndimage
+
     img = np.asarray(sketch)
     if img.ndim != 2:
         raise ValueError(f"hand_drawn takes a 2D grey sketch, got shape {img.shape}")

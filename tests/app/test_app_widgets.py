@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 import pytest
+import trimesh
 from app_harness import (  # noqa: F401
     SIGNAL_TIMEOUT_MS,
     draw_stroke,
@@ -150,10 +151,13 @@ def test_error_messages_are_plain_words():
 
 def test_the_window_module_imports_without_the_engine():
     # the window opens (and explains a missing engine) before torch and the Explorer load: the
-    # app imports the engine's contract (core.explore.contract: records, modes), never the engine
+    # app imports the engine's contract (core.explore.contract: records, modes), never the engine;
+    # nor the 3D view's VTK side (built once the window is on screen), nor trimesh and scipy
     code = (
         "import sys, app.main_window\n"
-        "loaded = sorted({'torch', 'core.explore.explorer', 'core.explore.bundle'} & set(sys.modules))\n"
+        "heavy = {'torch', 'core.explore.explorer', 'core.explore.bundle', 'pyvista', 'pyvistaqt', 'vtkmodules'}\n"
+        "heavy |= {'trimesh', 'scipy'}\n"
+        "loaded = sorted(heavy & set(sys.modules))\n"
         "print(loaded)\n"
         "sys.exit(1 if loaded else 0)"
     )
@@ -338,6 +342,29 @@ def test_the_model_dialog_turns_a_choice_into_a_backend_without_typing():
     assert vl_spec(1, "/models/clip-vit-b32") == "openai-clip:/models/clip-vit-b32"
     assert vl_spec(1, "") is None  # the folder dialog was cancelled: nothing changes
     assert all(valid_vl_backend(s) for s in (vl_spec(0), vl_spec(1, "/models/clip")))
+
+
+@needs_display
+def test_the_3d_view_is_built_after_the_window_shows_or_when_a_shape_comes_first(qtbot):
+    from app.viewport import Viewport
+
+    shown = Viewport()
+    qtbot.addWidget(shown)
+    assert not shown.is_built and shown.placeholder.text()  # a placeholder until the window is up
+    with qtbot.waitSignal(shown.built, timeout=SIGNAL_TIMEOUT_MS):
+        shown.show()
+    qtbot.waitUntil(lambda: shown.warmed_up, timeout=SIGNAL_TIMEOUT_MS)
+    assert shown._column.indexOf(shown.plotter.interactor) >= 0 and not shown.placeholder.isVisible()
+    shown.close()
+
+    hidden = Viewport()  # never shown: a shape asked for builds the view at once
+    qtbot.addWidget(hidden)
+    hidden.show_mesh("result", trimesh.creation.box((0.5, 0.5, 0.5)))
+    assert hidden.is_built and hidden.mesh("result") is not None
+    hidden.close()
+    unbuilt = Viewport()
+    qtbot.addWidget(unbuilt)
+    assert unbuilt.close() and not unbuilt.is_built  # closing an unbuilt view builds nothing
 
 
 @needs_display
