@@ -61,6 +61,7 @@ class Controller(QObject):
     # browsing
     demosReady = Signal(object)  # jobs.Demos of the category asked for last
     demosFailed = Signal(str)  # the category whose model could not be loaded
+    engineLoaded = Signal(str)  # the category's explorer is loaded (a start no longer waits on it)
     thumbnailsReady = Signal(object)  # jobs.Thumbnails of the listed demos
     thumbnailsDone = Signal(str)  # every listed demo has its picture
     meshLoaded = Signal(object, object)  # jobs.LoadedMesh, the session to restore (or None)
@@ -78,6 +79,7 @@ class Controller(QObject):
     def __init__(self, explorer_factory: ExplorerFactory, browser: BrowserConfig, parent: QObject | None = None) -> None:
         super().__init__(parent)
         self.browser_config = browser
+        self._factory = explorer_factory
         self.cache = ExplorerCache(explorer_factory)
         self.queue = EngineQueue(self)  # engine calls, one at a time
         self.io = EngineQueue(self)  # file writes, so a slow disk never waits on the engine
@@ -205,25 +207,40 @@ class Controller(QObject):
         """The category's demo shapes and their first thumbnails; the rest follow in groups."""
         self._category, self._listing, self._thumbs_waiting = category, None, None
         cache, cfg = self.cache, self.browser_config
+        listing = getattr(self._factory, "demo_shapes", None)  # demos without loading the engine, if it can
+        return self.submit(
+            "demos",
+            lambda: jobs.demos_job(cache, category, n, cfg.thumb_size, cfg.thumbs_per_job, listing),
+            self._on_demos,
+            f"Could not load the {category} model",
+            versioned=False,
+            on_error=self._model_unavailable(category),
+        )
 
+    def _model_unavailable(self, category: str) -> Callable[[Failure], bool]:
         def failed(_failure: Failure) -> bool:
             self.demosFailed.emit(category)
             return False  # still reported
 
-        return self.submit(
-            "demos",
-            lambda: jobs.demos_job(cache, category, n, cfg.thumb_size, cfg.thumbs_per_job),
-            self._on_demos,
-            f"Could not load the {category} model",
-            versioned=False,
-            on_error=failed,
-        )
+        return failed
 
     def _on_demos(self, demos: jobs.Demos) -> None:
         if demos.category != self._category:
             return  # another category was asked for since
         self._listing = demos
         self.demosReady.emit(demos)
+        if demos.engine_loaded:
+            self.engineLoaded.emit(demos.category)
+        else:  # listed from the manifest: the engine loads next, before the thumbnails' next group
+            category, cache = demos.category, self.cache
+            self.submit(
+                "engine-load",
+                lambda: jobs.load_engine_job(cache, category),
+                self.engineLoaded.emit,
+                f"Could not load the {category} model",
+                versioned=False,
+                on_error=self._model_unavailable(category),
+            )
         drawn = len(demos.thumbnails)
         if drawn < len(demos.shapes):  # a click in the first moment goes before the rest
             QTimer.singleShot(self.browser_config.thumbs_delay_ms, self, lambda: self._draw_thumbnails(demos, drawn))

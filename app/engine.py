@@ -12,10 +12,12 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
 from app.jobs import ExplorerFactory
+from app.settings import DEFAULT_VL_BACKEND
 
 if TYPE_CHECKING:
     from app.settings import AppSettings
     from core.explore.contract import ExplorerProtocol
+    from core.shapes import Shape
 
 
 def engine_threads(environ: Mapping[str, str] | None = None, cpus: int | None = None) -> int | None:
@@ -32,10 +34,18 @@ def engine_threads(environ: Mapping[str, str] | None = None, cpus: int | None = 
     return max(1, (cpus if cpus is not None else os.cpu_count() or 1) - 1)
 
 
-def engine_factory(settings: AppSettings) -> ExplorerFactory:
-    """``category -> Explorer`` with the real engine, importing it only when first used."""
+class EngineFactory:
+    """``category -> Explorer`` with the real engine, importing it only when first used.
 
-    def factory(category: str) -> ExplorerProtocol:
+    :meth:`demo_shapes` lists a category's demos from its shipped bundle's manifest without
+    loading the engine, so the window lists them (with thumbnails) while torch and the bundle
+    load behind it (:meth:`app.controller.Controller.load_demos`).
+    """
+
+    def __init__(self, settings: AppSettings) -> None:
+        self.settings = settings
+
+    def __call__(self, category: str) -> ExplorerProtocol:
         from core.explore import load_explorer  # lazy: the window opens even without the engine
 
         threads = engine_threads()
@@ -43,6 +53,17 @@ def engine_factory(settings: AppSettings) -> ExplorerFactory:
             import torch
 
             torch.set_num_threads(threads)  # called on the worker, where every engine call runs
-        return load_explorer(category, vl=settings.vl_backend)
+        return load_explorer(category, vl=self.settings.vl_backend)
 
-    return factory
+    def demo_shapes(self, category: str, n: int) -> list[Shape] | None:
+        """The demos of the shipped bundle (None for another VL model's: the engine lists those)."""
+        if self.settings.vl_backend != DEFAULT_VL_BACKEND:
+            return None
+        from core.explore.demos import demo_shapes
+
+        return demo_shapes(category, n)
+
+
+def engine_factory(settings: AppSettings) -> ExplorerFactory:
+    """The real engine's factory (:class:`EngineFactory`)."""
+    return EngineFactory(settings)

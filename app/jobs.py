@@ -125,16 +125,30 @@ class Demos:
     category: str
     shapes: list[Shape]
     thumbnails: list[np.ndarray]  # of the first shapes (all, or as many as asked for)
-    info: EngineInfo
+    engine_loaded: bool  # False: listed from the bundle's manifest, the engine still to load
 
 
-def demos_job(cache: ExplorerCache, category: str, n: int, thumb_size: int, first: int | None = None) -> Demos:
-    """The category's demo shapes (loading its explorer) and the thumbnails of the first
-    ``first`` of them (all when None; the window draws the rest with :func:`thumbnails_job`)."""
-    ex = cache.get(category)
-    shapes = list(ex.demo_shapes(n))
+DemoListing = Callable[[str, int], "list[Shape] | None"]  # (category, n) -> demos without the engine, or None
+
+
+def demos_job(
+    cache: ExplorerCache, category: str, n: int, thumb_size: int, first: int | None = None, listing: DemoListing | None = None
+) -> Demos:
+    """The category's demo shapes and the thumbnails of the first ``first`` of them (all when
+    None; the window draws the rest with :func:`thumbnails_job`): from ``listing`` where it
+    has them (the engine not loaded), else from the category's explorer (loading it)."""
+    shapes = listing(category, n) if listing is not None else None
+    loaded = shapes is None
+    if shapes is None:
+        shapes = list(cache.get(category).demo_shapes(n))
     thumbs = [sketch_thumbnail(s, thumb_size) for s in (shapes if first is None else shapes[:first])]
-    return Demos(category, shapes, thumbs, engine_info(ex))
+    return Demos(category, shapes, thumbs, loaded)
+
+
+def load_engine_job(cache: ExplorerCache, category: str) -> str:
+    """Load the category's explorer (torch, the bundle), so that the first start does not wait on it."""
+    cache.get(category)
+    return category
 
 
 @dataclass(frozen=True)

@@ -23,17 +23,12 @@ from safetensors.torch import load_file, save_file
 from torch.overrides import TorchFunctionMode
 
 from core.digest import sha256_file
-from core.errors import ClipXploreError, raise_if_out_of_memory
+from core.errors import raise_if_out_of_memory
+from core.manifest import BUNDLE_FORMAT, MANIFEST, BundleError, read_manifest
 
 M = TypeVar("M", bound=torch.nn.Module)
 
-MANIFEST = "manifest.json"
-BUNDLE_FORMAT = 1
 FORBIDDEN_SUFFIXES = (".pt", ".pth", ".pkl", ".pickle", ".bin", ".ckpt", ".joblib", ".npy", ".npz", ".dill")
-
-
-class BundleError(ClipXploreError):
-    """A model bundle that is missing, damaged, tampered with or for another version."""
 
 
 def save_bundle(folder: str | Path, weights: Mapping[str, Mapping[str, torch.Tensor]], manifest: dict) -> Path:
@@ -56,22 +51,6 @@ def save_bundle(folder: str | Path, weights: Mapping[str, Mapping[str, torch.Ten
     full = {**manifest, "bundle_format": BUNDLE_FORMAT, "files": files}
     (folder / MANIFEST).write_text(json.dumps(full, indent=2, sort_keys=True))
     return folder
-
-
-def read_manifest(folder: str | Path, kind: str | None = None) -> dict:
-    folder = Path(folder)
-    path = folder / MANIFEST
-    if not path.is_file():
-        raise BundleError(f"no model bundle at {folder}: {MANIFEST} is missing (reinstall the app or rebuild the model)")
-    try:
-        manifest = json.loads(path.read_text())
-    except (OSError, ValueError, RecursionError) as exc:  # not UTF-8, not JSON, numbers or nesting past limits
-        raise BundleError(f"the manifest of {folder} is not valid JSON ({str(exc)[:120]}); rebuild the model") from None
-    if not isinstance(manifest, dict) or manifest.get("bundle_format") != BUNDLE_FORMAT:
-        raise BundleError(f"{folder} is not a bundle of format {BUNDLE_FORMAT}; rebuild the model with this version")
-    if kind is not None and manifest.get("kind") != kind:
-        raise BundleError(f"{folder} holds a {manifest.get('kind')!r} model, not a {kind!r} one")
-    return manifest
 
 
 def update_manifest(folder: str | Path, **fields) -> dict:

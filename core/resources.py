@@ -15,3 +15,4 @@ def resources_dir() -> Path:
 
 
 RESOURCES = resources_dir()
+BUNDLES_DIR = RESOURCES / "bundles"  # the explorer bundles, one folder a category

@@ -27,13 +27,13 @@ from core.explore.contract import (
     Mode,
     StartResult,
 )
+from core.resources import BUNDLES_DIR
 
 if TYPE_CHECKING:
-    from core.explore.bundle import BUNDLES_DIR, bundle_dir, load_explorer_bundle
+    from core.explore.bundle import bundle_dir, load_explorer_bundle
     from core.explore.explorer import Explorer, load_explorer
 
 _LAZY = {
-    "BUNDLES_DIR": "core.explore.bundle",
     "bundle_dir": "core.explore.bundle",
     "load_explorer_bundle": "core.explore.bundle",
     "Explorer": "core.explore.explorer",

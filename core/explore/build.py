@@ -22,7 +22,8 @@ import numpy as np
 import torch
 
 from core.bundle import save_bundle, update_manifest
-from core.explore.bundle import KIND, VERSION, bundle_dir, shape_space_files
+from core.explore.bundle import VERSION, bundle_dir, shape_space_files
+from core.explore.demos import KIND
 from core.mapper.model import CLIP2Shape
 from core.mapper.train import MapperPairs, MapperTrainConfig, train_mapper
 from core.shape_space.metrics import iou

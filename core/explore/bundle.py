@@ -23,15 +23,14 @@ from typing import Any
 import torch
 
 from core.bundle import BundleError, load_bundle, read_manifest
+from core.explore.demos import KIND
 from core.mapper.model import MapperConfig
-from core.resources import RESOURCES
+from core.resources import BUNDLES_DIR
 from core.shape_space.space import SHAPE_SPACE_DIR
 from core.shapes import attributes, generate
 from core.vl.base import VLBackend
 
-KIND = "explorer"
 VERSION = "1.0.0"
-BUNDLES_DIR = RESOURCES / "bundles"
 BASES = ("svm", "pairs")  # the attribute direction bases a bundle may hold
 
 Tensors = dict[str, dict[str, torch.Tensor]]  # {file stem: {tensor name: tensor}}

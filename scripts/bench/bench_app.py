@@ -205,6 +205,8 @@ class _TimedFactory:
             finally:
                 bench.load_ended = time.time() - bench.t0
 
+        if hasattr(factory, "demo_shapes"):  # the demos listed without the engine, as the app does
+            load.demo_shapes = factory.demo_shapes  # type: ignore[attr-defined]
         return load
 
 

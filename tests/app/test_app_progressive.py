@@ -105,6 +105,41 @@ def test_thumbnails_wait_until_a_started_shape_is_shown(qtbot, make_window, monk
     assert threading.main_thread().name not in drawn
 
 
+class _ListingFactory:
+    """A fake engine factory that, like the real one (app.engine.EngineFactory), lists demos
+    without loading the engine; loading it waits on ``gate``."""
+
+    def __init__(self) -> None:
+        self.inner = fake_factory()
+        self.made = self.inner.made
+        self.gate = threading.Event()
+        self.loads: list[str] = []
+
+    def __call__(self, category: str):
+        if not self.gate.wait(30):
+            raise AssertionError("the test never let the engine load")
+        self.loads.append(category)
+        return self.inner(category)
+
+    def demo_shapes(self, category: str, n: int):
+        from core.shapes import generate
+
+        return [generate(category, seed) for seed in range(n)]
+
+
+def test_demos_are_listed_while_the_engine_loads_behind_them(qtbot, make_window):
+    factory = _ListingFactory()
+    w = make_window(factory=factory, config=CONFIG)
+    wait_demos(qtbot, w)  # listed, with the first thumbnails, while the engine is held
+    assert w.browser.list.count() == CONFIG.demo_count and w.browser.thumbnail_count() > 0
+    assert factory.loads == []
+    with qtbot.waitSignal(w.controller.engineLoaded, timeout=SIGNAL_TIMEOUT_MS) as loaded:
+        factory.gate.set()
+    assert loaded.args == ["chair"] and factory.loads == ["chair"]
+    started = start_demo(qtbot, w, 1)  # the engine loaded once: the start uses it
+    assert started.obj == w.browser.shapes()[1] and factory.loads == ["chair"]
+
+
 def test_switching_category_drops_the_old_categorys_thumbnails(qtbot, make_window, monkeypatch):
     _slow_thumbnails(monkeypatch, 0.1)
     w = make_window(config=CONFIG)
