@@ -246,7 +246,7 @@ class MainWindow(QMainWindow, actions.WindowActions):
         c.settled.connect(x.settled)
         c.busyChanged.connect(lambda busy: self.busy_label.setText("working…" if busy else ""))
         c.demosReady.connect(self._on_demos)
-        c.engineLoaded.connect(lambda _category: freeze_long_lived())  # the engine's objects live as long as the window
+        c.engineLoaded.connect(self._on_engine_loaded)
         c.demosFailed.connect(lambda category: self.browser.set_message(f"The {category} model is not available."))
         c.thumbnailsReady.connect(lambda t: self.browser.set_thumbnails(t.start, t.images))
         c.thumbnailsDone.connect(self.thumbnailsShown.emit)
@@ -290,10 +290,21 @@ class MainWindow(QMainWindow, actions.WindowActions):
         self.controller.load_demos(category, self.config.demo_count)
 
     def _on_demos(self, demos: jobs.Demos) -> None:
+        if not demos.engine_loaded and not self.statusBar().currentMessage():  # the engine loads next
+            self.statusBar().showMessage(self._loading_message(demos.category))
         self.browser.set_shapes(demos.shapes, demos.thumbnails)
         self.welcome.set_demo_category(demos.category)
         self.settings.last_category = demos.category
         self.demosShown.emit(demos.category)
+
+    @staticmethod
+    def _loading_message(category: str) -> str:
+        return f"Loading the {category} model…"
+
+    def _on_engine_loaded(self, category: str) -> None:
+        freeze_long_lived()  # the engine's objects live as long as the window: out of the collector's scans
+        if self.statusBar().currentMessage() == self._loading_message(category):
+            self.statusBar().clearMessage()
 
     def _category_changed(self, category: str) -> None:
         current = self.state.input

@@ -132,10 +132,11 @@ def test_demos_are_listed_while_the_engine_loads_behind_them(qtbot, make_window)
     w = make_window(factory=factory, config=CONFIG)
     wait_demos(qtbot, w)  # listed, with the first thumbnails, while the engine is held
     assert w.browser.list.count() == CONFIG.demo_count and w.browser.thumbnail_count() > 0
-    assert factory.loads == []
+    assert factory.loads == [] and w.statusBar().currentMessage() == "Loading the chair model…"
     with qtbot.waitSignal(w.controller.engineLoaded, timeout=SIGNAL_TIMEOUT_MS) as loaded:
         factory.gate.set()
     assert loaded.args == ["chair"] and factory.loads == ["chair"]
+    assert w.statusBar().currentMessage() == ""
     started = start_demo(qtbot, w, 1)  # the engine loaded once: the start uses it
     assert started.obj == w.browser.shapes()[1] and factory.loads == ["chair"]
 
