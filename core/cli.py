@@ -111,6 +111,12 @@ def _parser() -> argparse.ArgumentParser:
     vl.add_argument("--out", type=Path, default=None, help="bundle folder (default resources/vl/embedded)")
     vl.add_argument("--workdir", type=Path, default=None, help="checkpoints (resumes from here)")
     vl.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    vl.add_argument(
+        "--over-prob",
+        type=float,
+        default=None,
+        help="chance a toggled pair's sketch with the part is drawn over the other's (default 0, the shipped model's)",
+    )
     vl.set_defaults(func=_cmd_build_vl)
     ex = sub.add_parser(
         "explore",
@@ -282,8 +288,15 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 def _cmd_build_vl(args: argparse.Namespace) -> int:
     from core.vl.build import build_vl
+    from core.vl.train import VLTrainConfig
 
-    manifest = build_vl(steps=args.steps, out=args.out, workdir=args.workdir, threads=args.threads)
+    cfg = None
+    if args.over_prob is not None:
+        if not 0.0 <= args.over_prob <= 1.0:
+            print(f"clipxplore build vl: --over-prob must be in [0, 1], got {args.over_prob}", file=sys.stderr)
+            return 2
+        cfg = VLTrainConfig(over_prob=float(args.over_prob))
+    manifest = build_vl(steps=args.steps, out=args.out, workdir=args.workdir, threads=args.threads, cfg=cfg)
     metrics = {k: v for k, v in manifest["metrics"].items() if k != "per_attribute"}
     print(json.dumps(metrics, indent=2))
     return 0

@@ -66,7 +66,8 @@ def build_vl(
     if threads:
         torch.set_num_threads(int(threads))
     out = Path(out) if out is not None else EMBEDDED_DIR
-    workdir = Path(workdir) if workdir is not None else cache_root() / "train" / f"vl-s{cfg.seed}-{cfg.data.key()}"
+    recipe = f"-over{cfg.over_prob:g}" if cfg.over_prob > 0 else ""  # another recipe's checkpoints apart
+    workdir = Path(workdir) if workdir is not None else cache_root() / "train" / f"vl-s{cfg.seed}-{cfg.data.key()}{recipe}"
     workdir.mkdir(parents=True, exist_ok=True)
     data = load_training_data(cfg)
     model, curve, seconds = train(cfg, workdir, data, progress=progress)

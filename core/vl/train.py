@@ -47,6 +47,10 @@ class VLTrainConfig:
     warmup: int = 200
     weight_decay: float = 1e-4
     hand_prob: float = 0.5  # chance a sketch is its hand-drawn variant
+    # chance that, in a toggled pair, the member with the part is drawn over the other's clean
+    # sketch (their ink's union: the new part's strokes added, the lines it hides kept), as a user
+    # draws an addition over the rendered sketch; 0 (the shipped model) draws nothing over
+    over_prob: float = 0.0
     shift_px: float = 4.0  # random translation (pixels of the tower input)
     scale_jitter: float = 0.06
     w_clip: float = 1.0
@@ -193,8 +197,27 @@ def batch_at(cfg: VLTrainConfig, pool: Pool, step: int):
     n_caps = (caps >= 0).sum(1)
     pick = (rng.random(len(idx)) * n_caps).astype(np.int64)
     caption = caps[np.arange(len(idx)), pick]
+    if cfg.over_prob > 0:  # drawn last, so that without it the batches stay as they were
+        imgs = drawn_over(pool, idx, imgs, rng.random(len(a)) < cfg.over_prob)
     ink = 1.0 - torch.from_numpy(imgs.astype(np.float32) / 255.0)[:, None]
     return idx, ink, torch.from_numpy(caption)
+
+
+def drawn_over(pool: Pool, idx: np.ndarray, imgs: np.ndarray, chosen: np.ndarray) -> np.ndarray:
+    """``imgs`` (anchors, then their partners, as :func:`batch_at` builds them) where, in each
+    ``chosen`` pair, the sketch of the member with the toggled part is drawn over the other
+    member's clean sketch (uint8 ink is dark: the union of their ink is the minimum)."""
+    half = len(chosen)
+    out = imgs.copy()
+    for k in np.flatnonzero(chosen):
+        partner = idx[half + k]
+        slot = pool.toggled[partner]
+        if slot < 0:
+            continue
+        partner_has = pool.attrs[partner, slot] > 0.5
+        with_row, without = (half + k, idx[k]) if partner_has else (k, partner)
+        out[with_row] = np.minimum(pool.clean[without], imgs[with_row])
+    return out
 
 
 def losses(cfg: VLTrainConfig, model: EmbeddedVL, pool: Pool, bank: TextBank, feats: torch.Tensor, step: int):
