@@ -145,6 +145,7 @@ class Viewport(QWidget):
         self.linked = self.config.linked_views  # side by side in two linked views (else apart in one)
         self.difference = False  # the difference colours on settled results
         self._twin: Any = None  # the input's renderer in linked views, made on first use
+        self._twin_drawn: tuple | None = None  # _twin_state() at the last render that drew the input's half
         self._warmed = False
         self._render_queued = False
         self._render_held = False
@@ -332,7 +333,36 @@ class Viewport(QWidget):
         self._render_queued = False
         if not self._closed and not self._render_held and self._plotter is not None:
             self._render_dirty = False
+            self._draw()
+
+    def _draw(self) -> None:
+        """Render; in linked views, the input's half only when something it shows has changed.
+
+        A slider frame changes the result alone: the input's half (its 20-40k faces) keeps the
+        pixels of the last render in VTK's render framebuffer, the same as drawing it again
+        (tested pixel for pixel), for about a third of the render's time in software GL. Renders
+        that VTK or Qt start themselves (orbiting, resizing, exposing) draw both halves."""
+        twin = self._twin if self.twin_shown else None
+        key = self._twin_state() if twin is not None else None
+        if twin is None or key != self._twin_drawn:
             self._plotter.render()
+            self._twin_drawn = key
+            return
+        twin.SetDraw(False)
+        try:
+            self._plotter.render()
+        finally:
+            twin.SetDraw(True)
+
+    def _twin_state(self) -> tuple:
+        """What the input's half shows depends on: VTK's modification times of its renderer,
+        the camera, the input's actors, their properties, mappers and data, and the window's size."""
+        s = self._slots["input"]
+        parts: list[Any] = [self._twin, self._twin.GetActiveCamera(), s.data]
+        for actor in (s.surface, s.outline):
+            if actor is not None:
+                parts += [actor, actor.GetProperty(), actor.GetMapper()]
+        return (tuple(int(p.GetMTime()) for p in parts), tuple(self._window().GetSize()))
 
     def clear(self) -> None:
         for slot in SLOTS:
@@ -583,7 +613,7 @@ class Viewport(QWidget):
         """Draw at once (a step of a staged update that wants its own event-loop turn)."""
         if not self._closed and self._plotter is not None:
             self._render_dirty = False
-            self._plotter.render()
+            self._draw()
 
     def screenshot(self) -> np.ndarray:
         """The 3D view as an (H, W, 3) uint8 picture (rendered now)."""

@@ -456,6 +456,46 @@ def test_side_by_side_is_two_linked_views_with_one_camera(qtbot, make_window):
     assert vp.twin_shown
 
 
+def _frame_pixels(vp) -> np.ndarray:
+    """What the render window holds now, read back without rendering again."""
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkCommonCore import vtkUnsignedCharArray
+
+    window = vp.plotter.ren_win
+    width, height = window.GetSize()
+    pixels = vtkUnsignedCharArray()
+    window.GetPixelData(0, 0, width - 1, height - 1, 0, pixels, 0)
+    return vtk_to_numpy(pixels).reshape(height, width, 3).copy()
+
+
+@needs_display
+def test_a_new_result_redraws_the_result_half_alone_and_looks_the_same(qtbot, make_window):
+    w = make_window()
+    start_demo(qtbot, w)
+    vp = w.viewport
+    settle(qtbot, w)
+    drawn: list[str] = []
+    vp._twin.AddObserver("StartEvent", lambda *_a: drawn.append("input"))
+    vp.plotter.renderer.AddObserver("StartEvent", lambda *_a: drawn.append("result"))
+    vp.render_now()  # the state after the start, drawn once in full
+    result = vp.mesh("result")
+    moved = result.copy()
+    moved.apply_translation((0.05, 0.0, 0.0))
+    drawn.clear()
+    vp.show_mesh("result", moved, outline=False)  # a slider frame: the result alone changed
+    vp.render_now()
+    assert drawn == ["result"]
+    skipped = _frame_pixels(vp)
+    vp._twin_drawn = None  # forget what was drawn: the next render draws both halves
+    vp.render_now()
+    assert drawn == ["result", "input", "result"] or drawn == ["result", "result", "input"]
+    assert (skipped == _frame_pixels(vp)).all()  # pixel for pixel what a full render gives
+    drawn.clear()
+    w.shading_actions["flat"].trigger()  # the input's look changed: both halves again
+    vp.render_now()
+    assert "input" in drawn
+
+
 @needs_display
 def test_difference_colours_mark_what_the_result_gained_and_the_input_lost(qtbot, make_window):
     from core.explore.difference import difference
