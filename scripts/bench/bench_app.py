@@ -99,6 +99,10 @@ def _child(mode: str, t0: float, steps: int, scrub: bool = True) -> dict:
         w.show()
         app.processEvents()
         out["window_shown_s"] = time.time() - t0
+        handle = w.windowHandle()
+        spin_until(lambda: handle is not None and handle.isExposed())  # mapped by the X server: on screen
+        app.processEvents()  # and painted
+        out["window_exposed_s"] = time.time() - t0
         spin_until(lambda: w.browser.list.count() > 0)
         out["demos_shown_s"] = time.time() - t0
         if not progressive:
@@ -443,6 +447,7 @@ def main() -> int:
             for k in (
                 "imports_s",
                 "window_shown_s",
+                "window_exposed_s",
                 "engine_load_began_s",
                 "engine_loaded_s",
                 "demos_shown_s",
