@@ -32,6 +32,14 @@ from core.threads import torch_threads
 @dataclass(frozen=True)
 class FitConfig:
     steps: int = 60
+    # past ``steps``, the fit goes on (up to ``max_steps``) while its distance to the input (the
+    # loss without the pull) still fell by more than ``go_on_gain`` over the last ``go_on_window``
+    # steps. A procedural shape's has flattened by step 60 (at 60 over at 40: 0.66-0.88 on 64
+    # held-out shapes of the four categories), so its fit is as before; a real mesh's is still
+    # falling fast (0.21-0.55 on ten files of ../shared/realshapes) and goes on until it flattens
+    max_steps: int = 150
+    go_on_window: int = 20
+    go_on_gain: float = 0.4
     lr: float = 0.1  # the features' scale is about 15 (their standard deviation on the shipped decoders)
     near_voxels: float = 2.5  # grid nodes this close to the input's surface (in voxels) are the near points
     near_points: int = 12288
@@ -79,20 +87,31 @@ def fit_volume(
         start = rows0[active]
         rows = start.clone().requires_grad_(True)
         opt = torch.optim.Adam([rows], lr=cfg.lr)
-        curve = []
+        curve: list[float] = []  # the loss
+        misfit: list[float] = []  # its distance to the input alone (what going on is judged by)
         with torch.enable_grad():
-            for _ in range(cfg.steps):
+            for step in range(max(cfg.steps, cfg.max_steps)):
+                if step >= cfg.steps and not still_falling(misfit, cfg.go_on_window, cfg.go_on_gain):
+                    break
                 pred = query.head(_Trilinear.apply(rows, local_ids, weights), terms)  # type: ignore[no-untyped-call]  # torch's Function.apply is untyped
-                loss = _sdf_loss(pred, target, cfg.truncation) + cfg.pull * (rows - start).pow(2).sum() / rows0.numel()
+                distance = _sdf_loss(pred, target, cfg.truncation)
+                loss = distance + cfg.pull * (rows - start).pow(2).sum() / rows0.numel()
                 opt.zero_grad(set_to_none=True)
                 loss.backward()  # type: ignore[no-untyped-call]  # torch's backward is untyped
                 opt.step()
                 curve.append(float(loss.detach()))
+                misfit.append(float(distance.detach()))
     fitted_rows = rows0.clone()
     fitted_rows[active] = rows.detach()
     fitted = fitted_rows.T.reshape(1, channels, side, side, side).contiguous()
     first, last = (curve[0], curve[-1]) if curve else (float("nan"), float("nan"))
-    return fitted, {"steps": cfg.steps, "points": len(nodes), "loss_first": first, "loss_last": last}
+    return fitted, {"steps": len(curve), "points": len(nodes), "loss_first": first, "loss_last": last}
+
+
+def still_falling(curve: list[float], window: int, gain: float) -> bool:
+    """Whether the last loss is lower than ``1 - gain`` times the loss ``window`` steps before it
+    (the losses recorded so far: one per step)."""
+    return len(curve) > window and curve[-1] < (1.0 - gain) * curve[-1 - window]
 
 
 class _Trilinear(torch.autograd.Function):

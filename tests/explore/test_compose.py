@@ -28,7 +28,7 @@ from core.explore.compose import (
     resample_weights,
 )
 from core.explore.contract import DirectionSpec
-from core.explore.fitting import FitConfig, fit_volume, sample_nodes
+from core.explore.fitting import DEFAULT_FIT, FitConfig, fit_volume, sample_nodes, still_falling
 from core.shapes import sdf_grid, toggle
 from core.shapes.world import grid_points
 from core.sketch import render_sketch
@@ -209,6 +209,24 @@ def test_fitting_is_deterministic(chair, started):
     a, _ = fit_volume(chair.space.net.decoder, field.start_volume, grid, FitConfig(steps=5))
     b, _ = fit_volume(chair.space.net.decoder, field.start_volume, grid, FitConfig(steps=5))
     assert np.array_equal(a.numpy(), b.numpy())
+
+
+def test_the_fit_goes_on_only_while_its_loss_still_falls_fast():
+    assert not still_falling([1.0] * 20, 20, 0.4)  # not enough steps yet to tell
+    assert still_falling([1.0] + [0.8] * 19 + [0.5], 20, 0.4)  # halved over the last 20 steps
+    assert not still_falling([1.0] + [0.8] * 19 + [0.7], 20, 0.4)  # fell by 30 %: flattened
+
+
+@needs_bundles
+def test_a_procedural_start_stops_at_its_steps_and_an_input_far_away_goes_on(chair, started):
+    assert started.fit["fit"]["steps"] == DEFAULT_FIT.steps  # in the world the models learned: flat by then
+    field = started.input_field
+    far = sdf_grid(toggle(toggle(started.source, "armrests"), "stretchers"), R) - 0.03  # thicker, other parts
+    _, info = fit_volume(chair.space.net.decoder, field.start_volume, far, DEFAULT_FIT)
+    _, short_info = fit_volume(chair.space.net.decoder, field.start_volume, far, replace(DEFAULT_FIT, max_steps=0))
+    assert short_info["steps"] == DEFAULT_FIT.steps
+    assert DEFAULT_FIT.steps < info["steps"] <= DEFAULT_FIT.max_steps
+    assert info["loss_last"] < short_info["loss_last"]
 
 
 @needs_bundles
