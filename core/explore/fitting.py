@@ -86,7 +86,7 @@ def fit_volume(
         active, local_ids = torch.unique(ids, return_inverse=True)
         start = rows0[active]
         rows = start.clone().requires_grad_(True)
-        opt = torch.optim.Adam([rows], lr=cfg.lr)
+        moments = (torch.zeros_like(rows), torch.zeros_like(rows))
         curve: list[float] = []  # the loss
         misfit: list[float] = []  # its distance to the input alone (what going on is judged by)
         with torch.enable_grad():
@@ -96,9 +96,10 @@ def fit_volume(
                 pred = query.head(_Trilinear.apply(rows, local_ids, weights), terms)  # type: ignore[no-untyped-call]  # torch's Function.apply is untyped
                 distance = _sdf_loss(pred, target, cfg.truncation)
                 loss = distance + cfg.pull * (rows - start).pow(2).sum() / rows0.numel()
-                opt.zero_grad(set_to_none=True)
+                rows.grad = None
                 loss.backward()  # type: ignore[no-untyped-call]  # torch's backward is untyped
-                opt.step()
+                with torch.no_grad():
+                    adam_step(rows, rows.grad, *moments, step + 1, cfg.lr)
                 curve.append(float(loss.detach()))
                 misfit.append(float(distance.detach()))
     fitted_rows = rows0.clone()
@@ -106,6 +107,18 @@ def fit_volume(
     fitted = fitted_rows.T.reshape(1, channels, side, side, side).contiguous()
     first, last = (curve[0], curve[-1]) if curve else (float("nan"), float("nan"))
     return fitted, {"steps": len(curve), "points": len(nodes), "loss_first": first, "loss_last": last}
+
+
+def adam_step(param: torch.Tensor, grad: Any, m: torch.Tensor, v: torch.Tensor, step: int, lr: float) -> None:
+    """One step of ``torch.optim.Adam`` (its defaults, its single-tensor arithmetic in its order, so
+    the same numbers bit for bit; tested) on ``param`` in place, ``step`` counted from 1. Written
+    out because the optimizer's first step imports ``torch._dynamo``: 1.4 s on the first start."""
+    beta1, beta2, eps = 0.9, 0.999, 1e-8
+    m.lerp_(grad, 1 - beta1)
+    v.mul_(beta2).addcmul_(grad, grad, value=1 - beta2)
+    step_size = lr / (1 - beta1 ** float(step))
+    denom = (v.sqrt() / (1 - beta2 ** float(step)) ** 0.5).add_(eps)
+    param.addcdiv_(m, denom, value=-step_size)
 
 
 def still_falling(curve: list[float], window: int, gain: float) -> bool:

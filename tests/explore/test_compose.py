@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from core.errors import ExploreError
 from core.explore import BUNDLES_DIR, load_explorer
@@ -28,7 +29,7 @@ from core.explore.compose import (
     resample_weights,
 )
 from core.explore.contract import DirectionSpec
-from core.explore.fitting import DEFAULT_FIT, FitConfig, fit_volume, sample_nodes, still_falling
+from core.explore.fitting import DEFAULT_FIT, FitConfig, adam_step, fit_volume, sample_nodes, still_falling
 from core.shapes import sdf_grid, toggle
 from core.shapes.world import grid_points
 from core.sketch import render_sketch
@@ -209,6 +210,20 @@ def test_fitting_is_deterministic(chair, started):
     a, _ = fit_volume(chair.space.net.decoder, field.start_volume, grid, FitConfig(steps=5))
     b, _ = fit_volume(chair.space.net.decoder, field.start_volume, grid, FitConfig(steps=5))
     assert np.array_equal(a.numpy(), b.numpy())
+
+
+def test_the_fits_adam_step_is_torchs_bit_for_bit():
+    gen = torch.Generator().manual_seed(0)
+    ours = torch.randn(300, 16, generator=gen)
+    theirs = ours.clone().requires_grad_(True)
+    opt = torch.optim.Adam([theirs], lr=0.1)
+    moments = (torch.zeros_like(ours), torch.zeros_like(ours))
+    for step in range(1, 26):
+        grad = torch.randn(300, 16, generator=gen) * (1.0 + step)
+        adam_step(ours, grad, *moments, step, 0.1)
+        theirs.grad = grad.clone()
+        opt.step()
+        assert torch.equal(ours, theirs.detach()), step
 
 
 def test_the_fit_goes_on_only_while_its_loss_still_falls_fast():
