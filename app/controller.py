@@ -85,6 +85,7 @@ class Controller(QObject):
         self.io = EngineQueue(self)  # file writes, so a slow disk never waits on the engine
         self.compare = EngineQueue(self)  # difference colours: geometry only, never waits on the engine
         self.frames = EngineQueue(self)  # blended frames while α is scrubbed: numpy only, never waits on the engine
+        self.pictures = EngineQueue(self)  # demo thumbnails: geometry only, drawn while the engine loads
         self.state = ExplorationState()
         self._pending: dict[int, _Pending] = {}
         self._relays: dict[int, ProgressRelay] = {}
@@ -101,7 +102,7 @@ class Controller(QObject):
         self._focus = 0.0  # the α the decode ahead works outward from
         self._shown_ticket = 0  # the newest shape request (exact or blended) whose result was passed on
         self._busy = False
-        for q in (self.queue, self.io, self.compare, self.frames):
+        for q in (self.queue, self.io, self.compare, self.frames, self.pictures):
             q.finished.connect(self._job_finished)
             q.failed.connect(self._job_failed)
             q.dropped.connect(self._job_dropped)
@@ -153,7 +154,7 @@ class Controller(QObject):
 
     def wait_idle(self, msecs: int = 10_000) -> bool:
         """Block until the queues are empty (tests and shutdown; never in a slot)."""
-        return all(q.wait(msecs) for q in (self.queue, self.io, self.compare, self.frames))
+        return all(q.wait(msecs) for q in (self.queue, self.io, self.compare, self.frames, self.pictures))
 
     def shutdown(self) -> None:
         """Stop the running start, drop what waits, wait for the running job; nothing is passed on after."""
@@ -161,7 +162,7 @@ class Controller(QObject):
         if self._cancel is not None:
             self._cancel.set()
         self.drop_scrub()
-        for q in (self.queue, self.io, self.compare, self.frames):
+        for q in (self.queue, self.io, self.compare, self.frames, self.pictures):
             q.shutdown()
 
     def _forget(self, ticket: int) -> _Pending | None:
@@ -208,9 +209,10 @@ class Controller(QObject):
         self._category, self._listing, self._thumbs_waiting = category, None, None
         cache, cfg = self.cache, self.browser_config
         listing = getattr(self._factory, "demo_shapes", None)  # demos without loading the engine, if it can
+        first = 0 if listing is not None else cfg.thumbs_per_job  # listed alone: thumbnails drawn beside the load
         return self.submit(
             "demos",
-            lambda: jobs.demos_job(cache, category, n, cfg.thumb_size, cfg.thumbs_per_job, listing),
+            lambda: jobs.demos_job(cache, category, n, cfg.thumb_size, first, listing),
             self._on_demos,
             f"Could not load the {category} model",
             versioned=False,
@@ -231,7 +233,7 @@ class Controller(QObject):
         self.demosReady.emit(demos)
         if demos.engine_loaded:
             self.engineLoaded.emit(demos.category)
-        else:  # listed from the manifest: the engine loads next, before the thumbnails' next group
+        else:  # listed from the manifest: the engine loads now, the thumbnails are drawn beside it
             category, cache = demos.category, self.cache
             self.submit(
                 "engine-load",
@@ -243,13 +245,14 @@ class Controller(QObject):
             )
         drawn = len(demos.thumbnails)
         if drawn < len(demos.shapes):  # a click in the first moment goes before the rest
-            QTimer.singleShot(self.browser_config.thumbs_delay_ms, self, lambda: self._draw_thumbnails(demos, drawn))
+            delay = self.browser_config.thumbs_delay_ms if demos.engine_loaded else 0
+            QTimer.singleShot(delay, self, lambda: self._draw_thumbnails(demos, drawn))
         else:
             self.thumbnailsDone.emit(demos.category)
 
     def _draw_thumbnails(self, demos: jobs.Demos, start: int) -> None:
-        """Draw the next few demo thumbnails on the worker (one short job a group, between
-        engine calls); each group shows as it arrives and asks for the next, so the list is
+        """Draw the next few demo thumbnails on their own worker (one short job a group, beside
+        the engine's calls); each group shows as it arrives and asks for the next, so the list is
         usable (and clickable) before they are all drawn. While a start runs, until its result
         is on screen, the next group waits: the start is what the user waits for, and drawing
         beside the staged display would slow its steps."""
@@ -270,6 +273,7 @@ class Controller(QObject):
             f"Could not draw the {demos.category} thumbnails",
             versioned=False,
             dialog=False,
+            queue=self.pictures,
         )
 
     def _on_thumbnails(self, demos: jobs.Demos, result: jobs.Thumbnails) -> None:

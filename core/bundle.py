@@ -19,7 +19,7 @@ from typing import TypeVar
 
 import torch
 from safetensors import SafetensorError
-from safetensors.torch import load_file, save_file
+from safetensors.torch import load_file, save, save_file
 from torch.overrides import TorchFunctionMode
 
 from core.digest import sha256_file
@@ -62,6 +62,24 @@ def update_manifest(folder: str | Path, **fields) -> dict:
     tmp.write_text(json.dumps(manifest, indent=2, sort_keys=True))
     tmp.replace(folder / MANIFEST)
     return manifest
+
+
+def add_bundle_file(folder: str | Path, stem: str, tensors: Mapping[str, torch.Tensor], **fields) -> dict:
+    """Write (or replace) ``stem.safetensors`` in a bundle, with its entry in the manifest's
+    files and top-level ``fields``; the other files stay as they are. The file is written beside
+    its place and moved there, then the manifest likewise. Returns the new manifest."""
+    folder = Path(folder)
+    manifest = read_manifest(folder)
+    name = f"{stem}.safetensors"
+    tmp = folder / (name + ".tmp")
+    tensors = {k: v.detach().contiguous().cpu() for k, v in tensors.items()}
+    tmp.write_bytes(save(tensors))  # an ordinary file (the user's umask), as the rest of the bundle
+    entry = {
+        "sha256": sha256_file(tmp),
+        "tensors": {k: {"dtype": str(v.dtype).replace("torch.", ""), "shape": list(v.shape)} for k, v in tensors.items()},
+    }
+    tmp.replace(folder / name)
+    return update_manifest(folder, files={**manifest.get("files", {}), name: entry}, **fields)
 
 
 def load_bundle(folder: str | Path, kind: str | None = None) -> tuple[dict, dict[str, dict[str, torch.Tensor]]]:

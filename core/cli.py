@@ -118,6 +118,12 @@ def _parser() -> argparse.ArgumentParser:
         help="chance a toggled pair's sketch with the part is drawn over the other's (default 0, the shipped model's)",
     )
     vl.set_defaults(func=_cmd_build_vl)
+    starts = what.add_parser(
+        "demo-starts", help="co-optimize a bundle's demo shapes and ship their codes in it (demos start faster)"
+    )
+    starts.add_argument("--category", default="all", help="chair, table, airplane, car or all (default)")
+    starts.add_argument("--vl", default="embedded", help='vision-language model: "embedded" or "openai-clip:PATH"')
+    starts.set_defaults(func=_cmd_build_demo_starts)
     ex = sub.add_parser(
         "explore",
         help="explore from one shape along one direction, headless",
@@ -283,6 +289,18 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         got = {mode: {k: round(v["value"], 3) for k, v in t[mode].items() if k != "ahead_of_baselines"} for mode in t}
         print(f"{cat}: {json.dumps(got)}")
     print(f"wrote {out / 'bench.json'} and {out / 'report.md'} in {bench['seconds']:.0f} s")
+    return 0
+
+
+def _cmd_build_demo_starts(args: argparse.Namespace) -> int:
+    from core.explore.build import write_demo_starts
+    from core.shapes import CATEGORIES
+
+    if args.category != "all" and args.category not in CATEGORIES:
+        raise ClipXploreError(f"unknown category {args.category!r}: choose from {', '.join(CATEGORIES)} or all")
+    for category in CATEGORIES if args.category == "all" else (args.category,):
+        manifest = write_demo_starts(category, args.vl)
+        print(f"{category}: {manifest['demo_starts']['shapes']} demo starts written")
     return 0
 
 

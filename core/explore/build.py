@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from core.bundle import save_bundle, update_manifest
+from core.bundle import BundleError, add_bundle_file, save_bundle, update_manifest
 from core.explore.bundle import VERSION, bundle_dir, shape_space_files
 from core.explore.demos import KIND
 from core.mapper.model import CLIP2Shape
@@ -323,7 +323,32 @@ def build_bundle(
     if cfg.calibration_cases:
         log(f"[{category}] default α on {2 * cfg.calibration_cases} validation cases")
         manifest = calibrate_bundle(category, vl, out, cfg.calibration_cases)
-    return manifest
+    log(f"[{category}] the demo shapes' co-optimized codes")
+    return write_demo_starts(category, vl, out)
+
+
+def write_demo_starts(category: str, vl: str | VLBackend = "embedded", folder: Path | None = None) -> dict[str, Any]:
+    """Co-optimize the bundle's demo shapes and write their c̃ into it (core.explore.demo_starts),
+    so that a demo starts without co-optimizing; the other weights are untouched. Returns the
+    new manifest."""
+    from core.explore import demo_starts
+    from core.explore.config import DEFAULT_CONFIG
+    from core.explore.explorer import load_explorer
+
+    vl = load_vl(vl) if isinstance(vl, str) else vl
+    folder = Path(folder) if folder is not None else bundle_dir(category, vl)
+    cfg = dataclasses.replace(DEFAULT_CONFIG, shipped_demo_starts=False)
+    starter = load_explorer(category, vl, folder=folder, cfg=cfg)._starter
+    records = list(starter._manifest.demo_shapes)
+    if not records:
+        raise BundleError(f"the bundle at {folder} lists no demo shapes: there is nothing to start")
+    tensors, entry = demo_starts.compute(
+        records,
+        lambda record: starter.shape_codes(Shape.from_json(record)),
+        lambda c, z: starter.co_optimize(c, z),
+        cfg,
+    )
+    return add_bundle_file(folder, demo_starts.STEM, tensors, **{demo_starts.STEM: entry})
 
 
 def calibrate_bundle(category: str, vl: str | VLBackend = "embedded", folder: Path | None = None, n: int = 80) -> dict[str, Any]:

@@ -21,6 +21,9 @@ class ExploreConfig:
     co_opt_window: int = 100
     co_opt_min_gain: float = 0.10
     progress_every: int = 50
+    # a demo shape of the bundle takes its c̃ from the bundle (core.explore.demo_starts) where its
+    # c and z̄ match the record's: the same c̃ without the 1-3 s of co-optimizing it
+    shipped_demo_starts: bool = True
     alpha_ranges: tuple[tuple[str, tuple[float, float]], ...] = (
         ("attribute", (-1.5, 1.5)),
         ("text", (0.0, 2.0)),

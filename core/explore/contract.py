@@ -56,6 +56,7 @@ class StartResult:
     confidence: Confidence | None = None  # how far to trust this start (core.explore.confidence)
     # the input's grids and the fitted start results are composed on (core.explore.input_field.InputField)
     input_field: Any = field(default=None, repr=False, compare=False)
+    shipped_codes: bool = False  # c̃ came from the bundle's demo starts (core.explore.demo_starts), not co-optimized here
 
 
 @dataclass(frozen=True)

@@ -37,6 +37,8 @@ from core.explore.contract import (
     Resolution,
     StartResult,
 )
+from core.explore.demo_starts import STEM as demo_starts_file
+from core.explore.demo_starts import DemoStarts
 from core.explore.directions import Basis, Directions
 from core.explore.start import Starter, co_optimize_batch
 from core.explore.trajectory import CacheKey, Trajectory
@@ -88,7 +90,12 @@ class Explorer:
         self._directions = Directions(
             category, vl, cfg, self.bundle_manifest, tensors["directions"], self._train_codes, space.config.volume_resolution
         )
-        self._starter = Starter(category, vl, space, self.mapper, cfg, self.bundle_manifest, self._train_codes, self._trajectory)
+        demo_starts = DemoStarts.from_bundle(
+            self.bundle_manifest.demo_shapes, tensors.get(demo_starts_file), self.bundle_manifest.raw.get(demo_starts_file)
+        )
+        self._starter = Starter(
+            category, vl, space, self.mapper, cfg, self.bundle_manifest, self._train_codes, self._trajectory, demo_starts
+        )
         self.attributes: tuple[str, ...] = self._directions.attributes
         self.attribute_basis: str = self._directions.attribute_basis
         self.text_scale: float = self._directions.text_scale

@@ -20,6 +20,7 @@ from core.explore.confidence import Calibration, Confidence, calibrate
 from core.explore.confidence import confidence as confidence_figure
 from core.explore.config import DEFAULT_CONFIG, ExploreConfig
 from core.explore.contract import Progress, StartResult
+from core.explore.demo_starts import DemoStarts
 from core.explore.input_field import InputField
 from core.explore.trajectory import Trajectory
 from core.mapper.model import CLIP2Shape, InputGradient
@@ -48,6 +49,7 @@ class Starter:
         manifest: BundleManifest,
         train_codes: np.ndarray,
         trajectory: Trajectory,
+        demo_starts: DemoStarts | None = None,
     ):
         self.category = category
         self.vl = vl
@@ -58,6 +60,7 @@ class Starter:
         self._train_codes = train_codes
         self._trajectory = trajectory  # F and the decode cache: the reconstruction is the first mesh along it
         self._input_gradient = InputGradient(mapper)
+        self._demo_starts = demo_starts  # the bundle's c̃ of its demo shapes (core.explore.demo_starts)
         self._lock = threading.Lock()
         self.last: StartResult | None = None
         self._category_codes: np.ndarray | None = None
@@ -141,16 +144,16 @@ class Starter:
         shown = input_mesh if isinstance(obj, trimesh.Trimesh) else obj
         sketch = render_sketch(shown, size=self.cfg.sketch_size, category=self.category)
         timings["render_s"] = time.perf_counter() - t0 - timings["grid_s"]
-        try:
-            c = self.vl.encode_images(sketch)[0]
-        except VLError as exc:
-            raise ExploreError(f"the input's sketch cannot be encoded ({exc}): is the mesh empty or outside the view?") from None
-        z_bar = self.space.encode_grids(grid[None])[0]
+        c, z_bar = self.encode(sketch, grid)
         timings["encode_s"] = time.perf_counter() - t0 - timings["grid_s"] - timings["render_s"]
-        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(z_bar))):
-            raise ExploreError("encoding the input gave NaN values: the shape may be degenerate")
         t1 = time.perf_counter()
-        c_opt, curve = self.co_optimize(c, z_bar, progress, cancel)
+        shipped = self.shipped_codes(obj, c, z_bar)
+        if shipped is not None:  # a demo shape: the bundle holds its c̃
+            c_opt, curve = shipped
+            if progress is not None:
+                progress(len(curve), len(curve), curve[-1])
+        else:
+            c_opt, curve = self.co_optimize(c, z_bar, progress, cancel)
         timings["co_optimize_s"] = time.perf_counter() - t1
         present = dict(obj.attributes) if isinstance(obj, Shape) else self.read_attributes(c)
         t1 = time.perf_counter()
@@ -186,9 +189,34 @@ class Starter:
             fit=fit,
             confidence=conf,
             input_field=field,
+            shipped_codes=shipped is not None,
         )
         self.last = result
         return result
+
+    def encode(self, sketch: np.ndarray, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """c = E_I(I) of the input's sketch and z̄ = E_S(S) of its grid, or an ExploreError."""
+        try:
+            c = self.vl.encode_images(sketch)[0]
+        except VLError as exc:
+            raise ExploreError(f"the input's sketch cannot be encoded ({exc}): is the mesh empty or outside the view?") from None
+        z_bar = self.space.encode_grids(grid[None])[0]
+        if not (np.all(np.isfinite(c)) and np.all(np.isfinite(z_bar))):
+            raise ExploreError("encoding the input gave NaN values: the shape may be degenerate")
+        return c, z_bar
+
+    def shape_codes(self, shape: Shape) -> tuple[np.ndarray, np.ndarray]:
+        """(c, z̄) of a procedural shape, as :meth:`start` computes them."""
+        sketch = render_sketch(shape, size=self.cfg.sketch_size, category=self.category)
+        return self.encode(sketch, sdf_grid(shape, self.space.config.input_resolution))
+
+    def shipped_codes(
+        self, obj: Shape | trimesh.Trimesh, c: np.ndarray, z_bar: np.ndarray
+    ) -> tuple[np.ndarray, list[float]] | None:
+        """(c̃, its loss curve) from the bundle for a demo shape whose c and z̄ match its record; None otherwise."""
+        if not isinstance(obj, Shape) or self._demo_starts is None or not self.cfg.shipped_demo_starts:
+            return None
+        return self._demo_starts.lookup(obj.to_json(), c, z_bar, self.cfg)
 
     def co_optimize(
         self, c: np.ndarray, z_bar: np.ndarray, progress: Progress | None = None, cancel: threading.Event | None = None

@@ -130,8 +130,10 @@ class _ListingFactory:
 def test_demos_are_listed_while_the_engine_loads_behind_them(qtbot, make_window):
     factory = _ListingFactory()
     w = make_window(factory=factory, config=CONFIG)
-    wait_demos(qtbot, w)  # listed, with the first thumbnails, while the engine is held
-    assert w.browser.list.count() == CONFIG.demo_count and w.browser.thumbnail_count() > 0
+    wait_demos(qtbot, w)  # listed while the engine is held
+    assert w.browser.list.count() == CONFIG.demo_count
+    # every thumbnail drawn on its own worker while the engine's load still waits
+    qtbot.waitUntil(lambda: w.browser.thumbnail_count() == CONFIG.demo_count, timeout=SIGNAL_TIMEOUT_MS)
     assert factory.loads == [] and w.statusBar().currentMessage() == "Loading the chair model…"
     with qtbot.waitSignal(w.controller.engineLoaded, timeout=SIGNAL_TIMEOUT_MS) as loaded:
         factory.gate.set()
