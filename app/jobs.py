@@ -181,7 +181,7 @@ def load_mesh_job(cache: ExplorerCache, path: Path, up: str, guess_with: str, ca
     if category is not None:
         return LoadedMesh(Path(path), up, mesh, {category: 1.0}, category)
     ex = cache.get(guess_with)
-    guesses = {str(k): float(v) for k, v in ex.guess_category(ex.render_sketch(mesh)).items()}
+    guesses = {str(k): float(v) for k, v in ex.guess_mesh_category(mesh).items()}
     best = max(guesses, key=lambda c: guesses[c]) if guesses else guess_with
     return LoadedMesh(Path(path), up, mesh, guesses, best)
 

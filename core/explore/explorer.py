@@ -128,6 +128,16 @@ class Explorer:
         """Zero-shot category probabilities of a sketch (softmax over "a chair", "a table"...)."""
         return self._starter.guess_category(sketch)
 
+    def guess_mesh_category(self, mesh: trimesh.Trimesh) -> dict[str, float]:
+        """Category probabilities of a mesh file (as loaded, y up): the zero-shot read of its
+        sketch among the categories its layout allows (core.shapes.layout)."""
+        from core.shapes.layout import RESOLUTION, allowed_categories, layout
+        from core.shapes.mesh_sdf import MeshSDFConfig, mesh_to_sdf_grid
+
+        shape = layout(mesh_to_sdf_grid(mesh, MeshSDFConfig(resolution=RESOLUTION)))
+        allowed = None if shape is None else allowed_categories(shape)
+        return self._starter.guess_category(self.render_sketch(mesh), allowed)
+
     def read_attributes(self, clip_code: np.ndarray) -> dict[str, bool]:
         """Zero-shot part presence from a sketch code: closer to "with A" than "without A"."""
         return self._starter.read_attributes(clip_code)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -71,12 +71,17 @@ class Starter:
     def demo_shapes(self, n: int = 24) -> list[Shape]:
         return [Shape.from_json(s) for s in self._manifest.demo_shapes[:n]]
 
-    def guess_category(self, sketch: np.ndarray) -> dict[str, float]:
-        """Zero-shot category probabilities of a sketch (softmax over "a chair", "a table"...)."""
+    def guess_category(self, sketch: np.ndarray, allowed: Sequence[str] | None = None) -> dict[str, float]:
+        """Zero-shot category probabilities of a sketch (softmax over "a chair", "a table"...);
+        with ``allowed``, over those categories alone (the others 0), unless it allows none."""
         if self._category_codes is None:
             self._category_codes = self.vl.encode_texts([category_prompt(c) for c in CATEGORIES])
         sims = self.vl.encode_images(sketch)[0] @ self._category_codes.T
-        p = np.exp((sims - sims.max()) / self.cfg.category_temperature)
+        keep = np.array([allowed is None or c in allowed for c in CATEGORIES])
+        if not keep.any():
+            keep[:] = True
+        logits = np.where(keep, sims / self.cfg.category_temperature, -np.inf)
+        p = np.exp(logits - logits.max())
         p /= p.sum()
         return {c: float(v) for c, v in zip(CATEGORIES, p, strict=True)}
 

@@ -198,6 +198,10 @@ class FakeExplorer:
     def demo_shapes(self, n: int = 24) -> list[Shape]:
         return [generate(self.category, 1000 + i) for i in range(int(n))]
 
+    def guess_mesh_category(self, mesh: trimesh.Trimesh) -> dict[str, float]:
+        """The fake's guess of the mesh's sketch (the real engine also reads its layout)."""
+        return self.guess_category(self.render_sketch(mesh))
+
     @_guarded("guess_category")
     def guess_category(self, sketch: np.ndarray) -> dict[str, float]:
         """From the ink's bounding-box aspect ratio (wide: car/airplane, tall: chair)."""

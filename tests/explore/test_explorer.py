@@ -235,3 +235,16 @@ def test_corrupted_or_mismatched_bundle_is_refused(tmp_path, chair):
         load_explorer("table", folder=BUNDLES_DIR / "chair")
     with pytest.raises(BundleError, match="build"):
         load_explorer("chair", folder=tmp_path / "nothing")
+
+
+def test_a_mesh_category_is_guessed_among_those_its_layout_allows(chair):
+    from core.shapes.mesh import shape_mesh
+
+    table = shape_mesh(generate("table", 3), 96)
+    guesses = chair.guess_mesh_category(table)
+    assert max(guesses, key=guesses.get) == "table" and abs(sum(guesses.values()) - 1) < 1e-6
+    assert guesses["chair"] == 0.0 and guesses["car"] == 0.0  # a top over its footprint: no back, no roof
+    sketch = chair.render_sketch(table)
+    only_cars = chair._starter.guess_category(sketch, allowed=("car",))
+    assert only_cars["car"] == 1.0
+    assert chair._starter.guess_category(sketch, allowed=()) == chair.guess_category(sketch)  # none allowed: the sketch alone

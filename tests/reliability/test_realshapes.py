@@ -30,10 +30,11 @@ ENGINE_FILES = (
     "airplane/gazebo_models__cessna.obj",
 )
 MIN_UP_RIGHT = 38  # of 40 (measured 39: the swivel chair has lost its base)
-# the category guessed for an opened file (the app's: the chair engine's zero-shot read of its sketch).
-# The bar is all 40; measured 34: the pickup and liden_0921 (a long low bench table) read as a car
-# and a table the other way round, the two agne bar stools, bernhard_0146 and the kaolin armchair as tables
-MIN_CATEGORY_RIGHT = 34
+# the category guessed for an opened file (the app's: the chair engine's zero-shot read of its sketch
+# among the categories its layout allows, core.shapes.layout). The sketch alone got 34: the pickup and
+# liden_0921 (a long low bench table) as a table and a car, the two agne bar stools, bernhard_0146 and
+# the kaolin armchair as tables
+MIN_CATEGORY_RIGHT = 40
 
 
 def _files(realshapes: Path) -> list[str]:
@@ -106,7 +107,7 @@ def test_the_category_guessed_for_each_file(realshapes, explorers):
     wrong = []
     for rel in _files(realshapes):
         mesh = load_mesh(realshapes / rel, up=TRUTH[rel]["up"])
-        guesses = ex.guess_category(ex.render_sketch(mesh))
+        guesses = ex.guess_mesh_category(mesh)
         assert set(guesses) == {"chair", "table", "airplane", "car"} and abs(sum(guesses.values()) - 1) < 1e-5
         best = max(guesses, key=lambda c: guesses[c])
         if best != TRUTH[rel]["category"]:
