@@ -1,7 +1,7 @@
 """The 3D viewport: the input and the explored shape side by side in a pyvistaqt QtInteractor.
 
 Side by side, the two shapes are in two linked views by default (two renderers of one window,
-one camera: turning one turns both, as MeshLab's and Blender's linked views do); unlinked,
+one camera: :mod:`app.twin_view`); unlinked,
 they stand apart in one scene. Alone, the result can carry a ghost of the input. With the
 difference colours on, a settled result shows where it gained surface and the input where it lost some
 (:mod:`core.explore.difference`, computed on a worker).
@@ -30,6 +30,8 @@ from typing import Any
 import numpy as np
 from PySide6.QtCore import Qt, QTimer, Signal
 from PySide6.QtWidgets import QHBoxLayout, QLabel, QVBoxLayout, QWidget
+
+from app.twin_view import TwinView
 
 SLOTS = ("input", "result")
 # standard views: (eye offset from the focus, view up); None: the config's three-quarter view
@@ -144,8 +146,7 @@ class Viewport(QWidget):
         self.shading = "smooth"  # SHADINGS
         self.linked = self.config.linked_views  # side by side in two linked views (else apart in one)
         self.difference = False  # the difference colours on settled results
-        self._twin: Any = None  # the input's renderer in linked views, made on first use
-        self._twin_drawn: tuple | None = None  # _twin_state() at the last render that drew the input's half
+        self.twin = TwinView(self.config.background)  # the input's half in linked views
         self._warmed = False
         self._render_queued = False
         self._render_held = False
@@ -336,33 +337,17 @@ class Viewport(QWidget):
             self._draw()
 
     def _draw(self) -> None:
-        """Render; in linked views, the input's half only when something it shows has changed.
+        """Render; in linked views the input's half only when something it shows changed (app.twin_view)."""
+        self.twin.draw(self._plotter, self._input_parts())
 
-        A slider frame changes the result alone: the input's half (its 20-40k faces) keeps the
-        pixels of the last render in VTK's render framebuffer, the same as drawing it again
-        (tested pixel for pixel), for about a third of the render's time in software GL. Renders
-        that VTK or Qt start themselves (orbiting, resizing, exposing) draw both halves."""
-        twin = self._twin if self.twin_shown else None
-        key = self._twin_state() if twin is not None else None
-        if twin is None or key != self._twin_drawn:
-            self._plotter.render()
-            self._twin_drawn = key
-            return
-        twin.SetDraw(False)
-        try:
-            self._plotter.render()
-        finally:
-            twin.SetDraw(True)
-
-    def _twin_state(self) -> tuple:
-        """What the input's half shows depends on: VTK's modification times of its renderer,
-        the camera, the input's actors, their properties, mappers and data, and the window's size."""
+    def _input_parts(self) -> list[Any]:
+        """The input's data, actors, their properties and mappers: what its half shows."""
         s = self._slots["input"]
-        parts: list[Any] = [self._twin, self._twin.GetActiveCamera(), s.data]
+        parts: list[Any] = [s.data]
         for actor in (s.surface, s.outline):
             if actor is not None:
                 parts += [actor, actor.GetProperty(), actor.GetMapper()]
-        return (tuple(int(p.GetMTime()) for p in parts), tuple(self._window().GetSize()))
+        return parts
 
     def clear(self) -> None:
         for slot in SLOTS:
@@ -435,45 +420,13 @@ class Viewport(QWidget):
     @property
     def twin_shown(self) -> bool:
         """Whether the view is split in two linked halves now."""
-        return self._twin is not None and bool(self._window().HasRenderer(self._twin))
-
-    def _window(self) -> Any:
-        return self.plotter.ren_win  # the render window both views draw in (set while the viewport is open)
-
-    def _twin_renderer(self) -> Any:
-        if self._twin is None:
-            from vtkmodules.vtkRenderingCore import vtkRenderer
-
-            main = self.plotter.renderer
-            twin = vtkRenderer()
-            twin.SetBackground(*(c / 255.0 for c in self.config.background))
-            twin.SetActiveCamera(main.GetActiveCamera())  # one camera: the two views turn together
-            lights = main.GetLights()
-            lights.InitTraversal()
-            for _ in range(lights.GetNumberOfItems()):
-                twin.AddLight(lights.GetNextItem())
-            self._twin = twin
-        return self._twin
+        return self._plotter is not None and self.twin.shown(self._plotter.ren_win)
 
     def _split(self, twin: bool) -> None:
         """Put the input in the left half's renderer (twin) or back into the one scene."""
         s = self._slots["input"]
-        if s.surface is None or twin == self.twin_shown:
-            return
-        main, window = self.plotter.renderer, self._window()
-        if twin:
-            other = self._twin_renderer()
-            window.AddRenderer(other)
-            other.SetViewport(0.0, 0.0, 0.5, 1.0)
-            main.SetViewport(0.5, 0.0, 1.0, 1.0)
-            source, target = main, other
-        else:
-            source, target = self._twin, main
-            window.RemoveRenderer(self._twin)
-            main.SetViewport(0.0, 0.0, 1.0, 1.0)
-        for actor in (s.surface, s.outline):
-            source.RemoveActor(actor)
-            target.AddActor(actor)
+        if s.surface is not None:
+            self.twin.split(self.plotter, (s.surface, s.outline), twin)
 
     def set_difference(self, on: bool) -> None:
         """Colour what changed (on the next settled result's difference, :meth:`set_changed`)."""

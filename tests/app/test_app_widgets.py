@@ -439,7 +439,7 @@ def test_side_by_side_is_two_linked_views_with_one_camera(qtbot, make_window):
     w = make_window()
     start_demo(qtbot, w)
     vp = w.viewport
-    main, twin = vp.plotter.renderer, vp._twin
+    main, twin = vp.plotter.renderer, vp.twin.renderer
     assert vp.twin_shown and w.linked_action.isChecked()
     assert twin.HasViewProp(vp._slots["input"].surface) and not main.HasViewProp(vp._slots["input"].surface)
     assert main.HasViewProp(vp._slots["result"].surface)
@@ -475,7 +475,7 @@ def test_a_new_result_redraws_the_result_half_alone_and_looks_the_same(qtbot, ma
     vp = w.viewport
     settle(qtbot, w)
     drawn: list[str] = []
-    vp._twin.AddObserver("StartEvent", lambda *_a: drawn.append("input"))
+    vp.twin.renderer.AddObserver("StartEvent", lambda *_a: drawn.append("input"))
     vp.plotter.renderer.AddObserver("StartEvent", lambda *_a: drawn.append("result"))
     vp.render_now()  # the state after the start, drawn once in full
     result = vp.mesh("result")
@@ -486,7 +486,7 @@ def test_a_new_result_redraws_the_result_half_alone_and_looks_the_same(qtbot, ma
     vp.render_now()
     assert drawn == ["result"]
     skipped = _frame_pixels(vp)
-    vp._twin_drawn = None  # forget what was drawn: the next render draws both halves
+    vp.twin.drawn = None  # forget what was drawn: the next render draws both halves
     vp.render_now()
     assert drawn == ["result", "input", "result"] or drawn == ["result", "result", "input"]
     assert (skipped == _frame_pixels(vp)).all()  # pixel for pixel what a full render gives
