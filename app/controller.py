@@ -33,7 +33,7 @@ from app.workers import EngineQueue, Failure, ProgressRelay
 from core.explore.contract import Direction, DirectionSpec
 from core.explore.scrub import SPACING, TrajectoryGrids
 
-BACKGROUND_CHANNELS = frozenset({"decode-ahead"})  # engine jobs nobody waits for: the window does not say "working…"
+BACKGROUND_CHANNELS = frozenset({"decode-ahead", "fit"})  # engine jobs nobody waits for: the window does not say "working…"
 
 
 @dataclass
@@ -67,7 +67,8 @@ class Controller(QObject):
     meshLoaded = Signal(object, object)  # jobs.LoadedMesh, the session to restore (or None)
     # exploring: only results of the current version
     progressed = Signal(int, int, float)  # the start's step, steps, loss
-    started = Signal(object)  # jobs.Started
+    started = Signal(object)  # jobs.Started (shown before its fit)
+    startFitted = Signal(object)  # jobs.Started: the same start with its fit run and its figures complete
     startFailed = Signal(object)  # Failure, or None when cancelled
     explored = Signal(object)  # jobs.Explored
     directionLost = Signal()  # the direction asked for could not be found
@@ -329,6 +330,17 @@ class Controller(QObject):
     def _on_started(self, started: jobs.Started) -> None:
         self.state.start_done(started)
         self.started.emit(started)
+        cancel = self._cancel or threading.Event()  # set when another input is asked for
+        self.submit(  # the fit, next on the engine's worker: any direction asked for goes after it
+            "fit",
+            lambda: jobs.finish_start_job(started, cancel),
+            self._on_fitted,
+            "Could not fit this shape",
+        )
+
+    def _on_fitted(self, fitted: jobs.Started) -> None:
+        if self.state.start_fitted(fitted):
+            self.startFitted.emit(fitted)
 
     def set_whole_shape(self, on: bool) -> None:
         """Results decoded whole (the paper's D_S(F(c̃ + αΔ))) or the input edited, for the jobs from now on."""

@@ -10,6 +10,7 @@ takes one caller at a time.
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -207,13 +208,21 @@ def start_job(
     if cancel.is_set():
         raise Cancelled()
     try:
-        start = ex.start(obj, progress=progress, cancel=cancel)
+        start = ex.start(obj, progress=progress, cancel=cancel, fit_later=True)  # shown before its fit: finish_start_job
     except Exception:
         if cancel.is_set():  # ExploreCancelled, or anything the cancel caused
             raise Cancelled() from None
         raise
     display_ready(start.reconstruction)
     return Started(category, obj, start, ex, info)
+
+
+def finish_start_job(started: Started, cancel: threading.Event) -> Started:
+    """The shown start's fit (the input fitted through D_S) and the figures that read it; nothing
+    when another input was asked for since (``cancel``)."""
+    if cancel.is_set():
+        return started
+    return dataclasses.replace(started, start=started.explorer.finish_start(started.start))
 
 
 # --- directions and meshes ----------------------------------------------------------------

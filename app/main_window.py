@@ -253,6 +253,7 @@ class MainWindow(QMainWindow, actions.WindowActions):
         c.meshLoaded.connect(self._on_mesh_loaded)
         c.progressed.connect(self.start_display.progressed)
         c.started.connect(self.start_display.show)
+        c.startFitted.connect(self.start_display.fitted)
         c.startFailed.connect(self.start_display.failed)
         c.explored.connect(x.explored)
         c.directionLost.connect(x.show_reconstruction)

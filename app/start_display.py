@@ -123,6 +123,11 @@ class StartDisplay:
         viewport.reset_camera(coming={"result": start.reconstruction})
         viewport.render_now()
 
+    def fitted(self, fitted: jobs.Started) -> None:
+        """The start explored now came back fitted: its confidence (which reads the fit) is shown."""
+        if self.w.state.started is fitted:
+            self.w.confidence_label.set_confidence(fitted.start.confidence, fitted.start.input_mesh)
+
     def _result(self, started: jobs.Started) -> None:
         self.w.state.show(started.start.reconstruction, 0.0, "final")
         self.w.viewport.show_mesh("result", started.start.reconstruction, label=RECONSTRUCTION_CAPTION)
@@ -134,12 +139,13 @@ class StartDisplay:
         w.viewport.hold_render(False)
         w.controller.start_over()
         w.set_explore_enabled(True)
-        w.confidence_label.set_confidence(started.start.confidence, started.start.input_mesh)
+        shown = w.state.started if w.state.started is not None else started  # fitted meanwhile, maybe
+        w.confidence_label.set_confidence(shown.start.confidence, shown.start.input_mesh)
         w.offer_other_facing(started)
         doubt = started.start.fit.get("turn_doubt")
         facing = f" It may face another way ({90 * int(doubt)}°): View ▸ Try the other facing." if doubt is not None else ""
         w.statusBar().showMessage(
-            f"Ready: {started.category} fitted in {started.start.seconds:.1f} s. "
+            f"Ready: {started.category} started in {started.start.seconds:.1f} s. "
             f"Pick an attribute, type a target or edit the sketch.{facing}",
             w.config.status_ms,
         )

@@ -126,6 +126,14 @@ class ExplorationState:
         self.started = started
         self._last_good = None
 
+    def start_fitted(self, fitted: Any) -> bool:
+        """The explored start, fitted (the same input and version): it replaces the one shown. False
+        when it is not the start explored now."""
+        if self.started is None or fitted.obj is not self.started.obj or fitted.start.source is not self.started.start.source:
+            return False
+        self.started = fitted
+        return True
+
     def start_failed(self) -> bool:
         """The new input's start was cancelled or failed: back to what was on screen before it,
         if anything was (True; a new version), else nothing started (False)."""

@@ -163,10 +163,19 @@ class Explorer:
         return self._starter.face_front(mesh, grid)
 
     def start(
-        self, obj: Shape | trimesh.Trimesh, progress: Progress | None = None, cancel: threading.Event | None = None
+        self,
+        obj: Shape | trimesh.Trimesh,
+        progress: Progress | None = None,
+        cancel: threading.Event | None = None,
+        fit_later: bool = False,
     ) -> StartResult:
-        """Render I, c = E_I(I), z̄ = E_S(S), then co-optimize c -> c̃ with F frozen (:meth:`Starter.start`)."""
-        return self._starter.start(obj, progress, cancel)
+        """Render I, c = E_I(I), z̄ = E_S(S), co-optimize c -> c̃ with F frozen and fit the input
+        (:meth:`Starter.start`; with ``fit_later``, the fit on first need or :meth:`finish_start`)."""
+        return self._starter.start(obj, progress, cancel, fit_later)
+
+    def finish_start(self, start: StartResult) -> StartResult:
+        """A start left to fit later, fitted, with its fit figures and confidence (:meth:`Starter.finish`)."""
+        return self._starter.finish(start)
 
     def co_optimize(
         self, c: np.ndarray, z_bar: np.ndarray, progress: Progress | None = None, cancel: threading.Event | None = None

@@ -30,23 +30,25 @@ class InputField:
         space: ShapeSpaceModel,
         input_grid: Callable[[int], np.ndarray],
         start_volume: torch.Tensor,
-        fitted_volume: torch.Tensor,
+        fitted_volume: torch.Tensor | None,
         fit_info: dict[str, float] | None = None,
+        deferred: tuple[int, FitConfig] | None = None,
     ):
         self.space = space
         self._input_grid = input_grid
         self.start_volume = start_volume  # V(F(c̃))
-        self.fitted_volume = fitted_volume  # the fit of the input, the trajectory's origin
-        self.fit_info = dict(fit_info or {})
+        self._fitted = fitted_volume
+        self._fit_info = dict(fit_info or {})
+        self._deferred = deferred if fitted_volume is None else None  # (resolution, cfg) of a fit not yet run
         self._lock = threading.Lock()
+        self._fit_lock = threading.Lock()
         self._inputs: dict[int, np.ndarray] = {}
         self._bases: dict[int, np.ndarray] = {}
         self._starts: dict[int, np.ndarray] = {}
         self._agreements: dict[bytes, float] = {}
-        digest = hashlib.blake2b(digest_size=16)
-        digest.update(np.ascontiguousarray(fitted_volume.numpy()).tobytes())
-        digest.update(np.ascontiguousarray(start_volume.numpy()).tobytes())
-        self.key = digest.digest()  # names this start in the decode cache
+        self._key: bytes | None = None
+        if fitted_volume is None and deferred is None:
+            raise ValueError("an InputField needs its fitted volume, or the fit to run later")
 
     @classmethod
     def fit(
@@ -58,12 +60,63 @@ class InputField:
         cfg: FitConfig = DEFAULT_FIT,
     ) -> InputField:
         """Fit the decoder's volume to the input's grid at ``resolution`` from ``start_volume``."""
-        grid = np.asarray(input_grid(resolution), np.float32)
-        fitted, info = fit_volume(space.net.decoder, start_volume, grid, cfg)
-        out = cls(space, input_grid, start_volume, fitted, info)
-        grid.setflags(write=False)
-        out._inputs[resolution] = grid  # the grid the fit read, computed once
+        out = cls.later(space, input_grid, start_volume, resolution, cfg)
+        out.ensure_fitted()
         return out
+
+    @classmethod
+    def later(
+        cls,
+        space: ShapeSpaceModel,
+        input_grid: Callable[[int], np.ndarray],
+        start_volume: torch.Tensor,
+        resolution: int,
+        cfg: FitConfig = DEFAULT_FIT,
+    ) -> InputField:
+        """The same field with its fit run on first need (:meth:`ensure_fitted`, or anything that
+        reads the fitted volume): the input's own grids are there at once, so a start can show the
+        input before its fit (the result at α = 0 is the input)."""
+        return cls(space, input_grid, start_volume, None, None, deferred=(resolution, cfg))
+
+    @property
+    def fitted(self) -> bool:
+        """Whether the fit has run."""
+        return self._fitted is not None
+
+    def ensure_fitted(self) -> None:
+        """Run the fit if it has not run (once, whichever thread asks first; the others wait)."""
+        if self._fitted is not None:
+            return
+        with self._fit_lock:
+            if self._fitted is not None or self._deferred is None:
+                return
+            resolution, cfg = self._deferred
+            grid = self.input_grid(resolution)  # the grid the fit reads, kept for every later use
+            fitted, info = fit_volume(self.space.net.decoder, self.start_volume, np.asarray(grid, np.float32), cfg)
+            self._fit_info = dict(info)
+            self._fitted = fitted
+
+    @property
+    def fitted_volume(self) -> torch.Tensor:
+        """The fit of the input, the trajectory's origin (fitted now if it was not)."""
+        self.ensure_fitted()
+        assert self._fitted is not None
+        return self._fitted
+
+    @property
+    def fit_info(self) -> dict[str, float]:
+        """The fit's figures (loss before and after, steps, points); empty before it ran."""
+        return dict(self._fit_info)
+
+    @property
+    def key(self) -> bytes:
+        """Names this start in the decode cache: the fitted volume and V(F(c̃)) (fitted now if it was not)."""
+        if self._key is None:
+            digest = hashlib.blake2b(digest_size=16)
+            digest.update(np.ascontiguousarray(self.fitted_volume.numpy()).tobytes())
+            digest.update(np.ascontiguousarray(self.start_volume.numpy()).tobytes())
+            self._key = digest.digest()
+        return self._key
 
     def input_grid(self, resolution: int) -> np.ndarray:
         """s_in: the input's SDF grid at ``resolution`` points per axis (computed once; do not modify)."""

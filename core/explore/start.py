@@ -4,6 +4,7 @@ the confidence figure."""
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -128,13 +129,19 @@ class Starter:
         return out, np.ascontiguousarray(turned(grid, best)), best, scores
 
     def start(
-        self, obj: Shape | trimesh.Trimesh, progress: Progress | None = None, cancel: threading.Event | None = None
+        self,
+        obj: Shape | trimesh.Trimesh,
+        progress: Progress | None = None,
+        cancel: threading.Event | None = None,
+        fit_later: bool = False,
     ) -> StartResult:
-        """Render I, c = E_I(I), z̄ = E_S(S), then co-optimize c -> c̃ with F frozen.
+        """Render I, c = E_I(I), z̄ = E_S(S), then co-optimize c -> c̃ with F frozen, and fit the input.
 
         A mesh is first turned to face the shape space's front (``face_front``; not one whose metadata
         says ``facing_fixed``: the user chose its facing); the result
-        carries how well the shape space holds the input and the confidence figure.
+        carries how well the shape space holds the input and the confidence figure. With
+        ``fit_later`` the fit runs on first need instead (the result at α = 0 is the input, so
+        it can be shown before): :meth:`finish` runs it and completes the figures.
         """
         if isinstance(obj, Shape) and obj.category != self.category:
             raise ExploreError(f"this is a {obj.category}, but the loaded model explores {self.category}s: switch category first")
@@ -162,7 +169,8 @@ class Starter:
         timings["co_optimize_s"] = time.perf_counter() - t1
         present = dict(obj.attributes) if isinstance(obj, Shape) else self.read_attributes(c)
         t1 = time.perf_counter()
-        field = InputField.fit(
+        made = InputField.later if fit_later else InputField.fit
+        field = made(
             self.space, self.input_sdf(shown), self.space.volume(self._trajectory.map(c_opt)), WEIGHT_RESOLUTION, self.cfg.fit
         )
         timings["fit_s"] = time.perf_counter() - t1
@@ -209,6 +217,21 @@ class Starter:
         if not (np.all(np.isfinite(c)) and np.all(np.isfinite(z_bar))):
             raise ExploreError("encoding the input gave NaN values: the shape may be degenerate")
         return c, z_bar
+
+    def finish(self, start: StartResult) -> StartResult:
+        """The start with its fit run (if it was left for later) and the figures that read it:
+        the fitted start's IoU with the input, its pieces, the fit's figures and the confidence."""
+        field = start.input_field
+        if field is None or "start_iou" in start.fit:
+            return start
+        t0 = time.perf_counter()
+        field.ensure_fitted()
+        fit = {**start.fit, **self.fitted_figures(field)}
+        timings = {**start.timings, "fit_s": start.timings.get("fit_s", 0.0) + time.perf_counter() - t0}
+        finished = dataclasses.replace(start, fit=fit, confidence=self.confidence(fit), timings=timings)
+        if self.last is start:
+            self.last = finished
+        return finished
 
     def shape_codes(self, shape: Shape) -> tuple[np.ndarray, np.ndarray]:
         """(c, z̄) of a procedural shape, as :meth:`start` computes them."""
@@ -300,12 +323,19 @@ class Starter:
             "sketch_code_distance": self.code_distance(c),
             "input_pieces": loose_pieces(grid, self.cfg.composition.min_piece) + 1,
         }
-        if field is not None:
-            base = field.base_grid(r)
-            out["start_iou"] = iou(base, grid)
-            out["start_pieces"] = loose_pieces(base, self.cfg.composition.min_piece) + 1
-            out["fit"] = {k: round(float(v), 5) for k, v in field.fit_info.items()}
+        if field is not None and field.fitted:
+            out.update(self.fitted_figures(field))
         return out
+
+    def fitted_figures(self, field: InputField) -> dict[str, Any]:
+        """The fitted start's IoU with the input at the confidence's resolution, its pieces, the fit's figures."""
+        r = self.cfg.confidence.fit_resolution
+        base = field.base_grid(r)
+        return {
+            "start_iou": iou(base, field.input_grid(r)),
+            "start_pieces": loose_pieces(base, self.cfg.composition.min_piece) + 1,
+            "fit": {k: round(float(v), 5) for k, v in field.fit_info.items()},
+        }
 
     def code_distance(self, clip_code: np.ndarray) -> float:
         """Distance of a code to its nearest training code (the bundle's sample)."""

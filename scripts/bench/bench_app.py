@@ -4,7 +4,8 @@
 - cold start: from process start (a fresh interpreter, in a subprocess) to the window shown
   (``window_shown_s``, target ≤ 2 s) and to a usable window with the first demo chair explored:
   the ``Started`` result shown (panels, sketch, both meshes drawn; ``cold_start_s``, target
-  ≤ 4 s). Medians of ``--cold-runs`` (3).
+  ≤ 4 s), and to its fit done (``start_fitted_s``: the app shows a start before fitting it;
+  a direction asked for meanwhile waits for the fit). Medians of ``--cold-runs`` (3).
 - slider frame (slow drag): one preview step of α along "armrests" on a demo chair, as a drag
   makes it, from the slider's move to the render that shows it. With scrubbing (the app's
   default, core.explore.scrub) the trajectory's grids are decoded ahead first (``decode_ahead_s``
@@ -109,11 +110,17 @@ def _child(mode: str, t0: float, steps: int, scrub: bool = True) -> dict:
             thumbs_done.append(out["demos_shown_s"])
         started: list = []
         w.startFinished.connect(started.append)
+        fitted: list[float] = []  # the start's fit, run after it is shown (where the app does so)
+        if hasattr(w.controller, "startFitted"):
+            w.controller.startFitted.connect(lambda _s: fitted.append(time.time() - t0))
         with StallMeter() as meter:
             w.explore_shape(w.browser.shapes()[COLD_DEMO if mode == "cold" else SESSION_DEMO])
             spin_until(lambda: bool(started))
             spin_until(lambda: not w.viewport._render_queued)
         out["started_shown_s"] = time.time() - t0
+        if hasattr(w.controller, "startFitted"):
+            spin_until(lambda: bool(fitted))
+            out["start_fitted_s"] = fitted[0]
         out["start_show_longest_turn_ms"] = round(meter.longest_since(arrived_at[0]), 1) if arrived_at else None
         out["start_arrived_s"] = arrived[0] if arrived else None
         out["engine_load_began_s"], out["engine_loaded_s"] = timings.load_began, timings.load_ended

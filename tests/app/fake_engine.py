@@ -21,6 +21,7 @@ worker busy for exactly as long as it wants, without timing anything.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import threading
@@ -126,8 +127,8 @@ class FakeExplorer:
         The "bundle's" category.
     iterations
         Steps of the fake co-optimisation (progress is reported every 50).
-    start_delay, mesh_delay
-        Seconds that start() and mesh_at() sleep, to make the app's workers visible.
+    start_delay, mesh_delay, fit_delay
+        Seconds that start(), mesh_at() and finish_start() sleep, to make the app's workers visible.
     mesh_gate
         When given, every mesh_at() waits until this event is set (a worker kept busy on purpose).
     """
@@ -138,6 +139,8 @@ class FakeExplorer:
         iterations: int = 200,
         start_delay: float = 0.0,
         mesh_delay: float = 0.0,
+        fit_delay: float = 0.0,
+        fit_gate: threading.Event | None = None,
         mesh_gate: threading.Event | None = None,
         grid_gate: threading.Event | None = None,
     ) -> None:
@@ -148,6 +151,8 @@ class FakeExplorer:
         self.iterations = int(iterations)
         self.start_delay = float(start_delay)
         self.mesh_delay = float(mesh_delay)
+        self.fit_delay = float(fit_delay)
+        self.fit_gate = fit_gate  # when given, finish_start() waits until it is set
         self.mesh_gate = mesh_gate
         self.grid_gate = grid_gate  # when given, every grid_at (the app's decode ahead) waits until it is set
         self.grids_decoded: list[tuple[Direction, float]] = []  # (direction, α) of every grid_at
@@ -215,8 +220,26 @@ class FakeExplorer:
         p /= p.sum()
         return {c: float(v) for c, v in zip(CATEGORIES, p, strict=True)}
 
+    @_guarded("finish_start")
+    def finish_start(self, start: StartResult) -> StartResult:
+        """The fit a real start leaves for later: ``fit_delay`` seconds, then the start with its
+        fitted figures (``start_iou``) and the confidence that reads them."""
+        if self.fit_gate is not None and not self.fit_gate.wait(30):
+            raise FakeExploreError("the test never let the fit run")
+        if self.fit_delay:
+            time.sleep(self.fit_delay)
+        if "start_iou" in start.fit:
+            return start
+        fit = {**start.fit, "start_iou": 0.9}
+        conf = start.confidence
+        if conf is not None:
+            conf = dataclasses.replace(conf, start_iou=0.9)
+        return dataclasses.replace(start, fit=fit, confidence=conf)
+
     @_guarded("start")
-    def start(self, obj: Any, progress: Progress | None = None, cancel: threading.Event | None = None) -> FakeStartResult:
+    def start(
+        self, obj: Any, progress: Progress | None = None, cancel: threading.Event | None = None, fit_later: bool = False
+    ) -> FakeStartResult:
         t0 = time.perf_counter()
         if isinstance(obj, Shape):
             if obj.category != self.category:

@@ -218,3 +218,39 @@ def test_opening_text_mode_loads_the_text_encoder_on_the_worker(qtbot, make_wind
     w.modes.set_mode("text", notify=True)
     settle(qtbot, w)
     assert len(loads) == 1 and loads[0] != threading.main_thread().name
+
+
+def test_a_start_is_shown_before_its_fit_and_the_confidence_follows_the_fit(qtbot, make_window):
+    gate = threading.Event()
+    w = make_window(factory=fake_factory(fit_gate=gate), config=CONFIG)
+    fitted: list = []
+    w.controller.startFitted.connect(fitted.append)
+    started = start_demo(qtbot, w, 0)
+    # on screen, explorable, before the fit: its figures say nothing of the fit yet
+    assert fitted == [] and "start_iou" not in started.start.fit and w.state.started is started
+    assert w.confidence_label.conf is started.start.confidence and started.start.confidence.start_iou is None
+    assert w.modes.isEnabled()  # the user may pick a direction meanwhile: it is found after the fit
+    gate.set()
+    qtbot.waitUntil(lambda: bool(fitted), timeout=SIGNAL_TIMEOUT_MS)
+    done = fitted[0]
+    assert w.state.started is done and done.obj is started.obj and done.start.fit["start_iou"] == 0.9
+    assert w.confidence_label.conf is done.start.confidence and done.start.confidence.start_iou == 0.9
+    ex = w.factory.made["chair"]
+    assert ex.count("finish_start") == 1 and ex.count("start") == 1
+
+
+def test_a_fit_left_behind_by_another_input_is_never_shown(qtbot, make_window):
+    gate = threading.Event()
+    w = make_window(factory=fake_factory(fit_gate=gate), config=CONFIG)
+    fitted: list = []
+    w.controller.startFitted.connect(fitted.append)
+    first = start_demo(qtbot, w, 0)  # its fit now holds the engine's worker
+    with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS) as blocker:
+        w.explore_shape(w.browser.shapes()[1])  # asked while the first one's fit runs
+        gate.set()
+    second = blocker.args[0]
+    qtbot.waitUntil(lambda: bool(fitted), timeout=SIGNAL_TIMEOUT_MS)
+    settle(qtbot, w)
+    assert first.obj is not second.obj
+    assert [f.obj for f in fitted] == [second.obj] and w.state.started.obj is second.obj
+    assert w.state.started.start.fit["start_iou"] == 0.9
