@@ -58,25 +58,16 @@ class InputField:
         start_volume: torch.Tensor,
         resolution: int,
         cfg: FitConfig = DEFAULT_FIT,
+        later: bool = False,
     ) -> InputField:
-        """Fit the decoder's volume to the input's grid at ``resolution`` from ``start_volume``."""
-        out = cls.later(space, input_grid, start_volume, resolution, cfg)
-        out.ensure_fitted()
+        """Fit the decoder's volume to the input's grid at ``resolution`` from ``start_volume``;
+        ``later``: on first need instead (:meth:`ensure_fitted`, or anything that reads the fitted
+        volume), the input's own grids there at once, so that a start can show the input before
+        its fit (the result at α = 0 is the input)."""
+        out = cls(space, input_grid, start_volume, None, None, deferred=(resolution, cfg))
+        if not later:
+            out.ensure_fitted()
         return out
-
-    @classmethod
-    def later(
-        cls,
-        space: ShapeSpaceModel,
-        input_grid: Callable[[int], np.ndarray],
-        start_volume: torch.Tensor,
-        resolution: int,
-        cfg: FitConfig = DEFAULT_FIT,
-    ) -> InputField:
-        """The same field with its fit run on first need (:meth:`ensure_fitted`, or anything that
-        reads the fitted volume): the input's own grids are there at once, so a start can show the
-        input before its fit (the result at α = 0 is the input)."""
-        return cls(space, input_grid, start_volume, None, None, deferred=(resolution, cfg))
 
     @property
     def fitted(self) -> bool:

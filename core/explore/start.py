@@ -169,9 +169,13 @@ class Starter:
         timings["co_optimize_s"] = time.perf_counter() - t1
         present = dict(obj.attributes) if isinstance(obj, Shape) else self.read_attributes(c)
         t1 = time.perf_counter()
-        made = InputField.later if fit_later else InputField.fit
-        field = made(
-            self.space, self.input_sdf(shown), self.space.volume(self._trajectory.map(c_opt)), WEIGHT_RESOLUTION, self.cfg.fit
+        field = InputField.fit(
+            self.space,
+            self.input_sdf(shown),
+            self.space.volume(self._trajectory.map(c_opt)),
+            WEIGHT_RESOLUTION,
+            self.cfg.fit,
+            later=fit_later,
         )
         timings["fit_s"] = time.perf_counter() - t1
         if self.cfg.compose:  # the result at α = 0: the input itself
