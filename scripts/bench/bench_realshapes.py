@@ -149,6 +149,8 @@ def run(folder: Path, limit: int | None, references: bool, match: list[str] | No
         record.update(
             {"up_guess": mesh.metadata.get("up"), "faces": len(mesh.faces), "load_s": round(time.perf_counter() - t0, 3)}
         )
+        guesses = ex.guess_mesh_category(mesh)  # what the app presets the category chooser to (any engine guesses alike)
+        record["category_guess"] = max(guesses, key=lambda c: guesses[c])
         t1 = time.perf_counter()
         st = measure_start(ex, mesh, record)
         if st is not None:
@@ -246,6 +248,10 @@ def summarise(result: dict) -> dict:
     return {
         "files": len(rows),
         "up_right": sum(r.get("up_guess") == r["up_truth"] for r in rows),
+        "category_right": sum(r.get("category_guess") == r["category"] for r in rows),
+        "category_wrong": [
+            f"{r['file']} as a {r.get('category_guess')}" for r in rows if r.get("category_guess") != r["category"]
+        ],
         "started": len(ok),
         "facing_right": sum(bool(r.get("facing_right")) for r in ok),
         "facing_doubt": sum(r.get("turn_doubt") is not None for r in ok),
@@ -441,6 +447,8 @@ def write_markdown(result: dict, summary: dict, path: Path, sheets: list[str]) -
         "## Summary",
         "",
         f"- Up axis guessed right for **{s['up_right']}/{s['files']}** files; started {s['started']}/{s['files']}.",
+        f"- Category guessed right (`guess_mesh_category`, on the guessed up axis) for **{s['category_right']}/{s['files']}**"
+        + (f"; wrong: {', '.join(s['category_wrong'])}." if s["category_wrong"] else "."),
         (
             f"- Facing right for **{s['facing_right']}/{s['started']}** files ({s['turned']} turned, {s['facing_doubt']} with a "
             "doubt offered)"
