@@ -83,8 +83,15 @@ class ConfidenceLabel(QLabel):
         self.setToolTip(f"{tip}\n\n{note}".strip() if note else tip)
         self.setVisible(bool(text))
 
+    def set_fitting(self) -> None:
+        """While the start's fit runs: no figure yet (one read before the fit would be too low)."""
+        self.conf = None
+        self.setText('<span style="color:#6b6b6b">Confidence: fitting your shape…</span>')
+        self.setToolTip("The model is fitting itself to your shape; how far to trust the results shows when it is done.")
+        self.setVisible(True)
+
     def plain_text(self) -> str:
         """The label's text without markup (for tests and screen readers)."""
         if self.conf is None:
-            return ""
+            return "Confidence: fitting your shape…" if self.isVisible() and "fitting" in self.text() else ""
         return f"Confidence: {self.conf.level} ({self.conf.value:.2f})"

@@ -140,7 +140,10 @@ class StartDisplay:
         w.controller.start_over()
         w.set_explore_enabled(True)
         shown = w.state.started if w.state.started is not None else started  # fitted meanwhile, maybe
-        w.confidence_label.set_confidence(shown.start.confidence, shown.start.input_mesh)
+        if shown is started and not w.controller.fitted(started):
+            w.confidence_label.set_fitting()  # its figure reads the fit: shown when it lands (fitted)
+        else:
+            w.confidence_label.set_confidence(shown.start.confidence, shown.start.input_mesh)
         w.offer_other_facing(started)
         doubt = started.start.fit.get("turn_doubt")
         facing = f" It may face another way ({90 * int(doubt)}°): View ▸ Try the other facing." if doubt is not None else ""

@@ -134,6 +134,11 @@ def start_demo(qtbot, window: MainWindow, index: int = 0):
     return blocker.args[0]
 
 
+def wait_fitted(qtbot, window: MainWindow, ms: int = SIGNAL_TIMEOUT_MS) -> None:
+    """Wait until the explored start's fit (run after the start is shown) has come back."""
+    qtbot.waitUntil(lambda: window.state.started is not None and window.controller.fitted(window.state.started), timeout=ms)
+
+
 def settle(qtbot, window: MainWindow, ms: int = SIGNAL_TIMEOUT_MS) -> None:
     """Wait until the worker queue is empty and its results are delivered."""
     queues = (window.queue, window.io, window.controller.frames)

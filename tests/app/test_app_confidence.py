@@ -14,6 +14,7 @@ from app_harness import (  # noqa: F401  (make_window is a fixture)
     recording_factory,
     start_demo,
     wait_demos,
+    wait_fitted,
 )
 from PySide6.QtCore import Qt
 
@@ -94,9 +95,11 @@ def test_the_real_engine_gives_a_demo_chair_high_confidence(qtbot, make_window):
     try:
         w = make_window(factory=recording_factory(load_explorer, {}))
         qtbot.waitUntil(lambda: w.browser.list.count() > 0, timeout=REAL_TIMEOUT_MS)
-        with qtbot.waitSignal(w.startFinished, timeout=REAL_TIMEOUT_MS) as blocker:
+        with qtbot.waitSignal(w.startFinished, timeout=REAL_TIMEOUT_MS):
             qtbot.mouseClick(w.browser.list.viewport(), Qt.MouseButton.LeftButton, pos=w.browser.item_rect_center(0))
-        started = blocker.args[0]
+        assert w.confidence_label.plain_text() == "Confidence: fitting your shape…"  # shown before its fit
+        wait_fitted(qtbot, w, REAL_TIMEOUT_MS)
+        started = w.state.started
         conf = started.start.confidence
         assert conf.level == "high", conf
         assert w.confidence_label.plain_text() == f"Confidence: high ({conf.value:.2f})"

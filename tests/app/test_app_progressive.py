@@ -228,7 +228,8 @@ def test_a_start_is_shown_before_its_fit_and_the_confidence_follows_the_fit(qtbo
     started = start_demo(qtbot, w, 0)
     # on screen, explorable, before the fit: its figures say nothing of the fit yet
     assert fitted == [] and "start_iou" not in started.start.fit and w.state.started is started
-    assert w.confidence_label.conf is started.start.confidence and started.start.confidence.start_iou is None
+    # its figure would read the fit: none yet, and the label says what is happening
+    assert w.confidence_label.conf is None and w.confidence_label.plain_text() == "Confidence: fitting your shape…"
     assert w.modes.isEnabled()  # the user may pick a direction meanwhile: it is found after the fit
     gate.set()
     qtbot.waitUntil(lambda: bool(fitted), timeout=SIGNAL_TIMEOUT_MS)

@@ -29,6 +29,7 @@ from app_harness import (  # noqa: F401  (make_window is a fixture)
     recording_factory,
     settle,
     wait_demos,
+    wait_fitted,
 )
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QMessageBox
@@ -77,6 +78,7 @@ def start_real_demo(qtbot, w, index: int = 0):
     wait_demos(qtbot, w)
     with qtbot.waitSignal(w.startFinished, timeout=TIMEOUT_MS) as blocker:
         qtbot.mouseClick(w.browser.list.viewport(), Qt.MouseButton.LeftButton, pos=w.browser.item_rect_center(index))
+    wait_fitted(qtbot, w, TIMEOUT_MS)  # a real start is shown before its fit: the tests time what follows it
     return blocker.args[0]
 
 
