@@ -1,7 +1,7 @@
 """The 1.1 world stays bit for bit what the shipped models learned; the styled world adds styles.
 
-``world_1_1_digest.json`` holds, per category, SHA-256 digests of the 1.1 records'
-primitives and SDF grids. Rewrite it (``python tests/shapes/test_world_versions.py``) only
+``world_1_1_digest.json`` holds, per category, the SHA-256 of the 1.1 records' primitives and
+values of their SDF grids at fixed places (:func:`digests`). Rewrite it (``python tests/shapes/test_world_versions.py``) only
 together with retrained shipped models.
 """
 
@@ -12,6 +12,7 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from core.errors import ShapeError
@@ -21,6 +22,8 @@ from core.shapes.dataset import build_dataset
 DIGEST = Path(__file__).with_name("world_1_1_digest.json")
 SEEDS = range(12)
 GRID_SEEDS = range(3)
+GRID_SAMPLES = 256
+GRID_TOLERANCE = 1e-5
 
 
 def _variants(category: str) -> list[dict[str, bool] | None]:
@@ -28,8 +31,12 @@ def _variants(category: str) -> list[dict[str, bool] | None]:
     return [None, {a: False for a in names}, *({a: True} for a in names)]
 
 
-def digests(category: str) -> dict[str, str]:
-    prims, grids = hashlib.sha256(), hashlib.sha256()
+def digests(category: str) -> dict[str, object]:
+    """The SHA-256 of the 1.1 records' primitives (exact), and values of their SDF grids at fixed
+    places: the last bits of an SDF differ from one CPU to another (numpy's SIMD paths for the
+    rotations' trigonometry: a chair's and an airplane's grids hashed apart on an AMD EPYC), so
+    the grids are compared to ``GRID_TOLERANCE``, far under any change of a shape."""
+    prims = hashlib.sha256()
     for seed in SEEDS:
         for variant in _variants(category):
             try:
@@ -37,14 +44,17 @@ def digests(category: str) -> dict[str, str]:
             except ShapeError:
                 continue
             prims.update(json.dumps([repr(p.key()) for p in shape.primitives]).encode())
-    for seed in GRID_SEEDS:
-        grids.update(sdf_grid(generate(category, seed), 24).tobytes())
-    return {"primitives": prims.hexdigest(), "grids": grids.hexdigest()}
+    grids = np.stack([sdf_grid(generate(category, seed), 24) for seed in GRID_SEEDS]).ravel()
+    where = np.random.default_rng(0).choice(grids.size, GRID_SAMPLES, replace=False)
+    values = [*grids[where], grids.mean(), np.abs(grids).mean()]
+    return {"primitives": prims.hexdigest(), "grid_values": [round(float(v), 7) for v in values]}
 
 
 @pytest.mark.parametrize("category", CATEGORIES)
 def test_the_default_world_is_the_one_the_shipped_models_learned(category):
-    assert digests(category) == json.loads(DIGEST.read_text())[GENERATOR_VERSION][category]
+    got, want = digests(category), json.loads(DIGEST.read_text())[GENERATOR_VERSION][category]
+    assert got["primitives"] == want["primitives"]
+    np.testing.assert_allclose(got["grid_values"], want["grid_values"], rtol=0, atol=GRID_TOLERANCE)
 
 
 @pytest.mark.parametrize("category", CATEGORIES)
