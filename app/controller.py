@@ -94,7 +94,6 @@ class Controller(QObject):
         self._category: str | None = None  # the demo list asked for last
         self._listing: jobs.Demos | None = None  # the demos listed: their thumbnails are drawn
         self._thumbs_waiting: tuple[jobs.Demos, int] | None = None  # the group to draw once the start is shown
-        self._fitted_of: jobs.Started | None = None  # the explored start, once its fit came back
         self._closed = False
         self.whole_shape = False  # the paper's whole-shape decode instead of the input edited (View menu)
         # scrubbing α (core.explore.scrub): the current trajectory's grids decoded ahead of the hand
@@ -332,7 +331,6 @@ class Controller(QObject):
         self.state.start_done(started)
         self.started.emit(started)
         cancel = self._cancel or threading.Event()  # set when another input is asked for
-        self._fitted_of = None
         self.submit(  # the fit, next on the engine's worker: any direction asked for goes after it
             "fit",
             lambda: jobs.finish_start_job(started, cancel),
@@ -343,7 +341,6 @@ class Controller(QObject):
 
     def _on_fitted(self, fitted: jobs.Started) -> None:
         if self.state.start_fitted(fitted):
-            self._fitted_of = fitted
             self.startFitted.emit(fitted)
 
     def _fit_failed(self, started: jobs.Started) -> bool:
@@ -352,8 +349,7 @@ class Controller(QObject):
 
     def fitted(self, started: jobs.Started) -> bool:
         """Whether ``started`` (or the start it became) has come back from its fit."""
-        done = self._fitted_of
-        return done is not None and done.obj is started.obj and done.start.source is started.start.source
+        return self.state.fitted and self.state.is_explored(started)
 
     def set_whole_shape(self, on: bool) -> None:
         """Results decoded whole (the paper's D_S(F(c̃ + αΔ))) or the input edited, for the jobs from now on."""

@@ -59,6 +59,7 @@ class ExplorationState:
         self.version = 0
         self.input: Input | None = None
         self.started: Started | None = None
+        self.fitted = False  # whether the explored start's fit has come back
         self.starting = False  # from a new input until its start is on screen (or failed)
         self.spec: DirectionSpec | None = None  # the direction asked for (being found, or found)
         self.direction: Direction | None = None  # the direction of ``spec``, once found
@@ -124,15 +125,22 @@ class ExplorationState:
     def start_done(self, started: Any) -> None:
         """The new input's start came back: it is what is explored; the one before is let go."""
         self.started = started
+        self.fitted = False  # its fit runs next (start_fitted)
         self._last_good = None
 
     def start_fitted(self, fitted: Any) -> bool:
         """The explored start, fitted (the same input and version): it replaces the one shown. False
         when it is not the start explored now."""
-        if self.started is None or fitted.obj is not self.started.obj or fitted.start.source is not self.started.start.source:
+        if not self.is_explored(fitted):
             return False
         self.started = fitted
+        self.fitted = True
         return True
+
+    def is_explored(self, started: Any) -> bool:
+        """Whether ``started`` (or the start it became once fitted) is the one explored now."""
+        now = self.started
+        return now is not None and started.obj is now.obj and started.start.source is now.start.source
 
     def start_failed(self) -> bool:
         """The new input's start was cancelled or failed: back to what was on screen before it,
