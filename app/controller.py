@@ -28,10 +28,11 @@ from PySide6.QtCore import QObject, QTimer, Signal
 from app import jobs
 from app.browser import BrowserConfig
 from app.jobs import ExplorerCache, ExplorerFactory
+from app.scrubbing import Scrubbing
 from app.state import ExplorationState
-from app.workers import EngineQueue, Failure, ProgressRelay
+from app.workers import EngineQueue, Failure, ProgressRelay, next_ticket
 from core.explore.contract import Direction, DirectionSpec
-from core.explore.scrub import SPACING, TrajectoryGrids
+from core.explore.scrub import FrameLattice, TrajectoryGrids
 
 BACKGROUND_CHANNELS = frozenset({"decode-ahead", "fit"})  # engine jobs nobody waits for: the window does not say "working…"
 
@@ -96,11 +97,7 @@ class Controller(QObject):
         self._thumbs_waiting: tuple[jobs.Demos, int] | None = None  # the group to draw once the start is shown
         self._closed = False
         self.whole_shape = False  # the paper's whole-shape decode instead of the input edited (View menu)
-        # scrubbing α (core.explore.scrub): the current trajectory's grids decoded ahead of the hand
-        self.scrub_spacing: float | None = SPACING  # None: every frame is an exact decode
-        self._grids: TrajectoryGrids | None = None
-        self._grids_of: tuple[Any, ...] | None = None  # (started, direction, whole shape) the grids are of
-        self._focus = 0.0  # the α the decode ahead works outward from
+        self.scrub = Scrubbing(self)  # the trajectory's grids and frames decoded ahead of the hand
         self._shown_ticket = 0  # the newest shape request (exact or blended) whose result was passed on
         self._busy = False
         for q in (self.queue, self.io, self.compare, self.frames, self.pictures):
@@ -394,7 +391,7 @@ class Controller(QObject):
         whole = self.whole_shape
 
         def run() -> jobs.Explored:
-            _apply_whole_shape(started.explorer, whole)
+            jobs.apply_whole_shape(started.explorer, whole)
             return jobs.direction_job(started.explorer, started.start, spec, alpha, "preview")
 
         return self.submit(
@@ -432,7 +429,7 @@ class Controller(QObject):
         fn, whole = job(started, direction), self.whole_shape
 
         def run() -> Any:  # on the engine's thread: the setting travels with the job
-            _apply_whole_shape(started.explorer, whole)
+            jobs.apply_whole_shape(started.explorer, whole)
             return fn()
 
         return self.submit(channel, run, on_done, doing, **kw)
@@ -444,98 +441,58 @@ class Controller(QObject):
         def job(s: jobs.Started, d: Direction) -> Callable[[], jobs.MeshAt]:
             return lambda: jobs.mesh_job(s.explorer, s.start, d, alpha, resolution)
 
-        self._focus = float(alpha)
+        self.scrub.focus = float(alpha)
         return self._along(
             job, channel, self.meshReady.emit, "Could not make the shape at this α", dialog=False, newest_shape=True
         )
 
-    # --- scrubbing α: grids decoded ahead, frames blended between them -----------------------
+    # --- scrubbing α (app.scrubbing) -----------------------------------------------------
+
+    @property
+    def closed(self) -> bool:
+        """Whether the controller has shut down (its jobs' results are dropped)."""
+        return self._closed
+
+    @property
+    def scrub_spacing(self) -> float | None:
+        """The α lattice step of the grids decoded ahead (None: every frame is an exact decode)."""
+        return self.scrub.spacing
+
+    @scrub_spacing.setter
+    def scrub_spacing(self, spacing: float | None) -> None:
+        self.scrub.spacing = spacing
+
+    @property
+    def frame_steps(self) -> int | None:
+        """Frames meshed ahead per lattice step (None: frames are blended on demand only)."""
+        return self.scrub.frame_steps
+
+    @frame_steps.setter
+    def frame_steps(self, steps: int | None) -> None:
+        self.scrub.frame_steps = steps
 
     def scrub_ahead(self, alpha: float) -> None:
-        """Decode the current trajectory's grids on its α lattice in the background, nearest
-        ``alpha`` first, one short engine job at a time (:mod:`core.explore.scrub`)."""
-        started, direction = self.state.started, self.state.direction
-        if (
-            self._closed
-            or self.scrub_spacing is None
-            or started is None
-            or direction is None
-            or not callable(getattr(started.explorer, "grid_at", None))
-        ):
-            return
-        if not self._grids_current():
-            self.drop_scrub()
-            lo, hi = started.info.alpha_ranges[direction.mode]
-            self._grids = TrajectoryGrids(lo, hi, self.scrub_spacing)
-            self._grids_of = (started, direction, self.whole_shape)
-        self._focus = float(alpha)
-        self._decode_ahead()
+        """Decode the trajectory on screen ahead of the hand, nearest ``alpha`` first."""
+        self.scrub.ahead(alpha)
 
     def drop_scrub(self) -> None:
-        """The trajectory on screen changes: its decode ahead stops (a job running finds its grids closed)."""
-        if self._grids is not None:
-            self._grids.close()
-        self._grids = self._grids_of = None
+        self.scrub.drop()
 
     def scrub_grids(self) -> TrajectoryGrids | None:
-        """The current trajectory's grids decoded ahead (None: none yet, or scrubbing is off)."""
-        return self._grids if self._grids_current() else None
+        return self.scrub.grids()
 
-    def _grids_current(self) -> bool:
-        of = self._grids_of
-        return (
-            of is not None
-            and self._grids is not None
-            and not self._grids.closed
-            and of[0] is self.state.started
-            and of[1] is self.state.direction
-            and of[2] == self.whole_shape
-        )
-
-    def _decode_ahead(self) -> None:
-        grids = self._grids
-        if grids is None or self._closed or not self._grids_current() or self.in_flight("decode-ahead"):
-            return
-        alpha = grids.next_alpha(self._focus)
-        if alpha is None:
-            return
-        assert self._grids_of is not None
-        started, direction, whole = self._grids_of
-
-        def run() -> Any:
-            if grids.closed:  # the direction changed while this waited
-                return None
-            _apply_whole_shape(started.explorer, whole)
-            return started.explorer.grid_at(started.start, direction, alpha, "preview")
-
-        def done(grid: Any) -> None:
-            if grid is not None and grids is self._grids:
-                grids.put(alpha, grid)
-            self._decode_ahead()
-
-        def failed(_failure: Failure) -> bool:
-            grids.close()  # this trajectory's frames are exact decodes, as without scrubbing
-            return True  # not the user's business: the exact shapes still come
-
-        self.submit("decode-ahead", run, done, "Could not decode ahead", versioned=False, dialog=False, on_error=failed)
+    def frames_ahead(self) -> FrameLattice | None:
+        return self.scrub.frames()
 
     def request_frame(self, alpha: float) -> int | None:
-        """A frame at ``alpha`` blended from the grids decoded around it, on the frame worker; None
-        when they are not both decoded yet (then ask for the exact shape)."""
-        grids, direction = self.scrub_grids(), self.state.direction
-        if grids is None or direction is None or grids.bracket(alpha) is None:
-            return None
-        self._focus = float(alpha)
-        ticket = self.submit(
-            "frame",
-            lambda: jobs.frame_job(grids, direction, alpha),
-            self.meshReady.emit,
-            "Could not blend the shape at this α",
-            dialog=False,
-            queue=self.frames,
-            newest_shape=True,
-        )
-        return ticket if ticket > 0 else None
+        """A drag's frame at ``alpha`` (:meth:`app.scrubbing.Scrubbing.request_frame`); None: ask for the exact shape."""
+        return self.scrub.request_frame(alpha)
+
+    def pass_on_shape(self, shape: jobs.MeshAt) -> int:
+        """Pass ``shape`` on now, as the newest shape (a shape asked for before it comes too late); its ticket."""
+        self._shown_ticket = ticket = next_ticket()
+        self.meshReady.emit(shape)
+        return ticket
 
     def request_candidates(self, n: int, thumb_size: int) -> int | None:
         """``n`` shapes along the current direction, with thumbnails (None: no direction yet)."""
@@ -603,10 +560,3 @@ class Controller(QObject):
     def write(self, channel: str, fn: Callable[[], Path], doing: str) -> int:
         """Write a file on the file queue; ``written(path)`` when it is on disk."""
         return self.submit(channel, fn, self.written.emit, doing, versioned=False, queue=self.io)
-
-
-def _apply_whole_shape(explorer: object, on: bool) -> None:
-    """Tell the engine which results to make (the real engine's ``set_whole_shape``; a stand-in may lack it)."""
-    setter = getattr(explorer, "set_whole_shape", None)
-    if callable(setter):
-        setter(on)

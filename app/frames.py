@@ -10,6 +10,8 @@ VTK objects of its own, never the viewport's. Exact shapes and exports keep
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import trimesh
 from vtkmodules.util.numpy_support import numpy_to_vtk, vtk_to_numpy
@@ -64,3 +66,43 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     length = np.linalg.norm(normals, axis=1, keepdims=True)
     out: np.ndarray = normals / np.maximum(length, 1e-12)
     return out
+
+
+class _Prebuilt:
+    """A mesh's display data made ahead (on a worker), kept in its metadata; copies of the
+    mesh share it (the viewport only copies from it)."""
+
+    def __init__(self, normals: bool, data: Any) -> None:
+        self.normals = normals
+        self.data = data
+
+    def __deepcopy__(self, _memo: dict) -> _Prebuilt:
+        return self
+
+
+def prebuild(mesh: trimesh.Trimesh, normals: bool = True) -> trimesh.Trimesh:
+    """Make ``mesh``'s display data now (a worker's turn, not the GUI's): :func:`to_polydata` then only hands it over."""
+    mesh.metadata["display"] = _Prebuilt(normals, _polydata(mesh, normals))
+    return mesh
+
+
+def to_polydata(mesh: trimesh.Trimesh, normals: bool = False) -> Any:
+    """A trimesh as PolyData for the viewport; ``normals`` adds its vertex normals (computed on
+    the worker by :func:`app.jobs.display_ready`, cached by trimesh) for smooth shading. What
+    :func:`prebuild` made is used as it is."""
+    made = mesh.metadata.get("display")
+    if isinstance(made, _Prebuilt) and made.normals == normals:
+        return made.data
+    return _polydata(mesh, normals)
+
+
+def _polydata(mesh: trimesh.Trimesh, normals: bool) -> Any:
+    import pyvista as pv
+
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    cells = np.hstack([np.full((len(faces), 1), 3, dtype=np.int64), faces]).ravel()
+    data = pv.PolyData(np.asarray(mesh.vertices, dtype=np.float32), cells)
+    if normals and hasattr(mesh, "vertex_normals"):
+        data.point_data["Normals"] = np.asarray(mesh.vertex_normals, dtype=np.float32)
+        data.GetPointData().SetActiveNormals("Normals")
+    return data

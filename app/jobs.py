@@ -24,7 +24,7 @@ from core.explore.contract import MODES, Candidate, Direction, DirectionSpec, Ex
 if TYPE_CHECKING:
     import trimesh
 
-    from core.explore.scrub import TrajectoryGrids
+    from core.explore.scrub import FrameLattice, TrajectoryGrids
     from core.shapes import Shape
 
 ExplorerFactory = Callable[[str], ExplorerProtocol]
@@ -228,6 +228,13 @@ def finish_start_job(started: Started, cancel: threading.Event) -> Started:
 # --- directions and meshes ----------------------------------------------------------------
 
 
+def apply_whole_shape(explorer: object, on: bool) -> None:
+    """Tell the engine which results to make (the real engine's ``set_whole_shape``; a stand-in may lack it)."""
+    setter = getattr(explorer, "set_whole_shape", None)
+    if callable(setter):
+        setter(on)
+
+
 @dataclass(frozen=True)
 class Explored:
     """A direction and the mesh at one alpha along it."""
@@ -279,6 +286,19 @@ def frame_job(grids: TrajectoryGrids, direction: Direction, alpha: float) -> Mes
     mesh = frame_mesh(grid)
     mesh.metadata["blended"] = True
     return MeshAt(direction, float(alpha), "preview", mesh)
+
+
+def frame_ahead_job(frames: FrameLattice, alpha: float) -> trimesh.Trimesh | None:
+    """The frame at frame α ``alpha`` meshed ahead of the hand, its display data made too (None:
+    its grids were dropped meanwhile)."""
+    from app.frames import frame_mesh, prebuild
+
+    grid = None if frames.closed else frames.grids.blend(float(alpha))
+    if grid is None:
+        return None
+    mesh = frame_mesh(grid)
+    mesh.metadata["blended"] = True
+    return prebuild(mesh)
 
 
 @dataclass(frozen=True)

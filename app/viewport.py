@@ -267,7 +267,9 @@ class Viewport(QWidget):
             s.data.copy_from(_empty_polydata())
             s.bounds = None
         else:
-            s.data.copy_from(_to_polydata(mesh, normals=slot == "result" and self.config.smooth_result))
+            from app.frames import to_polydata
+
+            s.data.copy_from(to_polydata(mesh, normals=slot == "result" and self.config.smooth_result))
             s.bounds = _bounds(mesh)
         if s.surface is None and not empty:
             self._make_actors(slot, s)
@@ -599,17 +601,3 @@ def _empty_polydata() -> Any:
     import pyvista as pv
 
     return pv.PolyData()
-
-
-def _to_polydata(mesh, normals: bool = False) -> Any:
-    """A trimesh as PolyData; ``normals`` adds its vertex normals (computed on the worker by
-    :func:`app.jobs.display_ready`, cached by trimesh) for smooth shading."""
-    import pyvista as pv
-
-    faces = np.asarray(mesh.faces, dtype=np.int64)
-    cells = np.hstack([np.full((len(faces), 1), 3, dtype=np.int64), faces]).ravel()
-    data = pv.PolyData(np.asarray(mesh.vertices, dtype=np.float32), cells)
-    if normals and hasattr(mesh, "vertex_normals"):
-        data.point_data["Normals"] = np.asarray(mesh.vertex_normals, dtype=np.float32)
-        data.GetPointData().SetActiveNormals("Normals")
-    return data

@@ -35,6 +35,14 @@ if TYPE_CHECKING:  # trimesh (and scipy with it) is imported where used: the win
 # their own); 0.0625 by 0.017, for 49 grids of an attribute's range (54 MB, 2-4 s of the engine's
 # core in the background, nearest the hand first)
 SPACING = 0.0625
+# frames meshed ahead per lattice step (FrameLattice): a drag's frame is the one meshed nearest
+# the hand's α, at most an eighth of SPACING away (0.0078 in α)
+FRAME_STEPS = 4
+# the most a trajectory's frames meshed ahead may hold (their vertices, faces and normals, and as
+# much again for their display data): a 65³ frame of a demo chair is about 0.4 MB, so 193 frames
+# of an attribute's range fit many times over; a real mesh's busier frames stop at this, the
+# frames nearest the hand meshed first
+FRAME_BUDGET_BYTES = 256 * 2**20
 
 
 def lattice(lo: float, hi: float, spacing: float = SPACING) -> np.ndarray:
@@ -113,6 +121,13 @@ class TrajectoryGrids:
     def complete(self) -> bool:
         return self.decoded() == len(self.alphas)
 
+    def decoded_mask(self) -> np.ndarray:
+        """Which lattice points are decoded, (len(alphas),) bool."""
+        mask = np.zeros(len(self.alphas), bool)
+        with self._lock:
+            mask[list(self._grids)] = True
+        return mask
+
     def nbytes(self) -> int:
         with self._lock:
             return sum(g.nbytes for g in self._grids.values())
@@ -167,3 +182,94 @@ class TrajectoryGrids:
             return None
         i = int(np.argmin(np.abs(self.alphas - alpha)))
         return i if abs(self.alphas[i] - alpha) <= 1e-6 * self.spacing else None
+
+
+class FrameLattice:
+    """Frames meshed ahead of the hand: the blends of a :class:`TrajectoryGrids` at every
+    ``1 / steps`` of its spacing, so that a drag's frame is a lookup (:meth:`nearest`), not a
+    blend and marching cubes while the hand waits.
+
+    Thread-safe, as the grids are: the frame worker puts meshes, the GUI thread looks them up.
+    Closed with its grids: nothing is put or found after.
+    """
+
+    def __init__(self, grids: TrajectoryGrids, steps: int = FRAME_STEPS, budget: int = FRAME_BUDGET_BYTES) -> None:
+        if steps < 1:
+            raise ValueError(f"a frame lattice needs at least one frame per lattice step, got {steps}")
+        self.grids = grids
+        self.step = grids.spacing / steps
+        self.alphas = lattice(float(grids.alphas[0]), float(grids.alphas[-1]), self.step)
+        # each frame's two lattice neighbours (one, twice, on a lattice point)
+        upper = np.clip(np.searchsorted(grids.alphas, self.alphas - 1e-9 * grids.spacing), 0, len(grids.alphas) - 1)
+        on_point = np.abs(grids.alphas[upper] - self.alphas) <= 1e-6 * grids.spacing
+        self._neighbours = (np.where(on_point, upper, upper - 1), upper)
+        self._frames: dict[int, trimesh.Trimesh] = {}
+        self._lock = threading.Lock()
+        self.budget = int(budget)
+        self._bytes = 0
+
+    @property
+    def closed(self) -> bool:
+        return self.grids.closed
+
+    def nbytes(self) -> int:
+        """What the frames meshed so far hold, as :data:`FRAME_BUDGET_BYTES` counts it."""
+        with self._lock:
+            return self._bytes
+
+    def full(self) -> bool:
+        """Whether the frames meshed so far have used up the budget (no more are meshed)."""
+        return self.nbytes() >= self.budget
+
+    def next_alpha(self, focus: float, within: float | None = None) -> float | None:
+        """The frame α nearest ``focus`` not meshed yet whose two grids are decoded, and no farther
+        than ``within`` from it if given (None: none, or the budget is used up)."""
+        if self.closed or self.full():
+            return None
+        decoded = self.grids.decoded_mask()
+        lower, upper = self._neighbours
+        ready = decoded[lower] & decoded[upper]
+        if within is not None:
+            ready &= np.abs(self.alphas - focus) <= within + 1e-9
+        with self._lock:
+            ready[list(self._frames)] = False
+        if not ready.any():
+            return None
+        distance = np.where(ready, np.abs(self.alphas - focus), np.inf)
+        return float(self.alphas[int(np.argmin(distance))])  # the first of a tie: the lower
+
+    def put(self, alpha: float, mesh: trimesh.Trimesh) -> bool:
+        """Keep the frame meshed at frame α ``alpha``; False when closed or not a frame α."""
+        i = int(np.argmin(np.abs(self.alphas - alpha))) if np.isfinite(alpha) else -1
+        if i < 0 or abs(self.alphas[i] - alpha) > 1e-9 or self.closed:
+            return False
+        with self._lock:
+            if i not in self._frames:
+                self._bytes += _frame_bytes(mesh)
+            self._frames[i] = mesh
+        return True
+
+    def nearest(self, alpha: float) -> tuple[float, trimesh.Trimesh] | None:
+        """The frame α nearest ``alpha`` and its mesh, if it is meshed (None: not yet, outside
+        the range by more than half a frame step, or closed)."""
+        if self.closed or not np.isfinite(alpha):
+            return None
+        i = int(np.argmin(np.abs(self.alphas - alpha)))
+        if abs(self.alphas[i] - alpha) > 0.5 * self.step + 1e-9:
+            return None
+        with self._lock:
+            mesh = self._frames.get(i)
+        return None if mesh is None else (float(self.alphas[i]), mesh)
+
+    def meshed(self) -> int:
+        with self._lock:
+            return len(self._frames)
+
+    def complete(self) -> bool:
+        return self.meshed() == len(self.alphas)
+
+
+def _frame_bytes(mesh: trimesh.Trimesh) -> int:
+    """A frame's arrays (vertices, faces, normals), twice: its display data holds as much again."""
+    arrays = (getattr(mesh, name, None) for name in ("vertices", "faces", "vertex_normals"))
+    return 2 * sum(int(np.asarray(a).nbytes) for a in arrays if a is not None)

@@ -73,6 +73,7 @@ def _child(mode: str, t0: float, steps: int, scrub: bool = True) -> dict:
 
     out: dict = {"imports_s": time.time() - t0}
     timings = _TimedFactory(t0)
+    _time_frame_jobs(timings)
 
     def spin_until(predicate, timeout: float = 300.0) -> None:
         end = time.perf_counter() + timeout
@@ -142,6 +143,24 @@ def _child(mode: str, t0: float, steps: int, scrub: bool = True) -> dict:
     return out
 
 
+def _time_frame_jobs(timings: _TimedFactory) -> None:
+    """Time the frame worker's jobs (the blend and its meshing) where the window has them."""
+    import app.jobs as jobs
+
+    inner = getattr(jobs, "frame_job", None)
+    if inner is None:
+        return
+
+    def timed(*args, **kwargs):
+        t = time.perf_counter()
+        try:
+            return inner(*args, **kwargs)
+        finally:
+            timings.frame_job_s.append(time.perf_counter() - t)
+
+    jobs.frame_job = timed
+
+
 class StallMeter:
     """The GUI thread's longest turns: the gaps between ticks of a 10 ms precise QTimer."""
 
@@ -190,6 +209,7 @@ class _TimedFactory:
         self.load_ended: float | None = None
         self.mesh_at_s: list[float] = []
         self.mesh_at_cpu_s: list[float] = []  # the worker thread's CPU time in each call
+        self.frame_job_s: list[float] = []  # the frame worker's blend and meshing of each frame
 
     def wrap(self, factory):
         bench = self
@@ -232,10 +252,14 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until, scrub
     w.modes.checkbox("armrests").click()
     spin_until(lambda: bool(directions))
     spin_until(lambda: not w.queue.is_busy())
-    ahead_s = None
+    ahead_s = meshed_s = None
     if scrub:
         spin_until(lambda: w.controller.scrub_grids() is not None and w.controller.scrub_grids().complete())
         ahead_s = round(time.perf_counter() - t_tick, 3)
+        frames_ahead = getattr(w.controller, "frames_ahead", lambda: None)
+        if frames_ahead() is not None:  # frames meshed ahead of the hand (where the app does so)
+            spin_until(lambda: frames_ahead() is not None and frames_ahead().complete())
+            meshed_s = round(time.perf_counter() - t_tick, 3)
         spin_until(lambda: not w.queue.is_busy())
     rw = w.viewport.plotter.ren_win
     rendered: list[float] = []
@@ -249,12 +273,12 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until, scrub
     # new positions only (the default alpha and its final mesh are cached already)
     positions = [int(p) for p in np.linspace(0.08, 0.92, steps) * slider.config.steps]
     positions = [p + 1 if abs(slider.alpha() - (lo + (hi - lo) * p / slider.config.steps)) < 1e-6 else p for p in positions]
-    frames, gui, engine, engine_cpu = [], [], [], []
+    frames, gui, engine, engine_cpu, frame_jobs = [], [], [], [], []
     slider.slider.setSliderDown(True)  # as in a drag: previews only, the final mesh waits for the release
     with StallMeter() as meter:
         try:
             for p in positions:
-                n_engine, n_shown = len(timings.mesh_at_s), len(shown)
+                n_engine, n_shown, n_frame = len(timings.mesh_at_s), len(shown), len(timings.frame_job_s)
                 t0 = time.perf_counter()
                 slider.slider.setValue(p)
                 spin_until(lambda n=n_shown: len(shown) > n and shown[-1][0] == "preview")
@@ -266,6 +290,8 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until, scrub
                     engine.append(timings.mesh_at_s[-1] * 1000.0)
                     engine_cpu.append(timings.mesh_at_cpu_s[-1] * 1000.0)
                 gui.append((t1 - t_shown) * 1000.0)
+                if len(timings.frame_job_s) > n_frame:
+                    frame_jobs.append(timings.frame_job_s[-1] * 1000.0)
                 app.processEvents()
         finally:
             slider.slider.setSliderDown(False)
@@ -274,12 +300,14 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until, scrub
     return {
         "scrub": scrub,
         "decode_ahead_s": ahead_s,
+        "frames_meshed_ahead_s": meshed_s,
         "frame_ms": round(statistics.median(frames), 1),
         "frame_ms_p90": round(float(np.percentile(frames, 90)), 1),
         "frame_ms_p99": round(float(np.percentile(frames, 99)), 1),
         "frame_engine_mesh_at_ms": round(statistics.median(engine), 1) if engine else None,
         "frame_engine_mesh_at_cpu_ms": round(statistics.median(engine_cpu), 1) if engine_cpu else None,
         "frame_gui_show_and_render_ms": round(statistics.median(gui), 1),
+        "frame_job_ms": round(statistics.median(frame_jobs), 1) if frame_jobs else None,
         "slider_longest_turn_ms": round(meter.longest_ms, 1),
         "slider_turns_over_50ms": sum(g > 50.0 for g in meter.gaps),
         "frame_steps": len(frames),

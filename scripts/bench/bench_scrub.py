@@ -10,7 +10,10 @@ compared with the exact grid at α + s/2, halfway, where a blend is farthest fro
 - ``iou``: IoU of the inside (whole 65³ grid), ``iou_changed``: the same within the voxels the
   trajectory changes at either end (w > 0 of the composition; the rest is the input, equal);
 - ``chamfer``: Chamfer-L1 between the blended and the exact meshes (core.shape_space.metrics);
-- the share of midpoints whose blend has as many pieces as the exact decode.
+- the share of midpoints whose blend has as many pieces as the exact decode;
+- ``nearest_frame_iou`` (the smallest spacing): the app shows the frame meshed ahead nearest the
+  hand (core.explore.scrub.FrameLattice, FRAME_STEPS a lattice step): the blend at a midpoint
+  against the exact grid half a frame step away, the farthest a hand's α is from its frame.
 
 Timings (medians, the same run, one torch thread): the exact preview grid (``grid_at``), the
 blend and marching cubes of a frame. JSON to stdout and ``--json``.
@@ -35,7 +38,7 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from core.explore import DirectionSpec, load_explorer  # noqa: E402
-from core.explore.scrub import blend_grids, lattice  # noqa: E402
+from core.explore.scrub import FRAME_STEPS, blend_grids, lattice  # noqa: E402
 from core.shape_space.metrics import chamfer_l1, iou  # noqa: E402
 from core.shapes import CATEGORIES, toggle  # noqa: E402
 from core.shapes.mesh import grid_mesh_with_normals  # noqa: E402
@@ -98,6 +101,9 @@ def measure_case(ex, start, direction, spacings: list[float], timings: dict) -> 
                 "iou_changed": iou(blended, exact, changed) if changed.any() else 1.0,
                 "same_pieces": _pieces(blended) == _pieces(exact),
             }
+            if s == min(spacings):  # the frame meshed ahead at this midpoint, the hand half a frame step off
+                hand = float(alphas[i + step // 2]) + s / FRAME_STEPS / 2
+                row["iou_nearest_frame"] = iou(blended, ex.grid_at(start, direction, hand, "preview"))
             mesh_e = grid_mesh_with_normals(exact)
             row["chamfer"] = chamfer_l1(mesh_b, mesh_e) if len(mesh_b.faces) and len(mesh_e.faces) else float("nan")
             out[s].append(row)
@@ -134,6 +140,10 @@ def main() -> int:
                 "chamfer_mean": round(float(np.mean(chamfers)), 5) if chamfers else None,
                 "same_pieces": round(float(np.mean([r["same_pieces"] for r in found])), 3),
             }
+            nearest = [r["iou_nearest_frame"] for r in found if "iou_nearest_frame" in r]
+            if nearest:
+                summary[str(s)]["nearest_frame_iou_mean"] = round(float(np.mean(nearest)), 4)
+                summary[str(s)]["nearest_frame_iou_min"] = round(float(np.min(nearest)), 4)
         result["categories"][category] = summary
         print(category, json.dumps(summary), file=sys.stderr, flush=True)
     result["timings_ms"] = {k: round(statistics.median(v), 2) for k, v in timings.items() if v}

@@ -93,6 +93,7 @@ def test_the_decode_ahead_stops_when_the_direction_changes(qtbot, make_window):
 @needs_display
 def test_a_frame_of_an_old_direction_is_never_shown(qtbot, make_window):
     w = make_window()
+    w.controller.frame_steps = None  # every frame blended on demand: one waits on the frame worker
     start_demo(qtbot, w)
     _tick(qtbot, w, 0)
     _decoded_ahead(qtbot, w)
@@ -114,6 +115,53 @@ def test_a_frame_of_an_old_direction_is_never_shown(qtbot, make_window):
     assert w.state.direction is not first
     assert results and all(r.direction is w.state.direction for r in results)
     assert not w.state.mesh.metadata.get("blended")
+
+
+def _meshed_ahead(qtbot, w):
+    """Wait until every frame of the trajectory on screen is meshed ahead; its frame lattice."""
+    _decoded_ahead(qtbot, w)
+    qtbot.waitUntil(
+        lambda: w.controller.frames_ahead() is not None and w.controller.frames_ahead().complete(), timeout=SIGNAL_TIMEOUT_MS
+    )
+    settle(qtbot, w)
+    return w.controller.frames_ahead()
+
+
+@needs_display
+def test_a_drag_over_frames_meshed_ahead_shows_them_and_no_old_ones(qtbot, make_window, monkeypatch):
+    import app.jobs
+
+    blended: list[float] = []
+    frame_job = app.jobs.frame_job
+    monkeypatch.setattr(app.jobs, "frame_job", lambda g, d, a: (blended.append(a), frame_job(g, d, a))[1])
+    w = make_window()
+    start_demo(qtbot, w)
+    _tick(qtbot, w, 0)
+    first = _meshed_ahead(qtbot, w)
+    shown: list = []
+    w.meshShown.connect(lambda res, a: shown.append((res, a, w.state.mesh)) if res == "preview" else None)
+    w.slider.slider.setSliderDown(True)
+    for t in (0.3, 0.45, 0.6):  # each frame a lookup, no job
+        with qtbot.waitSignal(w.meshShown, timeout=SIGNAL_TIMEOUT_MS):
+            w.slider.slider.setValue(round(t * w.slider.config.steps))
+        assert not blended  # no frame blended on demand
+        assert shown and shown[-1][1] == w.slider.alpha()
+        alpha, mesh = first.nearest(w.slider.alpha())
+        assert shown[-1][2] is mesh and abs(alpha - w.slider.alpha()) <= first.step / 2 + 1e-9
+        assert mesh.metadata.get("blended")
+    w.slider.slider.setSliderDown(False)
+    settle(qtbot, w)
+    with qtbot.waitSignal(w.directionShown, timeout=SIGNAL_TIMEOUT_MS):
+        w.modes.checkbox(w.modes.attribute_names()[1]).click()
+    assert first.closed and w.controller.frames_ahead() is not first
+    old = {id(m) for m in first._frames.values()}
+    shown.clear()
+    w.slider.slider.setSliderDown(True)
+    w.slider.slider.setValue(w.slider.slider.value() + 40)
+    w.slider.slider.setSliderDown(False)
+    settle(qtbot, w)
+    assert all(id(m) not in old for _r, _a, m in shown)
+    assert all(w.state.direction is not None for _ in shown)
 
 
 @needs_display

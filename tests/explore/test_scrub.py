@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from core.explore import BUNDLES_DIR, DirectionSpec, load_explorer
-from core.explore.scrub import SPACING, TrajectoryGrids, blend_grids, lattice
+from core.explore.scrub import FRAME_STEPS, SPACING, FrameLattice, TrajectoryGrids, blend_grids, lattice
 from core.shape_space.metrics import iou
 from core.shapes import toggle
 
@@ -63,6 +63,54 @@ def test_closed_grids_neither_take_nor_give():
 
 
 @pytest.mark.skipif(not (BUNDLES_DIR / "chair" / "manifest.json").exists(), reason="no shipped bundles")
+def test_frames_are_meshed_ahead_only_between_decoded_grids_nearest_the_hand_first():
+    grids = TrajectoryGrids(0.0, 1.0, 0.5)
+    frames = FrameLattice(grids, steps=4)
+    assert np.allclose(frames.alphas, np.arange(9) / 8) and FrameLattice(grids).step == 0.5 / FRAME_STEPS
+    assert frames.next_alpha(0.3) is None  # no grid decoded: nothing to blend
+    grids.put(0.0, _grid(0.0))
+    assert frames.next_alpha(0.3) == 0.0  # a decoded lattice point blends with itself
+    grids.put(0.5, _grid(0.5))
+    order = []
+    while (a := frames.next_alpha(0.3)) is not None:
+        order.append(a)
+        assert frames.put(a, f"mesh {a}")  # type: ignore[arg-type]  # any object stands for a mesh
+    assert order == [0.25, 0.375, 0.125, 0.5, 0.0]  # within [0, 0.5] only, outward from 0.3
+    assert not frames.complete() and frames.meshed() == 5
+    assert not frames.put(0.3, "off the lattice")  # type: ignore[arg-type]
+    grids.put(1.0, _grid(1.0))
+    assert frames.next_alpha(0.5, within=0.2) == 0.625 and frames.next_alpha(0.0, within=0.2) is None
+
+
+def test_the_frame_nearest_the_hand_is_found_and_none_when_closed():
+    grids = TrajectoryGrids(0.0, 1.0, 0.5)
+    frames = FrameLattice(grids, steps=4)
+    for a in (0.0, 0.5):
+        grids.put(a, _grid(a))
+    assert frames.put(0.25, "quarter")  # type: ignore[arg-type]
+    assert frames.nearest(0.26) == (0.25, "quarter")  # within half a frame step (1/16)
+    assert frames.nearest(0.18) is None  # nearer 0.125, not meshed
+    assert frames.nearest(1.2) is None and frames.nearest(float("nan")) is None
+    grids.close()
+    assert frames.closed and frames.nearest(0.25) is None and frames.next_alpha(0.25) is None
+    assert not frames.put(0.125, "late")  # type: ignore[arg-type]
+
+
+def test_frames_stop_at_their_memory_budget_nearest_the_hand_kept():
+    import trimesh
+
+    grids = TrajectoryGrids(0.0, 1.0, 0.5)
+    for a in (0.0, 0.5, 1.0):
+        grids.put(a, _grid(a))
+    box = trimesh.creation.box()
+    frames = FrameLattice(grids, steps=4, budget=3 * 2 * (box.vertices.nbytes + box.faces.nbytes + box.vertex_normals.nbytes))
+    order = []
+    while (a := frames.next_alpha(0.5)) is not None:
+        order.append(a)
+        frames.put(a, box)
+    assert order == [0.5, 0.375, 0.625] and frames.full()  # three frames' worth, outward from the hand
+
+
 def test_a_blended_frame_is_close_to_the_exact_decode_on_the_shipped_chair():
     ex = load_explorer("chair")
     shape = ex.demo_shapes(3)[2]
