@@ -17,6 +17,7 @@ controller touches no widget.
 
 from __future__ import annotations
 
+import functools
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -33,6 +34,7 @@ from app.state import ExplorationState
 from app.workers import EngineQueue, Failure, ProgressRelay, next_ticket
 from core.explore.contract import Direction, DirectionSpec
 from core.explore.scrub import FrameLattice, TrajectoryGrids
+from core.shapes import Shape
 
 BACKGROUND_CHANNELS = frozenset({"decode-ahead", "fit"})  # engine jobs nobody waits for: the window does not say "working…"
 
@@ -68,6 +70,8 @@ class Controller(QObject):
     meshLoaded = Signal(object, object)  # jobs.LoadedMesh, the session to restore (or None)
     # exploring: only results of the current version
     progressed = Signal(int, int, float)  # the start's step, steps, loss
+    sketchPreviewed = Signal(object)  # a first demo's sketch, drawn while the engine loads
+    inputPreviewed = Signal(object)  # a first demo's mesh, made while the engine loads
     started = Signal(object)  # jobs.Started (shown before its fit)
     startFitted = Signal(object)  # jobs.Started: the same start with its fit run and its figures complete
     startFailed = Signal(object)  # Failure, or None when cancelled
@@ -311,7 +315,35 @@ class Controller(QObject):
             on_error=self._start_failed,
         )
         self._relays[ticket] = relay
+        if isinstance(obj, Shape) and self.state.nothing_to_go_back_to() and not cache.loaded(category):
+            self._preview_input(obj)
         return ticket
+
+    def _preview_input(self, shape: Shape) -> None:
+        """The first input's mesh and sketch, drawn beside the engine's load (no torch): on screen
+        seconds before its start, which shows the same input first."""
+
+        def passed_on(signal: Any) -> Callable[[Any], None]:
+            def done(value: Any) -> None:
+                if self.state.starting and self.state.started is None:
+                    signal.emit(value)
+
+            return done
+
+        made: tuple[tuple[str, Callable[[], Any], Any], ...] = (
+            ("preview-sketch", functools.partial(jobs.preview_sketch_job, shape), self.sketchPreviewed),  # the quicker first
+            ("preview-mesh", functools.partial(jobs.preview_mesh_job, shape), self.inputPreviewed),
+        )
+        for channel, job, signal in made:
+            self.submit(
+                channel,
+                job,
+                passed_on(signal),
+                "Could not draw the shape",
+                dialog=False,
+                queue=self.pictures,
+                on_error=lambda _failure: True,  # the start shows it anyway
+            )
 
     def _progress(self, version: int, i: int, total: int, loss: float) -> None:
         if self.state.is_current(version) and self.state.started is None:

@@ -47,6 +47,11 @@ class ExplorerCache:
                 ex = self._explorers.setdefault(category, ex)
         return ex
 
+    def loaded(self, category: str) -> bool:
+        """Whether the category's explorer is made already (a start need not wait on its load)."""
+        with self._lock:
+            return category in self._explorers
+
     def clear(self) -> None:
         with self._lock:
             self._explorers.clear()
@@ -185,6 +190,22 @@ def load_mesh_job(cache: ExplorerCache, path: Path, up: str, guess_with: str, ca
     guesses = {str(k): float(v) for k, v in ex.guess_mesh_category(mesh).items()}
     best = max(guesses, key=lambda c: guesses[c]) if guesses else guess_with
     return LoadedMesh(Path(path), up, mesh, guesses, best)
+
+
+def preview_sketch_job(shape: Shape) -> np.ndarray:
+    """The sketch a start of ``shape`` shows (``core.explore.start``: the renderer at its 256 px),
+    made without the engine, to show while it loads."""
+    from core.sketch import render_sketch
+
+    return render_sketch(shape, size=256, category=shape.category)
+
+
+def preview_mesh_job(shape: Shape) -> trimesh.Trimesh:
+    """The mesh a start of ``shape`` shows for its input (the same marching cubes at 128³), made
+    without the engine, to show while it loads."""
+    from core.shapes.mesh import shape_mesh
+
+    return display_ready(shape_mesh(shape, 128))
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,9 @@ from core.explore.text_checks import default_source
 from core.shapes import Shape
 
 if TYPE_CHECKING:
+    import numpy as np
+    import trimesh
+
     from app.main_window import MainWindow
 
 # between the steps that show a finished start: long enough that the event loop runs
@@ -49,6 +52,26 @@ class StartDisplay:
     def __init__(self, window: MainWindow) -> None:
         self.w = window
         self._since = time.monotonic()  # when the running start began, for the time left
+        self._previewed: trimesh.Trimesh | None = None  # the input's mesh shown before its start
+
+    # --- before it runs: the input while the engine loads ---------------------------------
+    # (the controller sends these for a first demo only, while its engine loads: what the start
+    # shows first, so nothing moves when it lands)
+
+    def preview_sketch(self, sketch: np.ndarray) -> None:
+        self.w.canvas.set_sketch(sketch)
+
+    def preview_mesh(self, mesh: trimesh.Trimesh) -> None:
+        self._previewed = mesh
+        self.view_built()
+
+    def view_built(self) -> None:
+        """The 3D view exists: the input previewed before it did goes in (until its start is on screen)."""
+        mesh, w = self._previewed, self.w
+        if mesh is None or not w.viewport.is_built or w.state.started is not None or not w.state.starting:
+            return
+        w.viewport.show_mesh("input", mesh, label=INPUT_CAPTION, closed=True)
+        w.viewport.reset_camera(coming={"result": mesh})  # framed as the start will be
 
     # --- while it runs ---------------------------------------------------------------------
 
@@ -82,6 +105,9 @@ class StartDisplay:
             w.set_explore_enabled(True)
         else:
             w.show_welcome(True)  # nothing explored yet: what to do first, again
+            if self._previewed is not None:
+                w.viewport.clear()  # the input shown while the engine loaded goes with it
+        self._previewed = None
         if failure is None:
             back = " Back to the shape you had." if started is not None else ""
             w.statusBar().showMessage(f"Cancelled.{back}", w.config.status_ms)
@@ -91,6 +117,7 @@ class StartDisplay:
 
     def show(self, started: jobs.Started) -> None:
         """Show a finished start over several event-loop turns, so none blocks the GUI for long."""
+        self._previewed = None
         self._end_progress()
         self.w.viewport.hold_render(True)
         steps: list[StartStep] = [self._panels, self._input, self._result, self._finish]

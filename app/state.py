@@ -142,6 +142,11 @@ class ExplorationState:
         now = self.started
         return now is not None and started.obj is now.obj and started.start.source is now.start.source
 
+    def nothing_to_go_back_to(self) -> bool:
+        """Whether no shape was explored before the input starting now (a failed start leaves
+        the window empty, not on an earlier shape)."""
+        return self.started is None and self._last_good is None
+
     def start_failed(self) -> bool:
         """The new input's start was cancelled or failed: back to what was on screen before it,
         if anything was (True; a new version), else nothing started (False)."""

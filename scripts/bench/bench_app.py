@@ -115,7 +115,15 @@ def _child(mode: str, t0: float, steps: int, scrub: bool = True) -> dict:
         if hasattr(w.controller, "startFitted"):
             w.controller.startFitted.connect(lambda _s: fitted.append(time.time() - t0))
         with StallMeter() as meter:
+            sketched: list[float] = []  # the input's sketch drawn while the engine loads (where the app does so)
+            if hasattr(w.controller, "sketchPreviewed"):
+                w.controller.sketchPreviewed.connect(lambda _s: sketched.append(time.time() - t0))
             w.explore_shape(w.browser.shapes()[COLD_DEMO if mode == "cold" else SESSION_DEMO])
+            # the input on screen (drawn while the engine loads, where the app does so), then the start
+            spin_until(lambda: bool(started) or (w.viewport.is_built and w.viewport.mesh("input") is not None))
+            spin_until(lambda: bool(started) or not w.viewport._render_queued)
+            out["input_shown_s"] = time.time() - t0
+            out["sketch_previewed_s"] = sketched[0] if sketched else None
             spin_until(lambda: bool(started))
             spin_until(lambda: not w.viewport._render_queued)
         out["started_shown_s"] = time.time() - t0

@@ -143,6 +143,53 @@ def test_demos_are_listed_while_the_engine_loads_behind_them(qtbot, make_window)
     assert started.obj == w.browser.shapes()[1] and factory.loads == ["chair"]
 
 
+def _click_demo(qtbot, w, index: int) -> None:
+    qtbot.mouseClick(w.browser.list.viewport(), Qt.MouseButton.LeftButton, pos=w.browser.item_rect_center(index))
+
+
+def test_the_first_demo_is_on_screen_while_the_engine_loads(qtbot, make_window):
+    from core.shapes.mesh import shape_mesh
+    from core.sketch import render_sketch
+
+    factory = _ListingFactory()
+    w = make_window(factory=factory, config=CONFIG)
+    wait_demos(qtbot, w)
+    previews: list = []
+    w.controller.inputPreviewed.connect(previews.append)
+    shape = w.browser.shapes()[0]
+    with qtbot.waitSignal(w.controller.inputPreviewed, timeout=SIGNAL_TIMEOUT_MS):
+        _click_demo(qtbot, w, 0)
+    qtbot.waitUntil(lambda: w.viewport.mesh("input") is previews[0], timeout=SIGNAL_TIMEOUT_MS)
+    assert factory.loads == []  # the engine is still held: no start yet
+    assert w.state.started is None and not w.modes.isEnabled()
+    # the input's own mesh and sketch, as a start draws them
+    assert np.array_equal(w.canvas.sketch(), render_sketch(shape, size=256, category="chair"))
+    assert len(w.viewport.mesh("input").faces) == len(shape_mesh(shape, 128).faces)
+    assert w.sketch_side.currentIndex() == 1  # the welcome gave way
+    with qtbot.waitSignal(w.startFinished, timeout=SIGNAL_TIMEOUT_MS) as blocker:
+        factory.gate.set()
+    started = blocker.args[0]
+    assert w.viewport.mesh("input") is started.start.input_mesh  # the start's own, once it lands
+    assert np.array_equal(w.canvas.sketch(), started.start.sketch)
+    start_demo(qtbot, w, 1)  # the engine loaded, a shape explored: nothing is drawn ahead
+    assert len(previews) == 1
+
+
+def test_a_cancelled_first_start_takes_its_preview_away(qtbot, make_window):
+    factory = _ListingFactory()
+    w = make_window(factory=factory, config=CONFIG)
+    wait_demos(qtbot, w)
+    with qtbot.waitSignal(w.controller.inputPreviewed, timeout=SIGNAL_TIMEOUT_MS) as blocker:
+        _click_demo(qtbot, w, 2)
+    qtbot.waitUntil(lambda: w.viewport.mesh("input") is blocker.args[0], timeout=SIGNAL_TIMEOUT_MS)
+    w.cancel_button.click()
+    with qtbot.waitSignal(w.startFailed, timeout=SIGNAL_TIMEOUT_MS):
+        factory.gate.set()  # the start finds itself cancelled once the engine has loaded
+    assert w.sketch_side.currentIndex() == 0  # the welcome again
+    assert w.viewport.mesh("input") is None and w.viewport.mesh("result") is None
+    assert w.state.started is None and w.browser.isEnabled()
+
+
 def test_switching_category_drops_the_old_categorys_thumbnails(qtbot, make_window, monkeypatch):
     _slow_thumbnails(monkeypatch, 0.1)
     w = make_window(config=CONFIG)
