@@ -494,10 +494,14 @@ def main() -> int:
                 "engine_load_began_s",
                 "engine_loaded_s",
                 "demos_shown_s",
+                "sketch_previewed_s",
+                "input_shown_s",
                 "start_arrived_s",
                 "started_shown_s",
+                "start_fitted_s",
                 "thumbnails_shown_s",
             )
+            if all(c.get(k) is not None for c in colds)
         },
         "thumbnails_at_start_shown": [c["thumbnails_at_start_shown"] for c in colds],
         "start_engine_s": med("start_engine_s"),
