@@ -485,24 +485,6 @@ class Controller(QObject):
         """Whether the controller has shut down (its jobs' results are dropped)."""
         return self._closed
 
-    @property
-    def scrub_spacing(self) -> float | None:
-        """The α lattice step of the grids decoded ahead (None: every frame is an exact decode)."""
-        return self.scrub.spacing
-
-    @scrub_spacing.setter
-    def scrub_spacing(self, spacing: float | None) -> None:
-        self.scrub.spacing = spacing
-
-    @property
-    def frame_steps(self) -> int | None:
-        """Frames meshed ahead per lattice step (None: frames are blended on demand only)."""
-        return self.scrub.frame_steps
-
-    @frame_steps.setter
-    def frame_steps(self, steps: int | None) -> None:
-        self.scrub.frame_steps = steps
-
     def scrub_ahead(self, alpha: float) -> None:
         """Decode the trajectory on screen ahead of the hand, nearest ``alpha`` first."""
         self.scrub.ahead(alpha)

@@ -253,7 +253,7 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until, scrub
     import numpy as np
 
     if not scrub:
-        w.controller.scrub_spacing = None  # the baseline: every preview an exact decode
+        w.controller.scrub.spacing = None  # the baseline: every preview an exact decode
     directions: list = []
     w.directionShown.connect(directions.append)
     t_tick = time.perf_counter()

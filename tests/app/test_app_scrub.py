@@ -93,7 +93,7 @@ def test_the_decode_ahead_stops_when_the_direction_changes(qtbot, make_window):
 @needs_display
 def test_a_frame_of_an_old_direction_is_never_shown(qtbot, make_window):
     w = make_window()
-    w.controller.frame_steps = None  # every frame blended on demand: one waits on the frame worker
+    w.controller.scrub.frame_steps = None  # every frame blended on demand: one waits on the frame worker
     start_demo(qtbot, w)
     _tick(qtbot, w, 0)
     _decoded_ahead(qtbot, w)

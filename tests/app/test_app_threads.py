@@ -76,7 +76,7 @@ def _gated_window(qtbot, make_window):
     gate = threading.Event()
     gate.set()
     w = make_window(factory=fake_factory(mesh_gate=gate))
-    w.controller.scrub_spacing = None  # every preview an exact decode: these tests hold the engine's
+    w.controller.scrub.spacing = None  # every preview an exact decode: these tests hold the engine's
     start_demo(qtbot, w)
     with qtbot.waitSignal(w.directionShown, timeout=SIGNAL_TIMEOUT_MS):
         w.modes.checkbox(w.modes.attribute_names()[0]).click()
