@@ -66,6 +66,9 @@ def orientation_note(mesh: trimesh.Trimesh | None) -> str:
     return ("Input " + ", ".join(parts) + ".") if parts else ""
 
 
+FITTING_TEXT = "Confidence: fitting your shape…"
+
+
 class ConfidenceLabel(QLabel):
     """Status-bar label: "Confidence: high (0.86)", coloured by level, with a tooltip."""
 
@@ -73,10 +76,11 @@ class ConfidenceLabel(QLabel):
         super().__init__(parent)
         self.setObjectName("confidenceLabel")
         self.conf: Confidence | None = None
+        self.fitting = False  # the start's fit runs: no figure yet
         self.set_confidence(None)
 
     def set_confidence(self, conf: Confidence | None, mesh: trimesh.Trimesh | None = None) -> None:
-        self.conf = conf
+        self.conf, self.fitting = conf, False
         text, tip = confidence_text(conf)
         note = orientation_note(mesh) if conf is not None else ""
         self.setText(text)
@@ -85,13 +89,13 @@ class ConfidenceLabel(QLabel):
 
     def set_fitting(self) -> None:
         """While the start's fit runs: no figure yet (one read before the fit would be too low)."""
-        self.conf = None
-        self.setText('<span style="color:#6b6b6b">Confidence: fitting your shape…</span>')
+        self.conf, self.fitting = None, True
+        self.setText(f'<span style="color:#6b6b6b">{FITTING_TEXT}</span>')
         self.setToolTip("The model is fitting itself to your shape; how far to trust the results shows when it is done.")
         self.setVisible(True)
 
     def plain_text(self) -> str:
         """The label's text without markup (for tests and screen readers)."""
         if self.conf is None:
-            return "Confidence: fitting your shape…" if self.isVisible() and "fitting" in self.text() else ""
+            return FITTING_TEXT if self.fitting and self.isVisible() else ""
         return f"Confidence: {self.conf.level} ({self.conf.value:.2f})"

@@ -296,9 +296,9 @@ def mesh_job(ex: ExplorerProtocol, start: StartResult, direction: Direction, alp
     return MeshAt(direction, float(alpha), resolution, mesh)
 
 
-def frame_job(grids: TrajectoryGrids, direction: Direction, alpha: float) -> MeshAt | None:
-    """A preview frame at ``alpha`` blended from the grids decoded ahead and meshed by
-    :func:`app.frames.frame_mesh` (None: the grids were dropped meanwhile)."""
+def _blended_frame(grids: TrajectoryGrids, alpha: float) -> trimesh.Trimesh | None:
+    """The grids decoded ahead blended at ``alpha`` and meshed by :func:`app.frames.frame_mesh`,
+    marked ``blended`` (None: the grids were dropped meanwhile)."""
     from app.frames import frame_mesh  # VTK: the frame worker's, loaded with the first frame
 
     grid = grids.blend(float(alpha))
@@ -306,20 +306,22 @@ def frame_job(grids: TrajectoryGrids, direction: Direction, alpha: float) -> Mes
         return None
     mesh = frame_mesh(grid)
     mesh.metadata["blended"] = True
-    return MeshAt(direction, float(alpha), "preview", mesh)
+    return mesh
+
+
+def frame_job(grids: TrajectoryGrids, direction: Direction, alpha: float) -> MeshAt | None:
+    """A preview frame at ``alpha`` blended on demand (None: the grids were dropped meanwhile)."""
+    mesh = _blended_frame(grids, alpha)
+    return None if mesh is None else MeshAt(direction, float(alpha), "preview", mesh)
 
 
 def frame_ahead_job(frames: FrameLattice, alpha: float) -> trimesh.Trimesh | None:
     """The frame at frame α ``alpha`` meshed ahead of the hand, its display data made too (None:
     its grids were dropped meanwhile)."""
-    from app.frames import frame_mesh, prebuild
+    from app.frames import prebuild
 
-    grid = None if frames.closed else frames.grids.blend(float(alpha))
-    if grid is None:
-        return None
-    mesh = frame_mesh(grid)
-    mesh.metadata["blended"] = True
-    return prebuild(mesh)
+    mesh = _blended_frame(frames.grids, alpha)
+    return None if mesh is None else prebuild(mesh)
 
 
 @dataclass(frozen=True)

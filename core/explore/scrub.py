@@ -178,10 +178,7 @@ class TrajectoryGrids:
 
     def _index(self, alpha: float) -> int | None:
         """The index of the lattice point at ``alpha`` (within a millionth of the spacing), else None."""
-        if not np.isfinite(alpha):
-            return None
-        i = int(np.argmin(np.abs(self.alphas - alpha)))
-        return i if abs(self.alphas[i] - alpha) <= 1e-6 * self.spacing else None
+        return _index_of(self.alphas, alpha, 1e-6 * self.spacing)
 
 
 class FrameLattice:
@@ -240,8 +237,8 @@ class FrameLattice:
 
     def put(self, alpha: float, mesh: trimesh.Trimesh) -> bool:
         """Keep the frame meshed at frame α ``alpha``; False when closed or not a frame α."""
-        i = int(np.argmin(np.abs(self.alphas - alpha))) if np.isfinite(alpha) else -1
-        if i < 0 or abs(self.alphas[i] - alpha) > 1e-9 or self.closed:
+        i = _index_of(self.alphas, alpha, 1e-9)
+        if i is None or self.closed:
             return False
         with self._lock:
             if i not in self._frames:
@@ -267,6 +264,14 @@ class FrameLattice:
 
     def complete(self) -> bool:
         return self.meshed() == len(self.alphas)
+
+
+def _index_of(alphas: np.ndarray, alpha: float, tolerance: float) -> int | None:
+    """The index of the entry of ``alphas`` within ``tolerance`` of ``alpha``, else None."""
+    if not np.isfinite(alpha):
+        return None
+    i = int(np.argmin(np.abs(alphas - alpha)))
+    return i if abs(alphas[i] - alpha) <= tolerance else None
 
 
 def _frame_bytes(mesh: trimesh.Trimesh) -> int:
