@@ -147,8 +147,10 @@ class ExploreView:
         controller = self.w.controller
         if resolution == "preview" and controller.request_frame(alpha) is not None:
             return
-        if resolution == "final" and self.state.mesh is not None and self.state.mesh.metadata.get("blended"):
-            controller.request_mesh(alpha, "preview", channel="settle")  # the exact shape at once, the fine one next
+        settling = resolution == "final" and self.state.mesh is not None and self.state.mesh.metadata.get("blended")
+        # the exact shape at once (decoded ahead, else now), the fine one next
+        if settling and controller.scrub.exact_frame(alpha) is None:
+            controller.request_mesh(alpha, "preview", channel="settle")
         controller.request_mesh(alpha, resolution)
         controller.scrub_ahead(alpha)  # nearest this α first
 

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from core.errors import ExploreError
 from core.explore.contract import MODES, Candidate, Direction, DirectionSpec, ExplorerProtocol, StartResult
 
 if TYPE_CHECKING:
@@ -296,16 +297,50 @@ def mesh_job(ex: ExplorerProtocol, start: StartResult, direction: Direction, alp
     return MeshAt(direction, float(alpha), resolution, mesh)
 
 
+def exact_grid(ex: ExplorerProtocol, start: StartResult, direction: Direction, alpha: float) -> tuple[np.ndarray, dict]:
+    """The exact preview grid at ``alpha`` (what ``mesh_at`` meshes) and the metadata its mesh
+    would carry (the changed share, the loose pieces dropped, ...: empty for a whole-shape decode)."""
+    result_at = getattr(ex, "result_at", None)
+    if callable(result_at):
+        try:
+            grid, info = result_at(start, direction, float(alpha), "preview")
+        except ExploreError:  # decoded whole (no input field, or the whole-shape setting): no composition to tell of
+            pass
+        else:
+            return grid, {k: v for k, v in info.items() if k != "weights"}
+    grid_at = getattr(ex, "grid_at")  # noqa: B009  (the engine's, not part of the contract: scrubbing needs it)
+    return grid_at(start, direction, float(alpha), "preview"), {}
+
+
+def exact_frame_job(
+    ex: ExplorerProtocol, start: StartResult, direction: Direction, alpha: float, frames: FrameLattice
+) -> trimesh.Trimesh | None:
+    """The exact frame at frame α ``alpha``: the exact grid meshed as a frame, its display data
+    made, its decode's metadata (None: the trajectory was dropped meanwhile)."""
+    from app.frames import frame_mesh, prebuild
+
+    if frames.closed:
+        return None
+    grid, meta = exact_grid(ex, start, direction, alpha)
+    if frames.closed:
+        return None
+    mesh = frame_mesh(grid)
+    mesh.metadata.update(meta)
+    mesh.metadata["blended"] = False
+    return prebuild(mesh)
+
+
 def _blended_frame(grids: TrajectoryGrids, alpha: float) -> trimesh.Trimesh | None:
     """The grids decoded ahead blended at ``alpha`` and meshed by :func:`app.frames.frame_mesh`,
-    marked ``blended`` (None: the grids were dropped meanwhile)."""
+    marked ``blended`` between lattice points (at one it is the exact grid: its decode's
+    metadata instead); None: the grids were dropped meanwhile."""
     from app.frames import frame_mesh  # VTK: the frame worker's, loaded with the first frame
 
     grid = grids.blend(float(alpha))
     if grid is None:
         return None
     mesh = frame_mesh(grid)
-    mesh.metadata["blended"] = True
+    mesh.metadata.update(grids.frame_meta(float(alpha)))
     return mesh
 
 

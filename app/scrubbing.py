@@ -6,8 +6,11 @@ nearest the slider first, one short job at a time; as each lands, the frame work
 blends between decoded grids at every ``1 / frame_steps`` of the lattice step
 (:class:`core.explore.scrub.FrameLattice`), also nearest the hand first. A drag's frame is then
 the one meshed nearest the hand's α, passed on in the same turn (no job), else a blend meshed on
-demand, else (grids not decoded yet) the exact decode the window asks for. When the trajectory
-changes (another start, direction, or kind of result) everything ahead is dropped.
+demand, else (grids not decoded yet) the exact decode the window asks for. Once every lattice grid
+is decoded, the engine's worker goes on with the exact frames between lattice points, nearest the
+hand first (:meth:`core.explore.scrub.FrameLattice.next_exact`), each replacing its blend: the
+slider's positions are the frames' α, so the shape the hand settles on is mostly there already.
+When the trajectory changes (another start, direction, or kind of result) everything ahead is dropped.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ class Scrubbing:
         self.c = controller
         self.spacing: float | None = SPACING  # None: every frame is an exact decode
         self.frame_steps: int | None = FRAME_STEPS  # frames meshed ahead per lattice step (None: blended on demand only)
+        self.exact_ahead = True  # once the lattice is decoded, the exact frames between its points too
         self.focus = 0.0  # the α the decode and the meshing ahead work outward from
         self._grids: TrajectoryGrids | None = None
         self._frames: FrameLattice | None = None  # the frames meshed ahead from those grids
@@ -90,7 +94,8 @@ class Scrubbing:
         if grids is None or c.closed or not self.current() or c.in_flight("decode-ahead"):
             return
         alpha = grids.next_alpha(self.focus)
-        if alpha is None:
+        if alpha is None:  # every lattice grid is decoded: the exact frames between them next
+            self._exact_ahead()
             return
         assert self._of is not None
         started, direction, whole = self._of
@@ -99,11 +104,11 @@ class Scrubbing:
             if grids.closed:  # the direction changed while this waited
                 return None
             jobs.apply_whole_shape(started.explorer, whole)
-            return started.explorer.grid_at(started.start, direction, alpha, "preview")
+            return jobs.exact_grid(started.explorer, started.start, direction, alpha)
 
-        def done(grid: Any) -> None:
-            if grid is not None and grids is self._grids:
-                grids.put(alpha, grid)
+        def done(decoded: Any) -> None:
+            if decoded is not None and grids is self._grids:
+                grids.put(alpha, *decoded)
             self._decode_ahead()
             self._mesh_ahead()
 
@@ -112,6 +117,47 @@ class Scrubbing:
             return True  # not the user's business: the exact shapes still come
 
         c.submit("decode-ahead", run, done, "Could not decode ahead", versioned=False, dialog=False, on_error=failed)
+
+    def _exact_ahead(self) -> None:
+        """Decode the exact frame between lattice points nearest the hand on the engine's worker,
+        one at a time, once every lattice grid is decoded (:meth:`FrameLattice.next_exact`)."""
+        c, frames = self.c, self.frames()
+        if frames is None or not self.exact_ahead or c.closed or c.in_flight("decode-ahead"):
+            return
+        alpha = frames.next_exact(self.focus)
+        if alpha is None:
+            return
+        assert self._of is not None
+        started, direction, whole = self._of
+
+        def run() -> Any:
+            if frames.closed:
+                return None
+            jobs.apply_whole_shape(started.explorer, whole)
+            return jobs.exact_frame_job(started.explorer, started.start, direction, alpha, frames)
+
+        def done(mesh: Any) -> None:
+            if mesh is not None:
+                frames.put(alpha, mesh, exact=True)
+            self._exact_ahead()
+
+        c.submit(
+            "decode-ahead",
+            run,
+            done,
+            "Could not decode ahead",
+            versioned=False,
+            dialog=False,
+            on_error=lambda _failure: True,  # not the user's business: the shape the hand settles on is decoded then
+        )
+
+    def exact_frame(self, alpha: float) -> int | None:
+        """Pass on the exact frame at ``alpha`` if it was decoded ahead (its ticket); None: it was not."""
+        frames, direction = self.frames(), self.c.state.direction
+        mesh = None if frames is None or direction is None else frames.exact_at(alpha)
+        if mesh is None or direction is None:
+            return None
+        return self.c.pass_on_shape(jobs.MeshAt(direction, float(alpha), "preview", mesh))
 
     def _mesh_ahead(self) -> None:
         """Mesh the next frame of the lattice, nearest the hand first, on the frame worker."""

@@ -4,6 +4,10 @@ While the handle is dragged, every move asks for a *preview* mesh (the window's 
 computes only the latest one when it frees up); releasing it asks for the *final* mesh.
 Arrow keys and clicks on the groove step alpha and ask for the final mesh once the keys
 rest for ``final_delay_ms``.
+
+The handle's positions are every ``step`` in α (1/64: 192 positions over an attribute's range
+of 3): the frames scrubbing meshes ahead (:data:`core.explore.scrub.FRAME_STEP`), so that a
+drag's frame is at the hand's own α and the shape the hand settles on is decoded ahead.
 """
 
 from __future__ import annotations
@@ -13,12 +17,14 @@ from dataclasses import dataclass
 from PySide6.QtCore import Qt, QTimer, Signal
 from PySide6.QtWidgets import QHBoxLayout, QLabel, QSlider, QWidget
 
+from core.explore.scrub import FRAME_STEP
+
 
 @dataclass(frozen=True)
 class SliderConfig:
-    steps: int = 1000  # integer positions of the QSlider over the alpha range
-    single_step: int = 10  # arrow keys: 1% of the range
-    page_step: int = 100  # Page Up/Down: 10%
+    step: float = FRAME_STEP  # α between two positions of the handle (the range is split into whole steps)
+    single_step: int = 1  # arrow keys: one position
+    page_step: int = 16  # Page Up/Down: a quarter in α
     final_delay_ms: int = 250
 
 
@@ -40,12 +46,13 @@ class AlphaSlider(QWidget):
         super().__init__(parent)
         self.config = config or SliderConfig()
         self._lo, self._hi = 0.0, 1.0
+        self._steps = self._steps_over(self._lo, self._hi)
         layout = QHBoxLayout(self)
         layout.setContentsMargins(4, 0, 4, 0)
         self.caption = QLabel("α")
         self.slider = QSlider(Qt.Orientation.Horizontal)
         self.slider.setObjectName("alphaSlider")
-        self.slider.setRange(0, self.config.steps)
+        self.slider.setRange(0, self._steps)
         self.slider.setSingleStep(self.config.single_step)
         self.slider.setPageStep(self.config.page_step)
         self.slider.setTracking(True)
@@ -68,19 +75,33 @@ class AlphaSlider(QWidget):
         return self._lo, self._hi
 
     def set_range(self, lo: float, hi: float) -> None:
-        """New bounds; the alpha is kept (clamped) without asking for a mesh."""
+        """New bounds; the alpha is kept (clamped, on the nearest position) without asking for a mesh."""
         if not hi > lo:
             raise ValueError(f"the alpha range needs lo < hi, got ({lo}, {hi})")
         alpha = self.alpha()
         self._lo, self._hi = float(lo), float(hi)
+        self._steps = self._steps_over(self._lo, self._hi)
+        self.slider.blockSignals(True)
+        try:
+            self.slider.setRange(0, self._steps)
+        finally:
+            self.slider.blockSignals(False)
         self.set_alpha(min(max(alpha, self._lo), self._hi))
 
+    @property
+    def steps(self) -> int:
+        """The handle's positions past the first over the range (0 .. steps)."""
+        return self._steps
+
+    def _steps_over(self, lo: float, hi: float) -> int:
+        return max(1, round((hi - lo) / self.config.step))
+
     def alpha(self) -> float:
-        return self._lo + (self._hi - self._lo) * self.slider.value() / self.config.steps
+        return self._lo + (self._hi - self._lo) * self.slider.value() / self._steps
 
     def position_of(self, alpha: float) -> int:
         t = (float(alpha) - self._lo) / (self._hi - self._lo)
-        return round(min(max(t, 0.0), 1.0) * self.config.steps)
+        return round(min(max(t, 0.0), 1.0) * self._steps)
 
     def set_alpha(self, alpha: float, notify: bool = False) -> None:
         """Move the handle; ``notify`` also asks for the final mesh there."""

@@ -8,6 +8,11 @@ decoded α blends their SDF grids linearly and meshes the blend (:meth:`Trajecto
 a lerp and marching cubes, no decoder. When the hand stops the exact decode replaces it, and
 exports always use the exact one.
 
+Once every lattice grid is decoded, the background goes on with the exact decodes of the frames
+between lattice points (:meth:`FrameLattice.next_exact`), nearest the hand first: the slider's
+positions are the frames' α (:data:`FRAME_STEP`), so where the hand settles, the exact shape is
+usually there already (a lookup, not a 130 ms decode and compose).
+
 The blend is not the decode: the SDF along the trajectory is not linear in α, and material
 appears between two lattice points at an α of its own. ``scripts/bench/bench_scrub.py``
 measures how far a blend is from the exact decode halfway between lattice points, the worst
@@ -17,7 +22,8 @@ place (IoU of the inside, Chamfer of the meshes), and chose the spacing (:data:`
 from __future__ import annotations
 
 import threading
-from typing import TYPE_CHECKING
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -38,6 +44,9 @@ SPACING = 0.0625
 # frames meshed ahead per lattice step (FrameLattice): a drag's frame is the one meshed nearest
 # the hand's α, at most an eighth of SPACING away (0.0078 in α)
 FRAME_STEPS = 4
+# the α between two frames: the slider's step (app.slider), so that a drag's frames are at the
+# hand's own α and the exact frames ahead are the shapes the hand can settle on
+FRAME_STEP = SPACING / FRAME_STEPS
 # the most a trajectory's frames meshed ahead may hold (their vertices, faces and normals, and as
 # much again for their display data): a 65³ frame of a demo chair is about 0.4 MB, so 193 frames
 # of an attribute's range fit many times over; a real mesh's busier frames stop at this, the
@@ -76,6 +85,7 @@ class TrajectoryGrids:
         self.alphas = lattice(lo, hi, spacing)
         self.spacing = float(spacing)
         self._grids: dict[int, np.ndarray] = {}
+        self._meta: dict[int, dict[str, Any]] = {}  # what the decode said of each grid (pieces dropped, ...)
         self._lock = threading.Lock()
         self._closed = threading.Event()
 
@@ -92,8 +102,10 @@ class TrajectoryGrids:
         nearest = min(missing, key=lambda i: (abs(self.alphas[i] - focus), i))
         return float(self.alphas[nearest])
 
-    def put(self, alpha: float, grid: np.ndarray) -> bool:
-        """Keep the exact ``grid`` at lattice point ``alpha``; False when closed or not a lattice point."""
+    def put(self, alpha: float, grid: np.ndarray, meta: Mapping[str, Any] | None = None) -> bool:
+        """Keep the exact ``grid`` at lattice point ``alpha`` and what its decode said of it
+        (``meta``: the exact mesh's metadata, e.g. the loose pieces dropped); False when closed
+        or not a lattice point."""
         i = self._index(alpha)
         if i is None or self.closed:
             return False
@@ -102,13 +114,22 @@ class TrajectoryGrids:
             if self._grids and grid.shape != next(iter(self._grids.values())).shape:
                 raise ValueError(f"a grid of shape {grid.shape} among grids of another shape")
             self._grids[i] = grid
+            self._meta[i] = dict(meta or {})
         return True
+
+    def meta(self, alpha: float) -> dict[str, Any] | None:
+        """What the decode said of the grid at lattice point ``alpha`` (None: not a decoded lattice point)."""
+        i = self._index(alpha)
+        with self._lock:
+            found = None if i is None else self._meta.get(i)
+        return None if found is None else dict(found)
 
     def close(self) -> None:
         """The trajectory is no longer the one shown: stop decoding ahead and blending."""
         self._closed.set()
         with self._lock:
             self._grids.clear()
+            self._meta.clear()
 
     @property
     def closed(self) -> bool:
@@ -168,13 +189,20 @@ class TrajectoryGrids:
         return a.copy() if lower == upper else blend_grids(a, b, t)
 
     def mesh(self, alpha: float) -> trimesh.Trimesh | None:
-        """The blended grid at ``alpha`` meshed (with the SDF gradient as normals); None as :meth:`blend`."""
+        """The blended grid at ``alpha`` meshed (with the SDF gradient as normals), its
+        :meth:`frame_meta` in its metadata; None as :meth:`blend`."""
         grid = self.blend(alpha)
         if grid is None:
             return None
         mesh = grid_mesh_with_normals(grid)
-        mesh.metadata["blended"] = True
+        mesh.metadata.update(self.frame_meta(alpha))
         return mesh
+
+    def frame_meta(self, alpha: float) -> dict[str, Any]:
+        """The metadata of the frame blended at ``alpha``: ``blended`` True between lattice points;
+        at a decoded lattice point the blend is the exact grid, and the metadata its decode's."""
+        meta = self.meta(alpha)
+        return {"blended": True} if meta is None else {**meta, "blended": False}
 
     def _index(self, alpha: float) -> int | None:
         """The index of the lattice point at ``alpha`` (within a millionth of the spacing), else None."""
@@ -200,7 +228,9 @@ class FrameLattice:
         upper = np.clip(np.searchsorted(grids.alphas, self.alphas - 1e-9 * grids.spacing), 0, len(grids.alphas) - 1)
         on_point = np.abs(grids.alphas[upper] - self.alphas) <= 1e-6 * grids.spacing
         self._neighbours = (np.where(on_point, upper, upper - 1), upper)
+        self.on_point = on_point  # frames at a lattice point: their blend is the exact grid
         self._frames: dict[int, trimesh.Trimesh] = {}
+        self._exact: set[int] = set()  # frames whose mesh is the exact decode at their α
         self._lock = threading.Lock()
         self.budget = int(budget)
         self._bytes = 0
@@ -235,16 +265,54 @@ class FrameLattice:
         distance = np.where(ready, np.abs(self.alphas - focus), np.inf)
         return float(self.alphas[int(np.argmin(distance))])  # the first of a tie: the lower
 
-    def put(self, alpha: float, mesh: trimesh.Trimesh) -> bool:
-        """Keep the frame meshed at frame α ``alpha``; False when closed or not a frame α."""
+    def next_exact(self, focus: float) -> float | None:
+        """The frame α between lattice points nearest ``focus`` whose frame is not the exact decode
+        yet (None: all are, or closed, or the budget is used up): what the background decodes
+        once every lattice grid is (a frame at a lattice point is exact as it is meshed). With the
+        budget used up, only frames meshed already are made exact (replaced, not added)."""
+        if self.closed:
+            return None
+        full = self.full()
+        missing = ~self.on_point
+        with self._lock:
+            missing[list(self._exact)] = False
+            if full:
+                meshed = np.zeros(len(self.alphas), bool)
+                meshed[list(self._frames)] = True
+                missing &= meshed
+        if not missing.any():
+            return None
+        distance = np.where(missing, np.abs(self.alphas - focus), np.inf)
+        return float(self.alphas[int(np.argmin(distance))])
+
+    def put(self, alpha: float, mesh: trimesh.Trimesh, exact: bool | None = None) -> bool:
+        """Keep the frame meshed at frame α ``alpha``; ``exact``: whether it is the exact decode
+        there (default: what its metadata says, ``blended``). An exact frame replaces a blended
+        one, never the other way round. False when not kept: closed, not a frame α, or a blend
+        where the exact frame is."""
         i = _index_of(self.alphas, alpha, 1e-9)
         if i is None or self.closed:
             return False
+        if exact is None:
+            exact = not getattr(mesh, "metadata", {}).get("blended", True)
         with self._lock:
-            if i not in self._frames:
-                self._bytes += _frame_bytes(mesh)
+            if i in self._exact and not exact:
+                return False
+            old = self._frames.get(i)
+            self._bytes += _frame_bytes(mesh) - (0 if old is None else _frame_bytes(old))
             self._frames[i] = mesh
+            if exact:
+                self._exact.add(i)
         return True
+
+    def exact(self) -> int:
+        """How many frames are the exact decode at their α."""
+        with self._lock:
+            return len(self._exact)
+
+    def exact_complete(self) -> bool:
+        """Whether every frame is the exact decode at its α."""
+        return self.exact() == len(self.alphas)
 
     def nearest(self, alpha: float) -> tuple[float, trimesh.Trimesh] | None:
         """The frame α nearest ``alpha`` and its mesh, if it is meshed (None: not yet, outside
@@ -257,6 +325,14 @@ class FrameLattice:
         with self._lock:
             mesh = self._frames.get(i)
         return None if mesh is None else (float(self.alphas[i]), mesh)
+
+    def exact_at(self, alpha: float) -> trimesh.Trimesh | None:
+        """The exact frame at frame α ``alpha`` (within a millionth of a frame step), if there is one."""
+        if self.closed:
+            return None
+        i = _index_of(self.alphas, alpha, 1e-6 * self.step)
+        with self._lock:
+            return self._frames.get(i) if i is not None and i in self._exact else None
 
     def meshed(self) -> int:
         with self._lock:

@@ -14,7 +14,9 @@
   with ``mesh_at``. Median, p90, p99 over ``--steps`` (30) new α. Targets ≤ 16 ms, p90 ≤ 25 ms.
 - fast drag: the handle moved every 8 ms across the groove without waiting; previews drawn
   per second, and from the release the time to the exact shape (``release_to_exact_ms``,
-  target ≤ 60 ms) and to the final resolution.
+  target ≤ 60 ms; 0 when the exact frame at the hand's α, decoded ahead, is on screen as the
+  hand lets go: ``exact_at_release``) and to the final resolution. It runs once the exact
+  frames between lattice points are decoded (``exact_frames_ahead_s`` from the tick).
 - peak memory: ``ru_maxrss`` of the app process after the slider run, candidates and
   auto α. Target ≤ 2 GB.
 - GUI responsiveness: the GUI thread's longest turn (the largest gap between ticks of a
@@ -260,7 +262,7 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until, scrub
     w.modes.checkbox("armrests").click()
     spin_until(lambda: bool(directions))
     spin_until(lambda: not w.queue.is_busy())
-    ahead_s = meshed_s = None
+    ahead_s = meshed_s = exact_s = None
     if scrub:
         spin_until(lambda: w.controller.scrub_grids() is not None and w.controller.scrub_grids().complete())
         ahead_s = round(time.perf_counter() - t_tick, 3)
@@ -268,6 +270,9 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until, scrub
         if frames_ahead() is not None:  # frames meshed ahead of the hand (where the app does so)
             spin_until(lambda: frames_ahead() is not None and frames_ahead().complete())
             meshed_s = round(time.perf_counter() - t_tick, 3)
+            if hasattr(frames_ahead(), "exact_complete"):  # and the exact frames between lattice points
+                spin_until(lambda: frames_ahead() is not None and frames_ahead().exact_complete())
+                exact_s = round(time.perf_counter() - t_tick, 3)
         spin_until(lambda: not w.queue.is_busy())
     rw = w.viewport.plotter.ren_win
     rendered: list[float] = []
@@ -279,8 +284,8 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until, scrub
     slider = w.slider
     lo, hi = slider.range()
     # new positions only (the default alpha and its final mesh are cached already)
-    positions = [int(p) for p in np.linspace(0.08, 0.92, steps) * slider.config.steps]
-    positions = [p + 1 if abs(slider.alpha() - (lo + (hi - lo) * p / slider.config.steps)) < 1e-6 else p for p in positions]
+    positions = [int(p) for p in np.linspace(0.08, 0.92, steps) * slider.steps]
+    positions = [p + 1 if abs(slider.alpha() - (lo + (hi - lo) * p / slider.steps)) < 1e-6 else p for p in positions]
     frames, gui, engine, engine_cpu, frame_jobs = [], [], [], [], []
     slider.slider.setSliderDown(True)  # as in a drag: previews only, the final mesh waits for the release
     with StallMeter() as meter:
@@ -309,6 +314,7 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until, scrub
         "scrub": scrub,
         "decode_ahead_s": ahead_s,
         "frames_meshed_ahead_s": meshed_s,
+        "exact_frames_ahead_s": exact_s,
         "frame_ms": round(statistics.median(frames), 1),
         "frame_ms_p90": round(float(np.percentile(frames, 90)), 1),
         "frame_ms_p99": round(float(np.percentile(frames, 99)), 1),
@@ -339,7 +345,7 @@ def _fast_drag(app, w, spin_until, moves: int = 60, every_ms: float = 8.0) -> di
 
     w.meshShown.connect(on_shown)
     slider = w.slider.slider
-    positions = [int(p) for p in np.linspace(0.9, 0.1, moves) * w.slider.config.steps]
+    positions = [int(p) for p in np.linspace(0.9, 0.1, moves) * w.slider.steps]
     slider.setSliderDown(True)
     t0 = time.perf_counter()
     for k, p in enumerate(positions):
@@ -348,6 +354,10 @@ def _fast_drag(app, w, spin_until, moves: int = 60, every_ms: float = 8.0) -> di
             app.processEvents()
     t_release = time.perf_counter()
     during = [t for res, _b, t in shown if res == "preview" and t <= t_release]
+    # the exact shape at the hand's α already on screen as the hand lets go (an exact frame decoded ahead)
+    exact_at_release = bool(
+        shown and w.state.mesh is not None and not w.state.mesh.metadata.get("blended") and w.state.alpha == w.slider.alpha()
+    )
     slider.setSliderDown(False)
     w.slider.finalRequested.emit(w.slider.alpha())  # as the release does
     spin_until(lambda: any(res == "final" and t > t_release for res, _b, t in shown))
@@ -361,7 +371,8 @@ def _fast_drag(app, w, spin_until, moves: int = 60, every_ms: float = 8.0) -> di
         "fast_drag_frames": len(during),
         "fast_drag_fps": round(len(during) / drag_s, 1),
         "fast_drag_renders": sum(1 for t in rendered if t0 <= t <= t_release),
-        "release_to_exact_ms": round((exact[0] - t_release) * 1000.0, 1),
+        "release_to_exact_ms": 0.0 if exact_at_release else round((exact[0] - t_release) * 1000.0, 1),
+        "exact_at_release": exact_at_release,
         "release_to_final_ms": round((final[0] - t_release) * 1000.0, 1),
     }
 

@@ -69,7 +69,11 @@ def real_window(make_window, engines):
     from core.explore import load_explorer
 
     def make(**kwargs):
-        return make_window(factory=recording_factory(load_explorer, engines), **kwargs)
+        w = make_window(factory=recording_factory(load_explorer, engines), **kwargs)
+        # the lattice's grids only: the exact frames between them (tests/app/test_app_scrub.py, on the
+        # fake engine) are 144 more real decodes a direction, 20 s of a core that every settle would wait on
+        w.controller.scrub.exact_ahead = False
+        return w
 
     return make
 
@@ -215,6 +219,33 @@ def test_picking_a_candidate_shows_it_at_full_resolution(qtbot, real_window):
     settle_real(qtbot, w)
     preview = w.state.candidates[1].mesh
     assert len(w.viewport.mesh("result").faces) > len(preview.faces)  # the final resolution replaced the preview
+
+
+def test_an_exact_frame_decoded_ahead_is_the_exact_preview(engines):
+    # what scrubbing decodes ahead between lattice points: the composed grid mesh_at meshes, with its metadata
+    from app import jobs
+    from core.explore import DirectionSpec
+    from core.explore.scrub import FRAME_STEP, FrameLattice, TrajectoryGrids
+
+    ex = engines["chair"]
+    start = ex.start(ex.demo_shapes(DEMO_WITHOUT_ARMRESTS + 1)[DEMO_WITHOUT_ARMRESTS])
+    direction = ex.direction(DirectionSpec("attribute", weights={"armrests": 1.0}), start)
+    alpha = 1.0 + FRAME_STEP  # between lattice points
+    grid, meta = jobs.exact_grid(ex, start, direction, alpha)
+    assert np.array_equal(grid, ex.grid_at(start, direction, alpha, "preview"))
+    exact = ex.mesh_at(start, direction, alpha, "preview")
+    assert meta["pieces_dropped"] == exact.metadata["pieces_dropped"] and meta["changed"] == exact.metadata["changed"]
+    frames = FrameLattice(TrajectoryGrids(*ex.alpha_range("attribute")))
+    frame = jobs.exact_frame_job(ex, start, direction, alpha, frames)
+    assert frame is not None and frame.metadata["blended"] is False and "display" in frame.metadata
+    assert np.allclose(frame.bounds, exact.bounds, atol=1e-6)  # the same surface, meshed as a frame
+    assert frames.put(alpha, frame) and frames.exact_at(alpha) is frame
+    ex.whole_shape = True  # the paper's decode: no composition to tell of, the grid still exact
+    try:
+        whole, meta = jobs.exact_grid(ex, start, direction, alpha)
+        assert meta == {} and np.array_equal(whole, ex.grid_at(start, direction, alpha, "preview"))
+    finally:
+        ex.whole_shape = False
 
 
 def test_export_and_read_back(qtbot, real_window, tmp_path):

@@ -48,6 +48,7 @@ def _started_with_grid_gate(qtbot, make_window):
 @needs_display
 def test_a_drag_over_decoded_grids_is_blended_and_the_release_is_exact(qtbot, make_window):
     w = make_window()
+    w.controller.scrub.exact_ahead = False  # the lattice's grids only: the release decodes its shape
     start_demo(qtbot, w)
     _tick(qtbot, w)
     ex = explorer(w)
@@ -56,12 +57,15 @@ def test_a_drag_over_decoded_grids_is_blended_and_the_release_is_exact(qtbot, ma
     assert sorted(a for d, a in ex.grids_decoded if d is direction) == sorted(grids.alphas.tolist())
     before = ex.count("mesh_at")
     shown: list[tuple[str, bool]] = []
-    w.meshShown.connect(lambda res, _a: shown.append((res, bool(w.state.mesh.metadata.get("blended")))))
+    alphas: list[float] = []
+    w.meshShown.connect(lambda res, a: (shown.append((res, bool(w.state.mesh.metadata.get("blended")))), alphas.append(a)))
     with qtbot.waitSignal(w.meshShown, timeout=SIGNAL_TIMEOUT_MS, check_params_cb=lambda res, _a: res == "final"):
-        drag_slider(qtbot, w.slider, [0.2, 0.35, 0.5, 0.65, 0.8])
+        drag_slider(qtbot, w.slider, [0.21, 0.36, 0.51, 0.66, 0.81])
     settle(qtbot, w)
-    previews = [blended for res, blended in shown[:-2] if res == "preview"]
-    assert previews and all(previews)  # every preview of the drag was a blend
+    previews = [(b, a) for (res, b), a in zip(shown[:-2], alphas[:-2], strict=True) if res == "preview"]
+    assert any(b for b, _a in previews)
+    # every preview of the drag was a blend, but at a lattice point: there the blend is its exact grid
+    assert all(b == (grids.bracket(a)[0] != grids.bracket(a)[1]) for b, a in previews)
     # the release: the exact preview at once, then the final resolution, shown last
     assert shown[-2:] == [("preview", False), ("final", False)]
     assert ex.count("mesh_at") - before == 2  # the only exact decodes of the drag
@@ -87,7 +91,7 @@ def test_the_decode_ahead_stops_when_the_direction_changes(qtbot, make_window):
     assert second is not first and old_grids.closed
     of_first = [a for d, a in ex.grids_decoded if d is first]
     assert len(of_first) <= 1  # only the grid that was already running when the direction changed
-    assert len([a for d, a in ex.grids_decoded if d is second]) == len(grids.alphas)
+    assert set(grids.alphas.tolist()) <= {a for d, a in ex.grids_decoded if d is second}
 
 
 @needs_display
@@ -103,7 +107,7 @@ def test_a_frame_of_an_old_direction_is_never_shown(qtbot, make_window):
     frames.submit("busy", lambda: (running.set(), held.wait(10))[-1])  # the frame worker is busy
     assert running.wait(5)
     w.slider.slider.setSliderDown(True)
-    w.slider.slider.setValue(w.slider.slider.value() + 50)  # a blended frame of the first direction waits
+    w.slider.slider.setValue(w.slider.slider.value() + 10)  # a blended frame of the first direction waits
     assert frames.pending("frame")
     results: list = []
     w.controller.meshReady.connect(results.append)
@@ -135,6 +139,7 @@ def test_a_drag_over_frames_meshed_ahead_shows_them_and_no_old_ones(qtbot, make_
     frame_job = app.jobs.frame_job
     monkeypatch.setattr(app.jobs, "frame_job", lambda g, d, a: (blended.append(a), frame_job(g, d, a))[1])
     w = make_window()
+    w.controller.scrub.exact_ahead = False  # the blends meshed ahead stay (the exact ones: the test above)
     start_demo(qtbot, w)
     _tick(qtbot, w, 0)
     first = _meshed_ahead(qtbot, w)
@@ -143,12 +148,12 @@ def test_a_drag_over_frames_meshed_ahead_shows_them_and_no_old_ones(qtbot, make_
     w.slider.slider.setSliderDown(True)
     for t in (0.3, 0.45, 0.6):  # each frame a lookup, no job
         with qtbot.waitSignal(w.meshShown, timeout=SIGNAL_TIMEOUT_MS):
-            w.slider.slider.setValue(round(t * w.slider.config.steps))
+            w.slider.slider.setValue(round(t * w.slider.steps))
         assert not blended  # no frame blended on demand
         assert shown and shown[-1][1] == w.slider.alpha()
         alpha, mesh = first.nearest(w.slider.alpha())
         assert shown[-1][2] is mesh and abs(alpha - w.slider.alpha()) <= first.step / 2 + 1e-9
-        assert mesh.metadata.get("blended")
+        assert mesh.metadata.get("blended") == (alpha not in set(first.grids.alphas.tolist()))
     w.slider.slider.setSliderDown(False)
     settle(qtbot, w)
     with qtbot.waitSignal(w.directionShown, timeout=SIGNAL_TIMEOUT_MS):
@@ -157,22 +162,60 @@ def test_a_drag_over_frames_meshed_ahead_shows_them_and_no_old_ones(qtbot, make_
     old = {id(m) for m in first._frames.values()}
     shown.clear()
     w.slider.slider.setSliderDown(True)
-    w.slider.slider.setValue(w.slider.slider.value() + 40)
+    w.slider.slider.setValue(w.slider.slider.value() + 8)
     w.slider.slider.setSliderDown(False)
     settle(qtbot, w)
     assert all(id(m) not in old for _r, _a, m in shown)
     assert all(w.state.direction is not None for _ in shown)
 
 
+def _exact_ahead(qtbot, w):
+    """Wait until every frame of the trajectory on screen is the exact decode at its α; its frame lattice."""
+    _meshed_ahead(qtbot, w)
+    qtbot.waitUntil(
+        lambda: w.controller.frames_ahead() is not None and w.controller.frames_ahead().exact_complete(),
+        timeout=SIGNAL_TIMEOUT_MS,
+    )
+    settle(qtbot, w)
+    return w.controller.frames_ahead()
+
+
+@needs_display
+def test_the_exact_frames_decoded_ahead_are_what_the_hand_settles_on(qtbot, make_window):
+    w = make_window()
+    start_demo(qtbot, w)
+    _tick(qtbot, w, 0)
+    frames = _exact_ahead(qtbot, w)
+    ex = explorer(w)
+    direction = w.state.direction
+    # every frame α between lattice points was decoded exactly, once, after the lattice's grids
+    decoded = [a for d, a in ex.grids_decoded if d is direction]
+    between = frames.alphas[~frames.on_point]
+    assert sorted(decoded[len(frames.grids.alphas) :]) == sorted(between.tolist())
+    assert len(set(decoded)) == len(decoded)
+    before = ex.count("mesh_at")
+    shown: list = []
+    w.meshShown.connect(lambda res, a: shown.append((res, a, w.state.mesh)))
+    with qtbot.waitSignal(w.meshShown, timeout=SIGNAL_TIMEOUT_MS, check_params_cb=lambda res, _a: res == "final"):
+        drag_slider(qtbot, w.slider, [0.2, 0.35, 0.5, 0.65, 0.8])
+    settle(qtbot, w)
+    previews = [(a, m) for res, a, m in shown if res == "preview"]
+    assert previews and all(not m.metadata.get("blended") for _a, m in previews)  # every one exact
+    assert all(frames.exact_at(a) is m for a, m in previews)  # a lookup, each at the hand's own α
+    assert shown[-1][0] == "final" and shown[-1][1] == w.slider.alpha() == w.state.alpha
+    assert ex.count("mesh_at") - before == 1  # the final resolution: nothing else decoded on release
+
+
 @needs_display
 def test_an_export_is_the_exact_decode_even_while_a_blend_is_shown(qtbot, make_window, tmp_path):
     w = make_window()
+    w.controller.scrub.exact_ahead = False  # the frame on screen stays a blend
     start_demo(qtbot, w)
     _tick(qtbot, w, 0)
     _decoded_ahead(qtbot, w)
     w.slider.slider.setSliderDown(True)  # mid-drag: the preview on screen is a blend
     with qtbot.waitSignal(w.meshShown, timeout=SIGNAL_TIMEOUT_MS):
-        w.slider.slider.setValue(w.slider.slider.value() + 70)
+        w.slider.slider.setValue(w.slider.slider.value() + 14)
     settle(qtbot, w)
     assert w.state.mesh.metadata.get("blended")
     path = tmp_path / "drag.obj"

@@ -114,10 +114,13 @@ def test_arrow_keys_step_alpha_and_ask_for_the_final_shape(qtbot):
     slider.slider.setFocus()
     qtbot.keyClick(slider.slider, Qt.Key.Key_Right)
     qtbot.keyClick(slider.slider, Qt.Key.Key_Right)
-    assert previews == pytest.approx([1.02, 1.04])
+    step = slider.config.step  # one position: a frame of scrubbing
+    assert previews == pytest.approx([1.0 + step, 1.0 + 2 * step])
     qtbot.waitUntil(lambda: len(finals) == 1, timeout=2000)
-    assert finals[0] == pytest.approx(1.04)
-    assert slider.value_label.text() == "α = 1.04"
+    assert finals[0] == pytest.approx(1.0 + 2 * step)
+    assert slider.value_label.text() == f"α = {1.0 + 2 * step:.2f}"
+    qtbot.keyClick(slider.slider, Qt.Key.Key_PageUp)
+    assert previews[-1] == pytest.approx(1.25 + 2 * step)  # a page: a quarter in α
 
 
 def test_settings_remember_values_and_refuse_a_bad_backend(tmp_path):

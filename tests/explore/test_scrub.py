@@ -62,7 +62,6 @@ def test_closed_grids_neither_take_nor_give():
     assert not grids.put(0.5, _grid(0.0))
 
 
-@pytest.mark.skipif(not (BUNDLES_DIR / "chair" / "manifest.json").exists(), reason="no shipped bundles")
 def test_frames_are_meshed_ahead_only_between_decoded_grids_nearest_the_hand_first():
     grids = TrajectoryGrids(0.0, 1.0, 0.5)
     frames = FrameLattice(grids, steps=4)
@@ -111,6 +110,52 @@ def test_frames_stop_at_their_memory_budget_nearest_the_hand_kept():
     assert order == [0.5, 0.375, 0.625] and frames.full()  # three frames' worth, outward from the hand
 
 
+def _frame(blended: bool):
+    import trimesh
+
+    mesh = trimesh.creation.box()
+    mesh.metadata["blended"] = blended
+    return mesh
+
+
+def test_exact_frames_between_lattice_points_come_nearest_the_hand_and_replace_blends():
+    grids = TrajectoryGrids(0.0, 1.0, 0.5)
+    for a in (0.0, 0.5, 1.0):
+        grids.put(a, _grid(a), {"pieces_dropped": int(a == 0.5)})
+    assert grids.meta(0.5) == {"pieces_dropped": 1} and grids.meta(0.25) is None
+    # a frame on a lattice point is its exact grid, and says what the decode said
+    assert grids.frame_meta(0.5) == {"pieces_dropped": 1, "blended": False} and grids.frame_meta(0.25) == {"blended": True}
+    frames = FrameLattice(grids, steps=4)
+    order = []
+    while (a := frames.next_exact(0.6)) is not None:
+        order.append(a)
+        assert frames.put(a, _frame(blended=False))
+    assert order == [0.625, 0.75, 0.375, 0.875, 0.25, 0.125]  # between lattice points, outward from the hand
+    assert frames.exact() == 6 and not frames.exact_complete()
+    for a in (0.0, 0.5, 1.0):  # the lattice points' frames are exact as they are meshed
+        assert frames.put(a, _frame(blended=grids.frame_meta(a)["blended"]))
+    assert frames.exact_complete() and frames.complete()
+    exact = frames.exact_at(0.25)
+    assert exact is not None and not frames.put(0.25, _frame(blended=True))  # a blend never replaces it
+    assert frames.exact_at(0.25) is exact and frames.exact_at(0.3) is None
+
+
+def test_an_exact_frame_replaces_the_blend_in_the_budget():
+    grids = TrajectoryGrids(0.0, 1.0, 0.5)
+    for a in (0.0, 0.5):
+        grids.put(a, _grid(a))
+    frames = FrameLattice(grids, steps=4)
+    blend = _frame(blended=True)
+    assert frames.put(0.25, blend) and frames.exact_at(0.25) is None and frames.nearest(0.25) == (0.25, blend)
+    one = frames.nbytes()
+    exact = _frame(blended=False)
+    assert frames.put(0.25, exact) and frames.exact_at(0.25) is exact and frames.nearest(0.25) == (0.25, exact)
+    assert frames.nbytes() == one and frames.meshed() == 1
+    grids.close()
+    assert frames.next_exact(0.25) is None and frames.exact_at(0.25) is None
+
+
+@pytest.mark.skipif(not (BUNDLES_DIR / "chair" / "manifest.json").exists(), reason="no shipped bundles")
 def test_a_blended_frame_is_close_to_the_exact_decode_on_the_shipped_chair():
     ex = load_explorer("chair")
     shape = ex.demo_shapes(3)[2]
@@ -130,7 +175,7 @@ def test_a_blended_frame_is_close_to_the_exact_decode_on_the_shipped_chair():
     assert iou(blended, exact) >= 0.95
     # on a lattice point the frame is the exact decode's mesh
     frame = grids.mesh(lo)
-    assert frame is not None and frame.metadata["blended"]
+    assert frame is not None and not frame.metadata["blended"]
     exact_mesh = ex.mesh_at(start, direction, lo, "preview")
     assert len(frame.faces) == len(exact_mesh.faces)
     assert np.allclose(frame.bounds, exact_mesh.bounds, atol=1e-6)

@@ -82,7 +82,7 @@ def _twin_geometry(qtbot, make_window, tmp_path) -> dict:
     check.initStyleOption(opt)
     indicator = check.style().subElementRect(QStyle.SubElement.SE_CheckBoxIndicator, opt, check).center()
     slider = w.slider.slider
-    handle_x = slider.width() * w.slider.position_of(w.slider.alpha()) / w.slider.config.steps
+    handle_x = slider.width() * w.slider.position_of(w.slider.alpha()) / w.slider.steps
     groove_x = int(0.15 * slider.width())  # far from the handle: a click there pages α down
     assert abs(groove_x - handle_x) > 100, "the test's groove click would land on the handle"
     geometry = {

@@ -125,7 +125,7 @@ def _slider_moves(rng: np.random.Generator, n: int):
     keys = [Qt.Key.Key_Right, Qt.Key.Key_Left, Qt.Key.Key_Up, Qt.Key.Key_Down, Qt.Key.Key_PageUp, Qt.Key.Key_PageDown]
     for k in range(n):
         if k % 3 == 2:
-            yield ("value", int(rng.integers(0, 1001)))
+            yield ("value", float(rng.random()))  # a fraction of the groove
         elif k % 50 == 49:
             yield ("key", Qt.Key.Key_End if k % 100 == 49 else Qt.Key.Key_Home)
         else:
@@ -171,6 +171,7 @@ def test_window_soak_rapid_slider_and_strokes(qtbot, make_window, engines):
     from core.explore import load_explorer
 
     w = make_window(factory=recording_factory(load_explorer, engines))
+    w.controller.scrub.exact_ahead = False  # the lattice's grids only: 144 more decodes a direction would hold each settle
     wait_demos(qtbot, w)
     with qtbot.waitSignal(w.startFinished, timeout=TIMEOUT_MS):
         demo = w.browser.item_rect_center(DEMO_WITHOUT_ARMRESTS)
@@ -195,7 +196,7 @@ def test_window_soak_rapid_slider_and_strokes(qtbot, make_window, engines):
             slider.setFocus()
             qtbot.keyClick(slider, value)
         else:
-            slider.setValue(value)
+            slider.setValue(round(value * w.slider.steps))
         qtbot.wait(int(rng.integers(2, 9)))  # rapid: a few ms apart, the worker far behind
         traffic.sample()
 
@@ -257,7 +258,8 @@ def test_window_soak_rapid_slider_and_strokes(qtbot, make_window, engines):
     assert calls["mesh_at"] == traffic.ran["mesh"] + traffic.ran["direction"] + traffic.ran["settle"]
     # the grids decoded ahead, one a job, never replaced (one may have been asked before the count began)
     assert traffic.replaced["decode-ahead"] == 0 and 0 <= traffic.ran["decode-ahead"] - traffic.submitted["decode-ahead"] <= 1
-    assert calls["grid_at"] <= traffic.ran["decode-ahead"]  # a job whose grids were closed meanwhile decodes nothing
+    # a job whose grids were closed meanwhile decodes nothing (the composed grids come from result_at)
+    assert calls["grid_at"] + calls["result_at"] <= traffic.ran["decode-ahead"]
     assert 1 <= calls["sketch_direction"] == traffic.ran["direction"] < STROKES
     # bounded: one request waiting per engine channel at most (mesh, direction, the decode ahead, settle),
     # one running; besides them the frame worker's and the difference colours' (one running, one waiting each)
