@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -172,6 +172,10 @@ class Explorer:
         """Render I, c = E_I(I), z̄ = E_S(S), co-optimize c -> c̃ with F frozen and fit the input
         (:meth:`Starter.start`; with ``fit_later``, the fit on first need or :meth:`finish_start`)."""
         return self._starter.start(obj, progress, cancel, fit_later)
+
+    def start_many(self, objs: Sequence[Shape | trimesh.Trimesh]) -> list[StartResult]:
+        """:meth:`start` of each of ``objs``, their co-optimizations run as one batch (:meth:`Starter.start_many`)."""
+        return self._starter.start_many(objs)
 
     def finish_start(self, start: StartResult) -> StartResult:
         """A start left to fit later, fitted, with its fit figures and confidence (:meth:`Starter.finish`)."""

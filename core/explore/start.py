@@ -143,6 +143,40 @@ class Starter:
         ``fit_later`` the fit runs on first need instead (the result at α = 0 is the input, so
         it can be shown before): :meth:`finish` runs it and completes the figures.
         """
+        begun = self._begin(obj)
+        t1 = time.perf_counter()
+        if begun.shipped is not None:  # a demo shape: the bundle holds its c̃
+            c_opt, curve = begun.shipped
+            if progress is not None:
+                progress(len(curve), len(curve), curve[-1])
+        else:
+            c_opt, curve = self.co_optimize(begun.c, begun.z_bar, progress, cancel)
+        begun.timings["co_optimize_s"] = time.perf_counter() - t1
+        return self._complete(begun, c_opt, curve, fit_later)
+
+    def start_many(self, objs: Sequence[Shape | trimesh.Trimesh]) -> list[StartResult]:
+        """:meth:`start` of each of ``objs``, their co-optimizations run together
+        (:func:`co_optimize_batch`: each row its own Adam and stall test, so each c̃ is its own
+        start's up to rounding). A single code's step reads all of F's weights for two
+        matrix-vector products a layer; a batch reads them once for all its rows: 20 starts'
+        co-optimizations in about the time of two. For many shapes at once (evaluations, tests)."""
+        begun = [self._begin(obj) for obj in objs]
+        todo = [b for b in begun if b.shipped is None]
+        found: dict[int, tuple[np.ndarray, list[float]]] = {id(b): b.shipped for b in begun if b.shipped is not None}
+        if todo:
+            t1 = time.perf_counter()
+            with torch_threads(1):
+                codes, curves = co_optimize_rows(
+                    self._trajectory.mapper, np.stack([b.c for b in todo]), np.stack([b.z_bar for b in todo]), self.cfg
+                )
+            share = (time.perf_counter() - t1) / len(todo)
+            for b, code, curve in zip(todo, codes, curves, strict=True):
+                found[id(b)] = (code, curve)
+                b.timings["co_optimize_s"] = share
+        return [self._complete(b, *found[id(b)]) for b in begun]
+
+    def _begin(self, obj: Shape | trimesh.Trimesh) -> _Begun:
+        """A start up to its co-optimization: the input's grid and front, I, c and z̄, the shipped c̃ of a demo."""
         if isinstance(obj, Shape) and obj.category != self.category:
             raise ExploreError(f"this is a {obj.category}, but the loaded model explores {self.category}s: switch category first")
         t0 = time.perf_counter()
@@ -158,15 +192,13 @@ class Starter:
         timings["render_s"] = time.perf_counter() - t0 - timings["grid_s"]
         c, z_bar = self.encode(sketch, grid)
         timings["encode_s"] = time.perf_counter() - t0 - timings["grid_s"] - timings["render_s"]
-        t1 = time.perf_counter()
         shipped = self.shipped_codes(obj, c, z_bar)
-        if shipped is not None:  # a demo shape: the bundle holds its c̃
-            c_opt, curve = shipped
-            if progress is not None:
-                progress(len(curve), len(curve), curve[-1])
-        else:
-            c_opt, curve = self.co_optimize(c, z_bar, progress, cancel)
-        timings["co_optimize_s"] = time.perf_counter() - t1
+        return _Begun(obj, input_mesh, shown, turns, layout, sketch, c, z_bar, shipped, timings, t0)
+
+    def _complete(self, begun: _Begun, c_opt: np.ndarray, curve: list[float], fit_later: bool = False) -> StartResult:
+        """A start from its :meth:`_begin` and c̃: the fit, the result at α = 0, the figures."""
+        obj, shown, c, z_bar, timings = begun.obj, begun.shown, begun.c, begun.z_bar, begun.timings
+        input_mesh, layout, t0 = begun.input_mesh, begun.layout, begun.t0
         present = dict(obj.attributes) if isinstance(obj, Shape) else self.read_attributes(c)
         t1 = time.perf_counter()
         field = InputField.fit(
@@ -190,7 +222,7 @@ class Starter:
         timings["confidence_s"] = time.perf_counter() - t2
         result = StartResult(
             source=obj,
-            sketch=sketch,
+            sketch=begun.sketch,
             clip_code=c,
             clip_code_opt=c_opt,
             shape_code=z_bar,
@@ -202,11 +234,11 @@ class Starter:
             description=describe_attributes(self.category, present),
             present=present,
             timings=timings,
-            turns=turns,
+            turns=begun.turns,
             fit=fit,
             confidence=conf,
             input_field=field,
-            shipped_codes=shipped is not None,
+            shipped_codes=begun.shipped is not None,
         )
         self.last = result
         return result
@@ -418,6 +450,28 @@ def co_optimize_batch(
     targets[i])`` returns up to floating-point rounding; a stopped row stays as it is while the
     others go on. The build uses it for the co-optimized codes of the training shapes.
     """
+    best_code, iterations, _history = _co_optimize_rows(mapper, codes, targets, cfg, progress, desc)
+    return best_code, iterations
+
+
+def co_optimize_rows(
+    mapper: CLIP2Shape, codes: np.ndarray, targets: np.ndarray, cfg: ExploreConfig = DEFAULT_CONFIG
+) -> tuple[np.ndarray, list[list[float]]]:
+    """:func:`co_optimize_batch` with each row's loss curve (one loss per step, as a start records it)."""
+    best_code, iterations, history = _co_optimize_rows(mapper, codes, targets, cfg)
+    curves = [[float(x) for x in history[: int(n), i]] for i, n in enumerate(iterations)]
+    return best_code, curves
+
+
+@torch.inference_mode()
+def _co_optimize_rows(
+    mapper: CLIP2Shape,
+    codes: np.ndarray,
+    targets: np.ndarray,
+    cfg: ExploreConfig,
+    progress: bool = False,
+    desc: str = "co-optimization",
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     from tqdm import tqdm
 
     grad_of = InputGradient(mapper)
@@ -448,4 +502,21 @@ def co_optimize_batch(
             break
         adam_step(code, grad, m, v, it + 1, cfg.co_opt_lr, rows=active)
     bar.close()
-    return best_code.numpy(), iterations.numpy()
+    return best_code.numpy(), iterations.numpy(), history.numpy()
+
+
+@dataclasses.dataclass
+class _Begun:
+    """A start up to its co-optimization (:meth:`Starter._begin`)."""
+
+    obj: Shape | trimesh.Trimesh
+    input_mesh: trimesh.Trimesh
+    shown: Shape | trimesh.Trimesh  # what the sketch and the fit read: the Shape, or the mesh as turned
+    turns: int
+    layout: list[float]
+    sketch: np.ndarray
+    c: np.ndarray
+    z_bar: np.ndarray
+    shipped: tuple[np.ndarray, list[float]] | None  # a demo's c̃ and curve from the bundle
+    timings: dict[str, float]
+    t0: float

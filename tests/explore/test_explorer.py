@@ -248,3 +248,19 @@ def test_a_mesh_category_is_guessed_among_those_its_layout_allows(chair):
     only_cars = chair._starter.guess_category(sketch, allowed=("car",))
     assert only_cars["car"] == 1.0
     assert chair._starter.guess_category(sketch, allowed=()) == chair.guess_category(sketch)  # none allowed: the sketch alone
+
+
+def test_many_starts_at_once_are_each_its_own(chair):
+    # start_many co-optimizes its shapes together: each start is what its own start gives (to
+    # rounding), a demo shape's c̃ still the bundle's
+    shapes = [generate("chair", 1001), generate("chair", 1002), chair.demo_shapes(1)[0]]
+    many = chair.start_many(shapes)
+    assert [m.source for m in many] == shapes
+    for shape, got in zip(shapes[:2], many[:2], strict=True):
+        alone = chair.start(shape)
+        assert not got.shipped_codes and abs(got.iterations - alone.iterations) <= 5
+        assert len(got.loss_curve) == got.iterations
+        np.testing.assert_allclose(got.clip_code_opt, alone.clip_code_opt, atol=2e-3)
+        assert got.fit["start_iou"] == pytest.approx(alone.fit["start_iou"], abs=0.01)
+    assert many[2].shipped_codes and np.array_equal(many[2].clip_code_opt, chair.start(shapes[2]).clip_code_opt)
+    assert chair.start_many([]) == []

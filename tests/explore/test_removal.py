@@ -31,8 +31,8 @@ pytestmark = [
 def test_removing_a_part_gives_the_shape_without_it(category):
     ex = load_explorer(category)
     scores = []
-    for case in cases(category, 0, REMOVALS, seed=0):
-        st = ex.start(case.shape)
+    removals = cases(category, 0, REMOVALS, seed=0)
+    for case, st in zip(removals, ex.start_many([c.shape for c in removals]), strict=True):
         d = ex.attribute_direction({case.attribute: -1.0})
         result = ex.grid_at(st, d, ex.default_alpha("attribute"), JUDGE_RESOLUTION)
         scores.append(iou(result, sdf_grid(toggle(case.shape, case.attribute), JUDGE_RESOLUTION)))
