@@ -292,7 +292,8 @@ def shortcut_rows(w: QWidget) -> list[tuple[str, str]]:
         keys = ", ".join(k.toString(QKeySequence.SequenceFormat.NativeText) for k in a.shortcuts())
         if keys:
             rows.append((keys, a.text().replace("&", "").rstrip("…")))
-    rows.append(("Arrow keys (slider focused)", "step α"))
+    rows.append(("Arrow keys (slider focused)", "step α by 1/64"))
+    rows.append(("Page Up, Page Down (slider focused)", "step α by 1/4"))
     rows.append(("Right mouse button (sketch)", "erase"))
     return rows
 

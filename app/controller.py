@@ -78,6 +78,7 @@ class Controller(QObject):
     explored = Signal(object)  # jobs.Explored
     directionLost = Signal()  # the direction asked for could not be found
     meshReady = Signal(object)  # jobs.MeshAt
+    exactFrameReady = Signal(float)  # the exact frame at this α was decoded ahead (app.scrubbing)
     candidatesReady = Signal(object)  # jobs.Candidates (auto α: with its direction)
     compared = Signal(object)  # jobs.Compared: a result's difference colours
     written = Signal(object)  # the Path of a file written

@@ -154,6 +154,19 @@ class ExploreView:
         controller.request_mesh(alpha, resolution)
         controller.scrub_ahead(alpha)  # nearest this α first
 
+    def exact_frame_ready(self, alpha: float) -> None:
+        """An exact frame was decoded ahead at ``alpha``: if the hand holds the handle there over
+        its blend, the blend gives way to it (nothing else is waiting while the handle is held)."""
+        mesh = self.state.mesh
+        if (
+            self.w.slider.is_dragging()
+            and alpha == self.w.slider.alpha() == self.state.alpha
+            and self.state.resolution == "preview"
+            and mesh is not None
+            and mesh.metadata.get("blended")
+        ):
+            self.w.controller.scrub.exact_frame(alpha)
+
     def show_result(self, mesh: trimesh.Trimesh, alpha: float, resolution: str, label: str | None = None) -> None:
         """Put ``mesh`` on screen (the controller passes on only results still current)."""
         self.state.show(mesh, alpha, resolution)

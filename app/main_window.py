@@ -261,6 +261,7 @@ class MainWindow(QMainWindow, actions.WindowActions):
         c.explored.connect(x.explored)
         c.directionLost.connect(x.show_reconstruction)
         c.meshReady.connect(lambda m: x.show_result(m.mesh, m.alpha, m.resolution))
+        c.exactFrameReady.connect(x.exact_frame_ready)
         c.candidatesReady.connect(x.candidates_ready)
         c.written.connect(self.files.written)
 

@@ -137,8 +137,8 @@ class Scrubbing:
             return jobs.exact_frame_job(started.explorer, started.start, direction, alpha, frames)
 
         def done(mesh: Any) -> None:
-            if mesh is not None:
-                frames.put(alpha, mesh, exact=True)
+            if mesh is not None and frames.put(alpha, mesh, exact=True) and self.frames() is frames:
+                c.exactFrameReady.emit(alpha)  # a hand resting on its blend gets it (app.explore_view)
             self._exact_ahead()
 
         c.submit(

@@ -207,6 +207,26 @@ def test_the_exact_frames_decoded_ahead_are_what_the_hand_settles_on(qtbot, make
 
 
 @needs_display
+def test_a_hand_resting_on_a_blend_gets_the_exact_frame_when_it_is_decoded(qtbot, make_window):
+    w = make_window()
+    w.controller.scrub.exact_ahead = False  # blends first, as before the exact frames come
+    start_demo(qtbot, w)
+    _tick(qtbot, w, 0)
+    frames = _meshed_ahead(qtbot, w)
+    w.slider.slider.setSliderDown(True)  # the hand holds the handle, between two lattice points
+    with qtbot.waitSignal(w.meshShown, timeout=SIGNAL_TIMEOUT_MS):
+        w.slider.slider.setValue(w.slider.slider.value() - 2)
+    alpha = w.slider.alpha()
+    assert w.state.mesh.metadata.get("blended") and frames.exact_at(alpha) is None
+    w.controller.scrub.exact_ahead = True
+    w.controller.scrub_ahead(alpha)  # the exact frames, nearest the hand first
+    qtbot.waitUntil(lambda: not w.state.mesh.metadata.get("blended"), timeout=SIGNAL_TIMEOUT_MS)
+    assert w.state.mesh is frames.exact_at(alpha) and w.state.alpha == alpha and w.slider.is_dragging()
+    w.slider.slider.setSliderDown(False)
+    settle(qtbot, w)
+
+
+@needs_display
 def test_an_export_is_the_exact_decode_even_while_a_blend_is_shown(qtbot, make_window, tmp_path):
     w = make_window()
     w.controller.scrub.exact_ahead = False  # the frame on screen stays a blend
