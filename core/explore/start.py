@@ -151,7 +151,7 @@ class Starter:
                 progress(len(curve), len(curve), curve[-1])
         else:
             c_opt, curve = self.co_optimize(begun.c, begun.z_bar, progress, cancel)
-        begun.timings["co_optimize_s"] = time.perf_counter() - t1
+        begun.timings["co_optimize_s"] += time.perf_counter() - t1
         return self._complete(begun, c_opt, curve, fit_later)
 
     def start_many(self, objs: Sequence[Shape | trimesh.Trimesh]) -> list[StartResult]:
@@ -172,7 +172,7 @@ class Starter:
             share = (time.perf_counter() - t1) / len(todo)
             for b, code, curve in zip(todo, codes, curves, strict=True):
                 found[id(b)] = (code, curve)
-                b.timings["co_optimize_s"] = share
+                b.timings["co_optimize_s"] += share
         return [self._complete(b, *found[id(b)]) for b in begun]
 
     def _begin(self, obj: Shape | trimesh.Trimesh) -> _Begun:
@@ -192,7 +192,9 @@ class Starter:
         timings["render_s"] = time.perf_counter() - t0 - timings["grid_s"]
         c, z_bar = self.encode(sketch, grid)
         timings["encode_s"] = time.perf_counter() - t0 - timings["grid_s"] - timings["render_s"]
+        t1 = time.perf_counter()
         shipped = self.shipped_codes(obj, c, z_bar)
+        timings["co_optimize_s"] = time.perf_counter() - t1  # a demo's lookup; a co-optimization adds its time
         return _Begun(obj, input_mesh, shown, turns, layout, sketch, c, z_bar, shipped, timings, t0)
 
     def _complete(self, begun: _Begun, c_opt: np.ndarray, curve: list[float], fit_later: bool = False) -> StartResult:

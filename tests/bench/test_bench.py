@@ -160,7 +160,9 @@ def test_bench_quick_writes_a_valid_bench_json_and_report(tmp_path, capsys):
     assert auto["best_fixed_success"] == max(f["success"] for f in auto["fixed"])
     assert auto["met"] == (auto["success"] >= auto["best_fixed_success"])
     assert set(bench["speed_ms"]) >= {"start", "preview", "candidates_8", "auto_alpha"}
-    assert all(v > 0 for v in bench["speed_ms"].values())
+    # every figure took time; of a start's stages, a demo's co-optimization is a lookup of its shipped c̃ (about 0)
+    speed = bench["speed_ms"]
+    assert all(v > 0 for k, v in speed.items() if not k.startswith("start_")) and all(v >= 0 for v in speed.values())
     report = (out / "report.md").read_text()
     assert "## chair" in report and "## Targets" in report and " bars met." in report and "## Automatic α" in report
     for name in ("bars_attribute.png", "bars_text.png", "bars_sketch.png", "alpha_chair.png", "examples_chair.png"):
