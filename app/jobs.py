@@ -317,30 +317,30 @@ def exact_frame_job(
 ) -> trimesh.Trimesh | None:
     """The exact frame at frame α ``alpha``: the exact grid meshed as a frame, its display data
     made, its decode's metadata (None: the trajectory was dropped meanwhile)."""
-    from app.frames import frame_mesh, prebuild
+    from app.frames import prebuild
 
     if frames.closed:
         return None
     grid, meta = exact_grid(ex, start, direction, alpha)
     if frames.closed:
         return None
-    mesh = frame_mesh(grid)
-    mesh.metadata.update(meta)
-    mesh.metadata["blended"] = False
-    return prebuild(mesh)
+    return prebuild(_frame(grid, {**meta, "blended": False}))
 
 
 def _blended_frame(grids: TrajectoryGrids, alpha: float) -> trimesh.Trimesh | None:
     """The grids decoded ahead blended at ``alpha`` and meshed by :func:`app.frames.frame_mesh`,
     marked ``blended`` between lattice points (at one it is the exact grid: its decode's
     metadata instead); None: the grids were dropped meanwhile."""
-    from app.frames import frame_mesh  # VTK: the frame worker's, loaded with the first frame
-
     grid = grids.blend(float(alpha))
-    if grid is None:
-        return None
+    return None if grid is None else _frame(grid, grids.frame_meta(float(alpha)))
+
+
+def _frame(grid: np.ndarray, meta: Mapping) -> trimesh.Trimesh:
+    """``grid`` meshed as a frame (:func:`app.frames.frame_mesh`), ``meta`` in its metadata."""
+    from app.frames import frame_mesh  # VTK: loaded with the first frame, on the worker that makes it
+
     mesh = frame_mesh(grid)
-    mesh.metadata.update(grids.frame_meta(float(alpha)))
+    mesh.metadata.update(meta)
     return mesh
 
 

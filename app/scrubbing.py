@@ -154,8 +154,10 @@ class Scrubbing:
     def exact_frame(self, alpha: float) -> int | None:
         """Pass on the exact frame at ``alpha`` if it was decoded ahead (its ticket); None: it was not."""
         frames, direction = self.frames(), self.c.state.direction
-        mesh = None if frames is None or direction is None else frames.exact_at(alpha)
-        if mesh is None or direction is None:
+        if frames is None or direction is None:
+            return None
+        mesh = frames.exact_at(alpha)
+        if mesh is None:
             return None
         return self.c.pass_on_shape(jobs.MeshAt(direction, float(alpha), "preview", mesh))
 

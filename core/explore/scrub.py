@@ -267,9 +267,9 @@ class FrameLattice:
 
     def next_exact(self, focus: float) -> float | None:
         """The frame α between lattice points nearest ``focus`` whose frame is not the exact decode
-        yet (None: all are, or closed, or the budget is used up): what the background decodes
-        once every lattice grid is (a frame at a lattice point is exact as it is meshed). With the
-        budget used up, only frames meshed already are made exact (replaced, not added)."""
+        yet (None: all are, or closed): what the background decodes once every lattice grid is (a
+        frame at a lattice point is exact as it is meshed). With the budget used up, only frames
+        meshed already are made exact (replaced, not added)."""
         if self.closed:
             return None
         full = self.full()

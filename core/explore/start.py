@@ -158,8 +158,8 @@ class Starter:
         """:meth:`start` of each of ``objs``, their co-optimizations run together
         (:func:`co_optimize_batch`: each row its own Adam and stall test, so each c̃ is its own
         start's up to rounding). A single code's step reads all of F's weights for two
-        matrix-vector products a layer; a batch reads them once for all its rows: 20 starts'
-        co-optimizations in about the time of two. For many shapes at once (evaluations, tests)."""
+        matrix-vector products a layer; a batch reads them once for all its rows: 20 chairs'
+        co-optimizations took 0.35× the time one by one. For many shapes at once (evaluations, tests)."""
         begun = [self._begin(obj) for obj in objs]
         todo = [b for b in begun if b.shipped is None]
         found: dict[int, tuple[np.ndarray, list[float]]] = {id(b): b.shipped for b in begun if b.shipped is not None}
@@ -436,7 +436,6 @@ def adam_step(
     code.addcdiv_(m if rows is None else m * rows[:, None], denom, value=-lr / (1 - beta1**step))
 
 
-@torch.inference_mode()
 def co_optimize_batch(
     mapper: CLIP2Shape,
     codes: np.ndarray,
