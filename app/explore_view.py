@@ -147,7 +147,11 @@ class ExploreView:
         controller = self.w.controller
         if resolution == "preview" and controller.request_frame(alpha) is not None:
             return
-        settling = resolution == "final" and self.state.mesh is not None and self.state.mesh.metadata.get("blended")
+        # a blend on screen, or one still on its way (it would land after the release)
+        mesh = self.state.mesh
+        settling = resolution == "final" and (
+            (mesh is not None and bool(mesh.metadata.get("blended"))) or controller.in_flight("frame")
+        )
         # the exact shape at once (decoded ahead, else now), the fine one next
         if settling and controller.scrub.exact_frame(alpha) is None:
             controller.request_mesh(alpha, "preview", channel="settle")

@@ -121,6 +121,41 @@ def test_a_frame_of_an_old_direction_is_never_shown(qtbot, make_window):
     assert not w.state.mesh.metadata.get("blended")
 
 
+@needs_display
+def test_a_release_while_its_blend_is_on_its_way_still_settles_on_the_exact_shape(qtbot, make_window):
+    w = make_window()
+    w.controller.scrub.frame_steps = None  # every frame blended on demand: one waits on the frame worker
+    w.controller.scrub.exact_ahead = False
+    start_demo(qtbot, w)
+    _tick(qtbot, w, 0)
+    grids = _decoded_ahead(qtbot, w)
+    ex = explorer(w)
+    frames = w.controller.frames
+    held, running = threading.Event(), threading.Event()
+    frames.submit("busy", lambda: (running.set(), held.wait(10))[-1])  # the frame worker is busy
+    assert running.wait(5)
+    slider = w.slider.slider
+    value = next(v for v in range(slider.value() + 1, slider.maximum()) if len(set(grids.bracket(_alpha_at(w, v)))) == 2)
+    shown: list[tuple[str, bool]] = []
+    w.meshShown.connect(lambda res, _a: shown.append((res, bool(w.state.mesh.metadata.get("blended")))))
+    before = ex.count("mesh_at")
+    slider.setSliderDown(True)
+    slider.setValue(value)  # its blend waits on the frame worker
+    assert frames.pending("frame") and not w.state.mesh.metadata.get("blended")
+    slider.setSliderDown(False)  # released before the blend is on screen
+    held.set()
+    settle(qtbot, w)
+    # the blend may land first, but the release ends on the exact shape, then the final one
+    assert shown[-2:] == [("preview", False), ("final", False)]
+    assert ex.count("mesh_at") - before == 2
+    assert w.state.alpha == w.slider.alpha()
+
+
+def _alpha_at(w, value: int) -> float:
+    lo, hi = w.slider.range()
+    return lo + (hi - lo) * value / w.slider.steps
+
+
 def _meshed_ahead(qtbot, w):
     """Wait until every frame of the trajectory on screen is meshed ahead; its frame lattice."""
     _decoded_ahead(qtbot, w)
