@@ -29,14 +29,31 @@ if [ ! -x .venv/bin/python ]; then
     "$python_bin" -m venv .venv
 fi
 pip=(.venv/bin/python -m pip --disable-pip-version-check -q)
+quiet() { "$@" 2>&1 | grep -v "^WARNING: Location" || true; }  # pip's note on each missing mirror folder
+torch_ok() { .venv/bin/python -c "import torch, sys; sys.exit(torch.__version__.split('+')[0] != '2.13.0')" 2>/dev/null; }
+# uv installs the same pins as pip in seconds (pip took 3 minutes here, mostly unpacking and
+# compiling); pip is the fallback (or CLIPX_SETUP_PIP=1). uv does not look in this machine's
+# folder of local wheels by itself, so torch's CPU build is named exactly and the folder given.
+uv=()
+if [ -z "${CLIPX_SETUP_PIP:-}" ]; then
+    [ -x .venv/bin/uv ] || quiet "${pip[@]}" install uv
+    [ -x .venv/bin/uv ] && uv=(.venv/bin/uv pip install -q --python .venv/bin/python)
+fi
 # torch first and pinned: on these machines 2.13.0 is a local CPU build; an unpinned
 # torch would pull a multi-GB CUDA build.
-if ! .venv/bin/python -c "import torch, sys; sys.exit(torch.__version__.split('+')[0] != '2.13.0')" 2>/dev/null; then
+if ! torch_ok; then
     echo "setup: installing torch==2.13.0 (CPU)"
-    "${pip[@]}" install torch==2.13.0 2>&1 | grep -v "^WARNING: Location" || true
+    links=()
+    for d in ${PIP_FIND_LINKS:-} /opt/wheels; do [ -d "$d" ] && links+=(--find-links "$d"); done
+    if [ ${#uv[@]} -eq 0 ] || ! "${uv[@]}" "${links[@]}" "torch==2.13.0+cpu"; then
+        quiet "${pip[@]}" install torch==2.13.0
+    fi
+    torch_ok || { echo "setup: torch 2.13.0 did not install; see the messages above" >&2; exit 1; }
 fi
 echo "setup: installing clipxplore and its dependencies"
-"${pip[@]}" install -e ".[test,lint]" 2>&1 | grep -v "^WARNING: Location" || true
+if [ ${#uv[@]} -eq 0 ] || ! "${uv[@]}" -e ".[test,lint]"; then
+    quiet "${pip[@]}" install -e ".[test,lint]"
+fi
 .venv/bin/python -c "import core, app, torch, PySide6, pyvista, cv2, skimage, trimesh" \
     || { echo "setup: the environment does not import; see the messages above" >&2; exit 1; }
 echo "setup: ready (.venv)"
