@@ -366,11 +366,12 @@ def _fast_drag(app, w, spin_until, moves: int = 60, every_ms: float = 8.0) -> di
     spin_until(lambda: not w.queue.is_busy())
     rw.RemoveObserver(tag)
     drag_s = t_release - t0
+    renders = sum(1 for t in rendered if t0 <= t <= t_release)
     return {
         "fast_drag_s": round(drag_s, 3),
-        "fast_drag_frames": len(during),
-        "fast_drag_fps": round(len(during) / drag_s, 1),
-        "fast_drag_renders": sum(1 for t in rendered if t0 <= t <= t_release),
+        "fast_drag_frames": len(during),  # previews passed on to the view (most replaced before a render)
+        "fast_drag_fps": round(renders / drag_s, 1),  # frames drawn a second: what the eye sees
+        "fast_drag_renders": renders,
         "release_to_exact_ms": 0.0 if exact_at_release else round((exact[0] - t_release) * 1000.0, 1),
         "exact_at_release": exact_at_release,
         "release_to_final_ms": round((final[0] - t_release) * 1000.0, 1),
