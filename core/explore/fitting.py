@@ -84,6 +84,7 @@ def fit_volume(
             terms = query.point_terms(nodes)
         # only the volume nodes some point reads move: the rest keep V(F(c̃)) (the pull's optimum)
         active, local_ids = torch.unique(ids, return_inverse=True)
+        corners = _Corners.of(local_ids, weights, len(active))
         start = rows0[active]
         rows = start.clone().requires_grad_(True)
         moments = (torch.zeros_like(rows), torch.zeros_like(rows))
@@ -93,7 +94,7 @@ def fit_volume(
             for step in range(max(cfg.steps, cfg.max_steps)):
                 if step >= cfg.steps and not still_falling(misfit, cfg.go_on_window, cfg.go_on_gain):
                     break
-                pred = query.head(_Trilinear.apply(rows, local_ids, weights), terms)  # type: ignore[no-untyped-call]  # torch's Function.apply is untyped
+                pred = query.head(_Trilinear.apply(rows, corners), terms)  # type: ignore[no-untyped-call]  # torch's Function.apply is untyped
                 distance = _sdf_loss(pred, target, cfg.truncation)
                 loss = distance + cfg.pull * (rows - start).pow(2).sum() / rows0.numel()
                 rows.grad = None
@@ -127,23 +128,42 @@ def still_falling(curve: list[float], window: int, gain: float) -> bool:
     return len(curve) > window and curve[-1] < (1.0 - gain) * curve[-1 - window]
 
 
+@dataclass(frozen=True)
+class _Corners:
+    """The fixed trilinear corners of N points in R volume rows, both ways round: per point its
+    (N, 8) rows and weights (the forward), and per row the points that read it, as bags of a
+    weighted row sum (the backward)."""
+
+    ids: torch.Tensor  # (N, 8) row of each corner
+    weights: torch.Tensor  # (N, 8)
+    readers: torch.Tensor  # (8N,) the point of each corner, grouped by row
+    reader_weights: torch.Tensor  # (8N,) its weight, in the same order
+    offsets: torch.Tensor  # (R,) where each row's group starts in ``readers``
+
+    @classmethod
+    def of(cls, ids: torch.Tensor, weights: torch.Tensor, rows: int) -> _Corners:
+        flat = ids.reshape(-1)
+        order = torch.argsort(flat, stable=True)
+        counts = torch.bincount(flat, minlength=rows)
+        point = torch.arange(ids.shape[0]).repeat_interleave(ids.shape[1])
+        return cls(ids, weights, point[order], weights.reshape(-1)[order], torch.cumsum(counts, 0) - counts)
+
+
 class _Trilinear(torch.autograd.Function):
-    """(N, C) features of (V³, C) volume rows at fixed trilinear corners; its backward adds the
-    weighted gradients back into the rows (``index_add_``: embedding_bag's own backward with
-    per-sample weights was 3x slower than the whole step's rest)."""
+    """(N, C) features of (R, C) volume rows at fixed trilinear corners (:class:`_Corners`). Both
+    ways are weighted row sums (``embedding_bag``): the backward gathers, for each row, the
+    gradients of the points that read it (``index_add_`` of the corners' weighted gradients took
+    10x as long, a sixth of a fit step)."""
 
     @staticmethod
-    def forward(ctx: Any, rows: torch.Tensor, ids: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
-        ctx.save_for_backward(ids, weights)
-        ctx.shape = rows.shape
-        return F.embedding_bag(ids, rows, mode="sum", per_sample_weights=weights)
+    def forward(ctx: Any, rows: torch.Tensor, corners: _Corners) -> torch.Tensor:
+        ctx.corners = corners
+        return F.embedding_bag(corners.ids, rows, mode="sum", per_sample_weights=corners.weights)
 
     @staticmethod
-    def backward(ctx: Any, grad: torch.Tensor) -> tuple[torch.Tensor, None, None]:
-        ids, weights = ctx.saved_tensors
-        out = torch.zeros(ctx.shape, dtype=grad.dtype)
-        out.index_add_(0, ids.reshape(-1), (weights[:, :, None] * grad[:, None, :]).reshape(-1, grad.shape[1]))
-        return out, None, None
+    def backward(ctx: Any, grad: torch.Tensor) -> tuple[torch.Tensor, None]:
+        c = ctx.corners
+        return F.embedding_bag(c.readers, grad, c.offsets, mode="sum", per_sample_weights=c.reader_weights), None
 
 
 def _sdf_loss(pred: torch.Tensor, target: torch.Tensor, truncation: float) -> torch.Tensor:

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+import torch.nn.functional as F
 
 from core.errors import ExploreError
 from core.explore import BUNDLES_DIR, load_explorer
@@ -224,6 +225,26 @@ def test_the_fits_adam_step_is_torchs_bit_for_bit():
         theirs.grad = grad.clone()
         opt.step()
         assert torch.equal(ours, theirs.detach()), step
+
+
+def test_the_fits_trilinear_gradient_is_autograds():
+    from core.explore.fitting import _Corners, _Trilinear
+
+    gen = torch.Generator().manual_seed(0)
+    rows, points, channels = 40, 500, 16
+    ids = torch.randint(0, rows, (points, 8), generator=gen)
+    ids[0] = torch.arange(8)  # some rows read by many corners, the last by one point only
+    ids[1, 0] = rows - 1
+    weights = torch.rand(points, 8, generator=gen)
+    features = torch.randn(rows, channels, generator=gen)
+    upstream = torch.randn(points, channels, generator=gen)
+    ours = features.clone().requires_grad_(True)
+    _Trilinear.apply(ours, _Corners.of(ids, weights, rows)).mul(upstream).sum().backward()
+    theirs = features.clone().requires_grad_(True)
+    F.embedding_bag(ids, theirs, mode="sum", per_sample_weights=weights).mul(upstream).sum().backward()
+    assert ours.grad is not None and theirs.grad is not None
+    assert torch.allclose(ours.grad, theirs.grad, atol=1e-5, rtol=1e-5)
+    assert ours.grad[rows - 1].abs().sum() > 0
 
 
 def test_the_fit_goes_on_only_while_its_loss_still_falls_fast():
