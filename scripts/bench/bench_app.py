@@ -7,7 +7,9 @@
   ≤ 4 s), and to its fit done (``start_fitted_s``: the app shows a start before fitting it;
   a direction asked for meanwhile waits for the fit). Medians of ``--cold-runs`` (3).
 - slider frame (slow drag): one preview step of α along "armrests" on a demo chair, as a drag
-  makes it, from the slider's move to the render that shows it. With scrubbing (the app's
+  makes it, from the slider's move to the render that shows it (``frame_ms``) and to the
+  window's buffer swap after it (``frame_on_screen_ms``: Qt composes the whole window around
+  its OpenGL view, 20-25 ms a frame in llvmpipe at 1280×800). With scrubbing (the app's
   default, core.explore.scrub) the trajectory's grids are decoded ahead first (``decode_ahead_s``
   from the tick) and a frame is a blend meshed on the frame worker; the baseline session
   (``exact_previews``, scrubbing off, run in turn with the blended one) decodes every preview
@@ -277,6 +279,7 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until, scrub
     rw = w.viewport.plotter.ren_win
     rendered: list[float] = []
     rw.AddObserver("EndEvent", lambda *_a: rendered.append(time.perf_counter()))
+    presented = _presented(w)
     shown: list[tuple[str, float, float]] = []
     preview_faces: list[int] = []
     w.meshShown.connect(lambda res, a: shown.append((res, a, time.perf_counter())))
@@ -286,7 +289,7 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until, scrub
     # new positions only (the default alpha and its final mesh are cached already)
     positions = [int(p) for p in np.linspace(0.08, 0.92, steps) * slider.steps]
     positions = [p + 1 if abs(slider.alpha() - (lo + (hi - lo) * p / slider.steps)) < 1e-6 else p for p in positions]
-    frames, gui, engine, engine_cpu, frame_jobs = [], [], [], [], []
+    frames, on_screen, gui, engine, engine_cpu, frame_jobs = [], [], [], [], [], []
     slider.slider.setSliderDown(True)  # as in a drag: previews only, the final mesh waits for the release
     with StallMeter() as meter:
         try:
@@ -299,6 +302,9 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until, scrub
                 spin_until(lambda t=t_shown: bool(rendered) and rendered[-1] >= t)
                 t1 = rendered[-1]
                 frames.append((t1 - t0) * 1000.0)
+                if presented is not None:  # the window composed with that render and swapped: on screen
+                    spin_until(lambda t=t1: bool(presented) and presented[-1] >= t)
+                    on_screen.append((presented[-1] - t0) * 1000.0)
                 if len(timings.mesh_at_s) > n_engine:
                     engine.append(timings.mesh_at_s[-1] * 1000.0)
                     engine_cpu.append(timings.mesh_at_cpu_s[-1] * 1000.0)
@@ -318,6 +324,9 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until, scrub
         "frame_ms": round(statistics.median(frames), 1),
         "frame_ms_p90": round(float(np.percentile(frames, 90)), 1),
         "frame_ms_p99": round(float(np.percentile(frames, 99)), 1),
+        # to the window's buffer swap after that render (Qt composes the window around its GL view)
+        "frame_on_screen_ms": round(statistics.median(on_screen), 1) if on_screen else None,
+        "frame_on_screen_ms_p90": round(float(np.percentile(on_screen, 90)), 1) if on_screen else None,
         "frame_engine_mesh_at_ms": round(statistics.median(engine), 1) if engine else None,
         "frame_engine_mesh_at_cpu_ms": round(statistics.median(engine_cpu), 1) if engine_cpu else None,
         "frame_gui_show_and_render_ms": round(statistics.median(gui), 1),
@@ -329,6 +338,18 @@ def _slider_frames(app, w, timings: _TimedFactory, steps: int, spin_until, scrub
     }
 
 
+def _presented(w) -> list[float] | None:
+    """Times the window swaps its buffers after composing the 3D view (QOpenGLWidget.frameSwapped):
+    when a render reaches the screen. None where the view is not such a widget."""
+    interactor = getattr(w.viewport.plotter, "interactor", None)
+    signal = getattr(interactor, "frameSwapped", None)
+    if signal is None:
+        return None
+    swapped: list[float] = []
+    signal.connect(lambda: swapped.append(time.perf_counter()))
+    return swapped
+
+
 def _fast_drag(app, w, spin_until, moves: int = 60, every_ms: float = 8.0) -> dict:
     """A fast drag: the handle moved every ``every_ms`` (a 125 Hz mouse) across most of the
     groove without waiting for frames; the frames drawn per second while it moves, and from the
@@ -338,6 +359,7 @@ def _fast_drag(app, w, spin_until, moves: int = 60, every_ms: float = 8.0) -> di
     rw = w.viewport.plotter.ren_win
     rendered: list[float] = []
     tag = rw.AddObserver("EndEvent", lambda *_a: rendered.append(time.perf_counter()))
+    presented = _presented(w)
     shown: list[tuple[str, bool, float]] = []
 
     def on_shown(res: str, _a: float) -> None:
@@ -372,6 +394,7 @@ def _fast_drag(app, w, spin_until, moves: int = 60, every_ms: float = 8.0) -> di
         "fast_drag_frames": len(during),  # previews passed on to the view (most replaced before a render)
         "fast_drag_fps": round(renders / drag_s, 1),  # frames drawn a second: what the eye sees
         "fast_drag_renders": renders,
+        "fast_drag_swaps": sum(1 for t in presented if t0 <= t <= t_release) if presented is not None else None,
         "release_to_exact_ms": 0.0 if exact_at_release else round((exact[0] - t_release) * 1000.0, 1),
         "exact_at_release": exact_at_release,
         "release_to_final_ms": round((final[0] - t_release) * 1000.0, 1),
