@@ -47,13 +47,21 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-EXACT_KEYS = ("frame_ms", "frame_ms_p90", "frame_ms_p99", "frame_engine_mesh_at_ms", "fast_drag_fps", "release_to_final_ms")
+EXACT_KEYS = (
+    "frame_ms",
+    "frame_ms_p90",
+    "frame_ms_p99",
+    "frame_on_screen_ms",
+    "frame_engine_mesh_at_ms",
+    "fast_drag_fps",
+    "release_to_final_ms",
+)
 # issue 28: 60 frames a second while dragging, the window in 2 s, the first explored shape in 4 s
 TARGETS = {
     "window_shown_s": 2.0,
     "cold_start_s": 4.0,
-    "frame_ms": 16.0,
-    "frame_ms_p90": 25.0,
+    "frame_on_screen_ms": 16.0,  # issue 28's frame: what the eye sees, to the window's buffer swap
+    "frame_on_screen_ms_p90": 25.0,
     "release_to_exact_ms": 60.0,
     "peak_rss_mb": 2048.0,
 }
@@ -546,6 +554,8 @@ def main() -> int:
         "frame_ms": session["frame_ms"],
         "frame_ms_p90": session["frame_ms_p90"],
         "frame_ms_p99": session["frame_ms_p99"],
+        "frame_on_screen_ms": session.get("frame_on_screen_ms"),
+        "frame_on_screen_ms_p90": session.get("frame_on_screen_ms_p90"),
         "decode_ahead_s": session["decode_ahead_s"],
         "fast_drag": {k: session[k] for k in session if k.startswith("fast_drag") or k.startswith("release_to")},
         "release_to_exact_ms": session["release_to_exact_ms"],
@@ -569,7 +579,7 @@ def main() -> int:
         "targets": TARGETS,
     }
     result["frame_over_exact"] = round(result["frame_ms"] / result["exact_previews"]["frame_ms"], 3)
-    result["meets"] = {k: result[k] <= v for k, v in TARGETS.items()}
+    result["meets"] = {k: result[k] is not None and result[k] <= v for k, v in TARGETS.items()}
     text = json.dumps(result, indent=2)
     print(text)
     if args.json:
