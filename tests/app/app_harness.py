@@ -89,7 +89,10 @@ TEST_CONFIG = AppConfig(
     browser=BrowserConfig(thumb_size=48),
     strip=StripConfig(thumb_size=48, default_count=4),
 )
-SIGNAL_TIMEOUT_MS = 10_000
+# how long a wait for a signal may take before the test fails: generous, since a test never times
+# anything and the suite must pass while other jobs load the machine (a CI run beside four app
+# benchmarks once took over 10 s for a fake engine's first start: its worker imports VTK then)
+SIGNAL_TIMEOUT_MS = 30_000
 
 
 @pytest.fixture

@@ -27,7 +27,7 @@ pytestmark = needs_display
 
 REPO = Path(__file__).resolve().parents[2]
 BUNDLE = REPO / "resources" / "bundles" / "chair" / "manifest.json"
-REAL_TIMEOUT_MS = 40_000  # bundle load, calibration and a real start on a loaded 2-core machine
+REAL_TIMEOUT_MS = 60_000  # bundle load, calibration and a real start on a loaded 2-core machine
 CAL = Calibration(iou_typical=0.8, distance_median=0.08, distance_edge=0.14, codes=1024)
 
 

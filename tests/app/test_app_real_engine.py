@@ -44,7 +44,7 @@ pytestmark = [
     pytest.mark.skipif(not BUNDLE.is_file(), reason="the chair bundle (resources/bundles/chair) is not built"),
 ]
 
-TIMEOUT_MS = 20_000  # a real start or a final mesh on a loaded 2-core machine
+TIMEOUT_MS = 60_000  # a real start or a final mesh on a loaded 2-core machine (never a measure)
 DEMO_WITHOUT_ARMRESTS = 2  # the bundle's third demo chair: back hole and rockers, no armrests
 
 

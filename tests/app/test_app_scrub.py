@@ -104,8 +104,8 @@ def test_a_frame_of_an_old_direction_is_never_shown(qtbot, make_window):
     first = w.state.direction
     frames = w.controller.frames
     held, running = threading.Event(), threading.Event()
-    frames.submit("busy", lambda: (running.set(), held.wait(10))[-1])  # the frame worker is busy
-    assert running.wait(5)
+    frames.submit("busy", lambda: (running.set(), held.wait(60))[-1])  # the frame worker is busy (until set)
+    assert running.wait(30)
     w.slider.slider.setSliderDown(True)
     w.slider.slider.setValue(w.slider.slider.value() + 10)  # a blended frame of the first direction waits
     assert frames.pending("frame")
@@ -132,8 +132,8 @@ def test_a_release_while_its_blend_is_on_its_way_still_settles_on_the_exact_shap
     ex = explorer(w)
     frames = w.controller.frames
     held, running = threading.Event(), threading.Event()
-    frames.submit("busy", lambda: (running.set(), held.wait(10))[-1])  # the frame worker is busy
-    assert running.wait(5)
+    frames.submit("busy", lambda: (running.set(), held.wait(60))[-1])  # the frame worker is busy (until set)
+    assert running.wait(30)
     slider = w.slider.slider
     value = next(v for v in range(slider.value() + 1, slider.maximum()) if len(set(grids.bracket(_alpha_at(w, v)))) == 2)
     shown: list[tuple[str, bool]] = []

@@ -34,19 +34,19 @@ def test_the_queue_runs_only_the_latest_waiting_request_per_channel(qtbot):
     ran: list[int] = []
     done: list[int] = []
     queue.finished.connect(lambda _c, _t, r: done.append(r))
-    queue.submit("mesh", lambda: (running.set(), gate.wait(5), ran.append(0), 0)[-1])  # occupies the worker
-    assert running.wait(5)
+    queue.submit("mesh", lambda: (running.set(), gate.wait(60), ran.append(0), 0)[-1])  # occupies the worker
+    assert running.wait(30)
     tickets = [queue.submit("mesh", lambda i=i: (ran.append(i), i)[-1]) for i in range(1, 6)]
     assert tickets == sorted(tickets)
     gate.set()
-    qtbot.waitUntil(lambda: len(done) == 2, timeout=5000)
+    qtbot.waitUntil(lambda: len(done) == 2, timeout=SIGNAL_TIMEOUT_MS)
     assert ran == [0, 5]  # 1..4 were replaced before the worker got to them
     queue.shutdown()
 
 
 def test_a_failing_job_reports_its_exception_not_a_crash(qtbot):
     queue = EngineQueue()
-    with qtbot.waitSignal(queue.failed, timeout=5000) as blocker:
+    with qtbot.waitSignal(queue.failed, timeout=SIGNAL_TIMEOUT_MS) as blocker:
         queue.submit("x", lambda: 1 / 0)
     failure = blocker.args[2]
     assert isinstance(failure.error, ZeroDivisionError) and "Traceback" in failure.details
@@ -58,14 +58,14 @@ def test_the_queue_holds_one_waiting_request_per_channel_however_many_come(qtbot
     gate, running = threading.Event(), threading.Event()
     dropped: list[int] = []
     queue.dropped.connect(lambda _c, t: dropped.append(t))
-    queue.submit("busy", lambda: (running.set(), gate.wait(5))[-1])
-    assert running.wait(5)
+    queue.submit("busy", lambda: (running.set(), gate.wait(60))[-1])
+    assert running.wait(30)
     for k in range(100):
         queue.submit(("mesh", "direction", "candidates")[k % 3], lambda k=k: k)
         assert queue.waiting() <= 3
     assert queue.waiting() == 3 and len(dropped) == 97
     gate.set()
-    assert queue.wait(5000)
+    assert queue.wait(SIGNAL_TIMEOUT_MS)
     assert queue.waiting() == 0
     queue.shutdown()
 

@@ -60,7 +60,7 @@ def test_sketch_edited_fires_per_stroke_and_live_sketch_once_after_a_pause(qtbot
     draw_stroke(qtbot, canvas, [(20, 20), (60, 60)])
     draw_stroke(qtbot, canvas, [(80, 20), (120, 60)])
     assert len(edited) == 2 and not live
-    qtbot.waitUntil(lambda: len(live) == 1, timeout=2000)
+    qtbot.waitUntil(lambda: len(live) == 1, timeout=SIGNAL_TIMEOUT_MS)
     qtbot.wait(canvas.config.live_delay_ms + 100)
     assert len(live) == 1
     assert live[0].dtype == np.uint8 and live[0].shape == (256, 256)
@@ -116,7 +116,7 @@ def test_arrow_keys_step_alpha_and_ask_for_the_final_shape(qtbot):
     qtbot.keyClick(slider.slider, Qt.Key.Key_Right)
     step = slider.config.step  # one position: a frame of scrubbing
     assert previews == pytest.approx([1.0 + step, 1.0 + 2 * step])
-    qtbot.waitUntil(lambda: len(finals) == 1, timeout=2000)
+    qtbot.waitUntil(lambda: len(finals) == 1, timeout=SIGNAL_TIMEOUT_MS)
     assert finals[0] == pytest.approx(1.0 + 2 * step)
     assert slider.value_label.text() == f"α = {1.0 + 2 * step:.2f}"
     qtbot.keyClick(slider.slider, Qt.Key.Key_PageUp)
