@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import threading
+import time
 from collections.abc import Iterable
 
 import numpy as np
@@ -143,10 +144,21 @@ def wait_fitted(qtbot, window: MainWindow, ms: int = SIGNAL_TIMEOUT_MS) -> None:
 
 
 def settle(qtbot, window: MainWindow, ms: int = SIGNAL_TIMEOUT_MS) -> None:
-    """Wait until the worker queue is empty and its results are delivered."""
+    """Wait until the worker queues are empty, their results delivered, and still empty after
+    that (a delivered result may ask for the next job: the grids decoded ahead go on in a chain)."""
     queues = (window.queue, window.io, window.controller.frames)
-    qtbot.waitUntil(lambda: not any(q.is_busy() for q in queues), timeout=ms)
-    qtbot.wait(30)
+
+    def idle() -> bool:
+        return not any(q.is_busy() for q in queues)
+
+    deadline = time.monotonic() + ms / 1000.0
+    while True:
+        qtbot.waitUntil(idle, timeout=max(1, int((deadline - time.monotonic()) * 1000)))
+        qtbot.wait(30)  # the results' signals delivered, and what they ask for submitted
+        if idle():
+            return
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"the window's queues did not settle in {ms} ms")
 
 
 def draw_stroke(qtbot, canvas, points: Iterable[tuple[float, float]], button=Qt.MouseButton.LeftButton) -> None:

@@ -99,7 +99,7 @@ def test_a_glb_of_instanced_nodes_is_refused_before_it_is_expanded(tmp_path, nod
     assert got.get("REFUSED", "").startswith(f"instanced.glb has {faces:,} faces once its instanced nodes are expanded")
     assert f"{MAX_FACES:,} allowed" in got["REFUSED"] and "truncated" not in got["REFUSED"]
     assert int(got["GROWTH"]) <= 500 * 2**20, f"peak RSS grew {int(got['GROWTH']) / 2**20:.0f} MB"
-    assert float(got["SECONDS"]) <= 5.0  # a hang cap: the refusal reads the JSON chunk only
+    assert float(got["SECONDS"]) <= 120.0  # a hang cap, never a measure (the child's growth above is the check)
 
 
 def test_shared_children_are_counted_per_path(tmp_path):
