@@ -97,7 +97,11 @@ class AlphaSlider(QWidget):
         return max(1, round((hi - lo) / self.config.step))
 
     def alpha(self) -> float:
-        return self._lo + (self._hi - self._lo) * self.slider.value() / self._steps
+        return self.alpha_at(self.slider.value())
+
+    def alpha_at(self, position: int) -> float:
+        """The α of handle position ``position`` (0 .. :attr:`steps`)."""
+        return self._lo + (self._hi - self._lo) * position / self._steps
 
     def position_of(self, alpha: float) -> int:
         t = (float(alpha) - self._lo) / (self._hi - self._lo)

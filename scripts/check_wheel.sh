@@ -32,15 +32,16 @@ echo "check_wheel: installing it in a fresh venv"
 python3 -m venv "$work/venv"
 # torch first and pinned (the CPU build); the rest from the wheel's own requirements. With uv
 # (scripts/setup.sh puts it in .venv) in seconds, beside the tests; else pip, as a user would.
+# shellcheck source=scripts/install_helpers.sh
+source "$root/scripts/install_helpers.sh"
 uv="$root/.venv/bin/uv"
-links=()
-for d in ${PIP_FIND_LINKS:-} /opt/wheels; do [ -d "$d" ] && links+=(--find-links "$d"); done
+local_wheel_links
 if [ -x "$uv" ] && "$uv" pip install -q --python "$work/venv/bin/python" "${links[@]}" "torch==2.13.0+cpu" \
     && "$uv" pip install -q --python "$work/venv/bin/python" "$wheel"; then
     :
 else
-    "$work/venv/bin/python" -m pip install "${pip[@]}" torch==2.13.0 2>&1 | grep -v "^WARNING: Location" || true
-    "$work/venv/bin/python" -m pip install "${pip[@]}" "$wheel" 2>&1 | grep -v "^WARNING: Location" || true
+    quiet "$work/venv/bin/python" -m pip install "${pip[@]}" torch==2.13.0
+    quiet "$work/venv/bin/python" -m pip install "${pip[@]}" "$wheel"
 fi
 
 echo "check_wheel: clipxplore explore from the installed wheel"

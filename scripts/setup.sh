@@ -28,8 +28,9 @@ if [ ! -x .venv/bin/python ]; then
     echo "setup: creating .venv"
     "$python_bin" -m venv .venv
 fi
+# shellcheck source=scripts/install_helpers.sh
+source scripts/install_helpers.sh
 pip=(.venv/bin/python -m pip --disable-pip-version-check -q)
-quiet() { "$@" 2>&1 | grep -v "^WARNING: Location" || true; }  # pip's note on each missing mirror folder
 torch_ok() { .venv/bin/python -c "import torch, sys; sys.exit(torch.__version__.split('+')[0] != '2.13.0')" 2>/dev/null; }
 # uv installs the same pins as pip in seconds (pip took 3 minutes here, mostly unpacking and
 # compiling); pip is the fallback (or CLIPX_SETUP_PIP=1). uv does not look in this machine's
@@ -43,8 +44,7 @@ fi
 # torch would pull a multi-GB CUDA build.
 if ! torch_ok; then
     echo "setup: installing torch==2.13.0 (CPU)"
-    links=()
-    for d in ${PIP_FIND_LINKS:-} /opt/wheels; do [ -d "$d" ] && links+=(--find-links "$d"); done
+    local_wheel_links
     if [ ${#uv[@]} -eq 0 ] || ! "${uv[@]}" "${links[@]}" "torch==2.13.0+cpu"; then
         quiet "${pip[@]}" install torch==2.13.0
     fi

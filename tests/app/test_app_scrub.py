@@ -135,7 +135,7 @@ def test_a_release_while_its_blend_is_on_its_way_still_settles_on_the_exact_shap
     frames.submit("busy", lambda: (running.set(), held.wait(60))[-1])  # the frame worker is busy (until set)
     assert running.wait(30)
     slider = w.slider.slider
-    value = next(v for v in range(slider.value() + 1, slider.maximum()) if len(set(grids.bracket(_alpha_at(w, v)))) == 2)
+    value = next(v for v in range(slider.value() + 1, slider.maximum()) if len(set(grids.bracket(w.slider.alpha_at(v)))) == 2)
     shown: list[tuple[str, bool]] = []
     w.meshShown.connect(lambda res, _a: shown.append((res, bool(w.state.mesh.metadata.get("blended")))))
     before = ex.count("mesh_at")
@@ -149,11 +149,6 @@ def test_a_release_while_its_blend_is_on_its_way_still_settles_on_the_exact_shap
     assert shown[-2:] == [("preview", False), ("final", False)]
     assert ex.count("mesh_at") - before == 2
     assert w.state.alpha == w.slider.alpha()
-
-
-def _alpha_at(w, value: int) -> float:
-    lo, hi = w.slider.range()
-    return lo + (hi - lo) * value / w.slider.steps
 
 
 def _meshed_ahead(qtbot, w):

@@ -233,8 +233,8 @@ def test_the_fits_trilinear_gradient_is_autograds():
     gen = torch.Generator().manual_seed(0)
     rows, points, channels = 40, 500, 16
     ids = torch.randint(0, rows, (points, 8), generator=gen)
-    ids[0] = torch.arange(8)  # some rows read by many corners, the last by one point only
-    ids[1, 0] = rows - 1
+    ids[0] = torch.arange(8)  # the first point reads eight rows in a row
+    ids[1, 0] = rows - 1  # and the last row is read (its gradient checked below)
     weights = torch.rand(points, 8, generator=gen)
     features = torch.randn(rows, channels, generator=gen)
     upstream = torch.randn(points, channels, generator=gen)
